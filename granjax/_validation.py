@@ -1,0 +1,37 @@
+"""Input checks at the public boundary: every error names the parameter, the value and the range."""
+
+import math
+
+import numpy as np
+
+
+def require_in_range(name, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False):
+    """Raise ValueError unless every element of ``value`` lies in the stated interval."""
+    values = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"{name} = {value!r} is not finite; allowed: a finite number in {_interval(low, high, low_open, high_open)}")
+    too_low = values <= low if low_open else values < low
+    too_high = values >= high if high_open else values > high
+    if np.any(too_low) or np.any(too_high):
+        bad = values[too_low | too_high].ravel()[0]
+        raise ValueError(f"{name} = {bad!r} is out of range; allowed: {_interval(low, high, low_open, high_open)}")
+
+
+def require_finite(name, array):
+    """Raise ValueError naming the first non-finite entry of ``array``."""
+    values = np.asarray(array)
+    bad = ~np.isfinite(values)
+    if np.any(bad):
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"{name} has a non-finite entry {values[index]!r} at index {index}; all entries must be finite")
+
+
+def require_choice(name, value, choices):
+    if value not in choices:
+        raise ValueError(f"{name} = {value!r} is not allowed; choose one of {sorted(choices)}")
+
+
+def _interval(low, high, low_open, high_open):
+    left = "(" if low_open else "["
+    right = ")" if high_open else "]"
+    return f"{left}{low:g}, {high:g}{right}"

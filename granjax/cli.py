@@ -1,0 +1,43 @@
+"""Command line: ``granjax run SCENE.toml [-o OUT.h5] [--resume]`` and ``granjax demo [-o OUT.h5]``."""
+
+import argparse
+import sys
+import time
+
+from granjax.runner import run, summary
+from granjax.scene import demo_scene, load_scene
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="granjax", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    run_parser = commands.add_parser("run", help="run a TOML scene")
+    run_parser.add_argument("scene", help="path of the TOML scene")
+    run_parser.add_argument("-o", "--output", help="H5MD output file (default: SCENE.h5)")
+    run_parser.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
+    run_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    demo_parser = commands.add_parser("demo", help="run the embedded homogeneous cooling scene")
+    demo_parser.add_argument("-o", "--output", default="demo.h5", help="H5MD output file (default: demo.h5)")
+    demo_parser.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
+    demo_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+
+    try:
+        if args.command == "run":
+            scene = load_scene(args.scene)
+            output = args.output or args.scene.removesuffix(".toml") + ".h5"
+        else:
+            scene = demo_scene()
+            output = args.output
+        start = time.perf_counter()
+        records = run(scene, output, resume=args.resume, progress=not args.no_progress)
+    except (ValueError, FileNotFoundError, FloatingPointError) as error:
+        print(f"granjax: error: {error}", file=sys.stderr)
+        return 2
+    print(summary(scene, records))
+    print(f"wall time {time.perf_counter() - start:.1f} s; output {output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

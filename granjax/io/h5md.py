@@ -1,0 +1,119 @@
+"""HDF5 output in the H5MD 1.1 layout (readable by MDAnalysis and other H5MD tools).
+
+Layout:
+  /h5md                 version [1, 1]; author, creator (granjax and its version)
+  /parameters           the scene as attributes per section, plus its TOML-equivalent JSON
+  /observables/NAME     step [T], time [T] (s), value [T] or [T, M] for M ensemble members
+  /particles/GROUP      box (edges, boundary), position/velocity {step, time, value [F, N, 3]};
+                        GROUP = "all" for one member, "member_000".. for an ensemble
+
+Every append opens the file, extends the resizable datasets, flushes and closes it, so a run
+killed between appends leaves a complete, readable file holding every block written so far.
+"""
+
+import json
+
+import h5py
+import numpy as np
+
+from granjax.simulation import OBSERVABLES
+
+_UNITS = {"position": "m", "velocity": "m s-1"}
+
+
+class H5MDWriter:
+    """Appends records and snapshots of an ensemble of ``members`` runs of ``number`` particles."""
+
+    def __init__(self, path, *, scene, boundary, members, number, version):
+        self.path = str(path)
+        self.members = members
+        self.number = number
+        with h5py.File(self.path, "w") as f:
+            h5md = f.create_group("h5md")
+            h5md.attrs["version"] = np.array([1, 1], dtype=np.int32)
+            h5md.create_group("author").attrs["name"] = "granjax user"
+            creator = h5md.create_group("creator")
+            creator.attrs["name"] = "granjax"
+            creator.attrs["version"] = version
+            parameters = f.create_group("parameters")
+            parameters.attrs["scene_json"] = json.dumps(scene.to_dict())
+            parameters.attrs["granjax_version"] = version
+            for section, values in scene.to_dict().items():
+                group = parameters.create_group(section)
+                for key, value in values.items():
+                    group.attrs[key] = value
+            for name, unit in OBSERVABLES.items():
+                shape = (3,) if name == "momentum" else ()
+                self._create_series(f, f"observables/{name}", shape if members == 1 else (members,) + shape, unit)
+            for group in self.particle_groups:
+                box = f.create_group(f"particles/{group}/box")
+                box.attrs["dimension"] = 3
+                kind = "periodic" if boundary.kind == "periodic" else "none"
+                box.attrs["boundary"] = np.array([kind] * 3, dtype=h5py.string_dtype())
+                box.create_dataset("edges", data=np.asarray(boundary.box, dtype=float)).attrs["unit"] = "m"
+                for name in ("position", "velocity"):
+                    self._create_series(f, f"particles/{group}/{name}", (number, 3), _UNITS[name])
+
+    @classmethod
+    def reopen(cls, path, *, members, number):
+        """Writer appending to an existing file (to resume a run)."""
+        writer = cls.__new__(cls)
+        writer.path, writer.members, writer.number = str(path), members, number
+        return writer
+
+    @property
+    def particle_groups(self):
+        return ["all"] if self.members == 1 else [f"member_{k:03d}" for k in range(self.members)]
+
+    @staticmethod
+    def _create_series(f, path, shape, unit):
+        group = f.create_group(path)
+        group.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,))
+        group.create_dataset("time", shape=(0,), maxshape=(None,), dtype=float, chunks=(1024,)).attrs["unit"] = "s"
+        chunk = (max(1, min(1024, 2**20 // max(1, int(np.prod(shape))))),) + tuple(shape)
+        value = group.create_dataset("value", shape=(0,) + tuple(shape), maxshape=(None,) + tuple(shape), dtype=float, chunks=chunk)
+        if unit:
+            value.attrs["unit"] = unit
+
+    def append_records(self, records):
+        """Append a :class:`granjax.simulation.Records` block (values [M, T, ...])."""
+        with h5py.File(self.path, "a") as f:
+            for name in OBSERVABLES:
+                value = np.moveaxis(np.asarray(records[name], dtype=float), 0, 1)
+                if self.members == 1:
+                    value = value[:, 0]
+                _extend(f[f"observables/{name}"], records.step, records.time, value)
+            f.flush()
+
+    def append_snapshot(self, step, time, position, velocity):
+        """Append one frame: position and velocity [M, N, 3]."""
+        with h5py.File(self.path, "a") as f:
+            for k, group in enumerate(self.particle_groups):
+                _extend(f[f"particles/{group}/position"], [step], [time], np.asarray(position[k])[None])
+                _extend(f[f"particles/{group}/velocity"], [step], [time], np.asarray(velocity[k])[None])
+            f.flush()
+
+    def truncate(self, step):
+        """Drop everything recorded after ``step`` (a resume recomputes it)."""
+        with h5py.File(self.path, "a") as f:
+            def visit(_, obj):
+                if isinstance(obj, h5py.Group) and "step" in obj and "value" in obj:
+                    keep = int(np.searchsorted(obj["step"][:], step, side="right"))
+                    for key in ("step", "time", "value"):
+                        obj[key].resize(keep, axis=0)
+            f.visititems(visit)
+
+
+def _extend(group, step, time, value):
+    start = group["step"].shape[0]
+    count = len(step)
+    for key, data in (("step", np.asarray(step, dtype=np.int64)), ("time", np.asarray(time, dtype=float)), ("value", value)):
+        group[key].resize(start + count, axis=0)
+        group[key][start:] = data
+
+
+def read_observable(path, name):
+    """(step, time, value) arrays of ``/observables/name`` in an H5MD file."""
+    with h5py.File(path, "r") as f:
+        group = f[f"observables/{name}"]
+        return group["step"][:], group["time"][:], group["value"][:]

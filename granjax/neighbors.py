@@ -1,0 +1,119 @@
+"""Contact candidates from jax-md cell/neighbour lists, with a skin and overflow detection.
+
+The list holds every pair closer than ``cutoff + skin`` (OrderedSparse: each pair once). It is
+rebuilt inside jit when some particle has moved more than ``skin/2`` since the last build; the
+decision is taken once for a whole ensemble, so a vmapped run does not rebuild every member at
+every step (``lax.cond`` under ``vmap`` would). A rebuild that finds more pairs than the fixed
+capacity sets jax-md's overflow flag; :mod:`granjax.simulation` then reallocates outside jit
+and redoes the block, so no contact is ever lost.
+"""
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax_md import partition
+
+from granjax.boundary import Boundary
+
+
+@dataclass(frozen=True)
+class ContactSearch:
+    """Static description of the contact search.
+
+    Attributes:
+      boundary: the :class:`Boundary` (its metric and box size the cell grid).
+      cutoff: largest contact distance, 2 max(a_i) [m].
+      skin: extra shell [m]; the list is rebuilt after a displacement of skin/2.
+      capacity_multiplier: head-room allocated above the pair count found (jax-md's meaning).
+      brute_force: use all N(N-1)/2 pairs, no cell list (reference for tests, small N).
+    """
+
+    boundary: Boundary
+    cutoff: float
+    skin: float
+    capacity_multiplier: float = 1.5
+    brute_force: bool = False
+
+    @cached_property
+    def _fns(self):
+        return partition.neighbor_list(
+            self.boundary.displacement_fn(),
+            np.asarray(self.boundary.box),
+            r_cutoff=self.cutoff + self.skin,
+            dr_threshold=0.0,  # always rebuild when asked: the skin test is ours (see module doc)
+            capacity_multiplier=self.capacity_multiplier,
+            disable_cell_list=self.brute_force,
+            format=partition.OrderedSparse,
+        )
+
+    def allocate(self, position, extra_capacity=0):
+        """New list for ``position`` [N, 3] (outside jit); ``extra_capacity`` pairs per particle."""
+        if self.brute_force:
+            return _AllPairs.build(position.shape[0], position)
+        return self._fns.allocate(position, extra_capacity=extra_capacity)
+
+    def allocate_ensemble(self, positions, extra_capacity=0):
+        """One list per member of ``positions`` [M, N, 3], all with the largest capacity needed."""
+        first = self.allocate(positions[0], extra_capacity)
+        lists = jax.vmap(self.rebuild)(positions, _broadcast(first, len(positions)))
+        return lists
+
+    def rebuild(self, position, neighbors):
+        """Rebuild ``neighbors`` at ``position`` with the same capacity (jit-able)."""
+        if self.brute_force:
+            return neighbors.set(reference_position=position)
+        return self._fns.update(position, neighbors)
+
+    def needs_rebuild(self, position, neighbors):
+        """True if some particle moved more than skin/2 since ``neighbors`` was built."""
+        moved = jax.vmap(self.boundary.displacement_fn())(position, neighbors.reference_position)
+        return jnp.max(jnp.sum(moved**2, axis=-1)) > (0.5 * self.skin) ** 2
+
+    @staticmethod
+    def pairs(neighbors):
+        """[2, P] candidate pairs; entries equal to N pad."""
+        return neighbors.idx
+
+    @staticmethod
+    def overflowed(neighbors):
+        """True if any list (of an ensemble too) ran out of capacity."""
+        return bool(np.any(np.asarray(neighbors.did_buffer_overflow)))
+
+    @staticmethod
+    def capacity(neighbors):
+        return int(neighbors.idx.shape[-1])
+
+
+def _broadcast(tree, members):
+    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (members,) + jnp.shape(x)), tree)
+
+
+@jax.tree_util.register_pytree_node_class
+class _AllPairs:
+    """Every unordered pair, the exact reference candidate set (same interface as a NeighborList)."""
+
+    def __init__(self, idx, reference_position):
+        self.idx = idx
+        self.reference_position = reference_position
+
+    @classmethod
+    def build(cls, n, position):
+        i, j = np.triu_indices(n, k=1)
+        return cls(jnp.asarray(np.stack([i, j]), dtype=jnp.int32), jnp.asarray(position))
+
+    def set(self, reference_position):
+        return _AllPairs(self.idx, reference_position)
+
+    @property
+    def did_buffer_overflow(self):
+        return jnp.zeros(jnp.shape(self.reference_position)[:-2], bool)
+
+    def tree_flatten(self):
+        return (self.idx, self.reference_position), None
+
+    @classmethod
+    def tree_unflatten(cls, _, children):
+        return cls(*children)

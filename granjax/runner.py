@@ -1,0 +1,204 @@
+"""From a :class:`~granjax.scene.Scene` to records and an H5MD file: the driver behind the CLI.
+
+``run(scene)`` places the particles, equilibrates elastically (thesis ch 4, footnote 4), then
+switches dissipation on, resets time and the collision count to zero and records the
+production phase. With an output path it writes H5MD and a checkpoint after every block;
+``resume=True`` continues from that checkpoint to the same numbers, bit for bit.
+"""
+
+import dataclasses
+import json
+import os
+from functools import lru_cache
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from tqdm.auto import tqdm
+
+from granjax import initial
+from granjax.boundary import Boundary
+from granjax.contact import SpringDashpot
+from granjax.io.checkpoint import load_checkpoint, save_checkpoint
+from granjax.io.h5md import H5MDWriter, read_observable
+from granjax.integrator import VelocityVerlet
+from granjax.neighbors import ContactSearch
+from granjax.simulation import OBSERVABLES, Parameters, Progress, Records, contact_force_fn, simulate
+from granjax.state import ParticleState
+from granjax.timestep import advise_time_step
+
+
+def build(scene):
+    """Static pieces of a scene: (boundary, integrator)."""
+    p = scene.particles
+    boundary = Boundary(scene.boundary.kind, (p.box_side,) * 3)
+    diameter = 2.0 * p.radius
+    search = ContactSearch(boundary, cutoff=diameter, skin=scene.integration.skin * diameter)
+    time_step = advise_time_step(scene.contact.contact_time, scene.time_step)
+    return boundary, VelocityVerlet(boundary, search, _force_fn(boundary), time_step)
+
+
+@lru_cache(maxsize=None)
+def _force_fn(boundary):
+    return contact_force_fn(boundary)
+
+
+def initial_states(scene, boundary):
+    """Stacked states of all ensemble members (member k drawn from seed + k)."""
+    p = scene.particles
+    states = []
+    for member in range(scene.ensemble.members):
+        position_key, velocity_key = jax.random.split(jax.random.PRNGKey(p.seed + member))
+        radius = jnp.full((p.number,), p.radius)
+        mass = jnp.full((p.number,), p.mass)
+        position = initial.placement(p.placement, position_key, radius, boundary)
+        velocity = initial.maxwellian_velocities(velocity_key, mass, p.temperature)
+        states.append(ParticleState.create(position, velocity, radius, mass))
+    return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *states)
+
+
+def parameters(scene, restitution=None):
+    """Per-member :class:`Parameters` (leading axis M) for the scene, or for another restitution."""
+    c = scene.contact
+    law = SpringDashpot.from_restitution(
+        c.restitution if restitution is None else restitution, c.contact_time, clamp_calibrated=c.clamp_calibrated
+    )
+    params = Parameters(contact=law)
+    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (scene.ensemble.members,) + jnp.shape(x)), params)
+
+
+def run(scene, output=None, *, resume=False, progress=False):
+    """Run ``scene``; returns the production :class:`~granjax.simulation.Records` from t = 0.
+
+    Args:
+      scene: a validated :class:`Scene`.
+      output: H5MD path, or None to keep records in memory only.
+      resume: continue from ``output + ".ckpt"`` (the scene must be the same).
+      progress: show a progress bar with ETA and the current temperature.
+    """
+    from granjax import __version__
+
+    boundary, integrator = build(scene)
+    dt = integrator.time_step
+    record_every = scene.integration.record_every
+    total_records = max(1, round(scene.integration.duration / dt / record_every))
+    params = parameters(scene)
+    checkpoint = None if output is None else f"{output}.ckpt"
+    scene_json = json.dumps(scene.to_dict(), sort_keys=True)
+
+    if resume:
+        if output is None or not os.path.exists(checkpoint):
+            raise FileNotFoundError(f"resume: no checkpoint {checkpoint!r} to resume from")
+        states, neighbors, done = _restore(checkpoint, integrator.search, scene_json)
+        writer = H5MDWriter.reopen(output, members=scene.ensemble.members, number=scene.particles.number)
+        writer.truncate(int(states.step[0]))
+    else:
+        states = initial_states(scene, boundary)
+        neighbors = integrator.search.allocate_ensemble(states.position)
+        states, neighbors = _equilibrate(scene, integrator, states, neighbors)
+        states = integrator.initialize(states, neighbors, params)
+        done = 0
+        writer = None
+        if output is not None:
+            writer = H5MDWriter(output, scene=scene, boundary=boundary, members=scene.ensemble.members,
+                                number=scene.particles.number, version=__version__)
+            writer.append_records(Records.from_states(states))
+            writer.append_snapshot(0, 0.0, states.position, states.velocity)
+            _checkpoint(checkpoint, states, neighbors, 0, scene_json)
+
+    last_snapshot = [done]
+
+    def on_block(states, neighbors, block):
+        nonlocal done
+        done += len(block.time)
+        if writer is None:
+            return
+        writer.append_records(block)
+        every = scene.output.snapshot_every
+        if every and done - last_snapshot[0] >= every:
+            writer.append_snapshot(int(states.step[0]), float(states.time[0]), states.position, states.velocity)
+            last_snapshot[0] = done
+        _checkpoint(checkpoint, states, neighbors, done, scene_json)
+
+    first = Records.from_states(states) if not resume else None
+    bar = tqdm(total=(total_records - done) * record_every, unit="step", disable=not progress, dynamic_ncols=True)
+    with bar:
+        states, neighbors, records = simulate(
+            integrator, states, neighbors, params, records=total_records - done, record_every=record_every,
+            records_per_block=scene.integration.records_per_block, progress=Progress(on_block=on_block, bar=bar),
+        )
+    if output is not None:
+        return read_records(output, scene.particles.number)
+    return first.concatenate(records) if records is not None else first
+
+
+def _equilibrate(scene, integrator, states, neighbors):
+    """Elastic phase (r = 1) of ``scene.integration.equilibration`` seconds; counters reset after."""
+    steps = round(scene.integration.equilibration / integrator.time_step)
+    elastic = parameters(scene, restitution=1.0)
+    states = integrator.initialize(states, neighbors, elastic)
+    if steps > 0:
+        per_record = min(steps, 1000)
+        states, neighbors, _ = simulate(
+            integrator, states, neighbors, elastic, records=max(1, steps // per_record), record_every=per_record,
+            records_per_block=50,
+        )
+    zero = jnp.zeros_like(states.time)
+    return states.set(time=zero, step=jnp.zeros_like(states.step), collisions=jnp.zeros_like(states.collisions)), neighbors
+
+
+def _checkpoint(path, states, neighbors, done, scene_json):
+    if path is not None:
+        save_checkpoint(path, states=states, neighbors=neighbors, meta={"records_done": done, "scene": scene_json})
+
+
+def _restore(path, search, scene_json):
+    fields, arrays, meta = load_checkpoint(path)
+    if meta["scene"] != scene_json:
+        raise ValueError(f"resume: checkpoint {path!r} belongs to a different scene; start a new run instead")
+    states = ParticleState(**{k: jnp.asarray(v) for k, v in fields.items()})
+    fresh = search.allocate_ensemble(jnp.asarray(arrays["reference_position"]))
+    if search.brute_force:
+        neighbors = fresh
+    else:
+        capacity = int(arrays["cell_list_capacity"])
+        neighbors = dataclasses.replace(
+            fresh,
+            idx=jnp.asarray(arrays["idx"]),
+            reference_position=jnp.asarray(arrays["reference_position"]),
+            max_occupancy=int(arrays["idx"].shape[-1]),
+            cell_list_capacity=None if capacity < 0 else capacity,
+        )
+    return states, neighbors, int(meta["records_done"])
+
+
+def read_records(path, number):
+    """All observables of an H5MD file written by :func:`run`, as :class:`Records` (member first)."""
+    values = {}
+    for name in OBSERVABLES:
+        step, time, value = read_observable(path, name)
+        values[name] = value[None] if value.ndim == (2 if name == "momentum" else 1) else np.moveaxis(value, 1, 0)
+    return Records(time, step, values, number)
+
+
+def summary(scene, records):
+    """Short human-readable summary of a finished run, with the Enskog/Haff comparison."""
+    from granjax import theory
+
+    p = scene.particles
+    e = records.mean("kinetic_energy")
+    t = records.time
+    f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, records.mean("temperature")[0], p.volume_fraction))
+    haff = np.asarray(theory.haff_energy(t, e[0], f0, scene.contact.restitution))
+    collisions = records.mean("collisions")[-1]
+    lines = [
+        f"scene {scene.name}: N = {p.number} x {scene.ensemble.members} member(s), nu = {p.volume_fraction}, "
+        f"r = {scene.contact.restitution}, {int(records.step[-1])} steps of {scene.time_step:.3g} s",
+        f"t = {t[-1]:.4g} s = {f0 * t[-1]:.3g} initial collision times; collisions per particle: {2 * collisions / p.number:.3g}",
+        f"E_kin(t)/E_kin(0) = {e[-1] / e[0]:.4g} (Haff, eq 4.14 with tau = 6/((1-r^2) f0_E): {haff[-1] / e[0]:.4g})",
+        f"m T_g: {p.mass * records.mean('temperature')[0]:.4g} J -> {p.mass * records.mean('temperature')[-1]:.4g} J",
+    ]
+    return "\n".join(lines)
+
+
+__all__ = ["build", "initial_states", "parameters", "read_records", "run", "summary"]

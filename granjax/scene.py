@@ -1,0 +1,180 @@
+"""Scenes: the complete, validated description of a run, read from TOML or built in Python.
+
+A scene has sections; every key has a default, a unit and an allowed range (below). Unknown
+sections or keys and bad values raise ValueError naming the key, the value and what is allowed.
+"""
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+
+from granjax._validation import require_choice, require_in_range
+
+
+@dataclass(frozen=True)
+class ParticlesSection:
+    number: int = 1000                 # N, particles per ensemble member
+    radius: float = 5e-4               # a [m]
+    density: float = 2000.0            # material density [kg/m^3]; m = 4/3 pi a^3 density
+    volume_fraction: float = 0.076     # nu, in (0, 0.64); sets the cubic box side
+    placement: str = "random"          # "random" | "cubic" | "hcp"
+    temperature: float = 1e-10 / 1.0471975511965976e-6  # T_g [m^2/s^2]; default m T_g = 1e-10 J
+    seed: int = 0                      # member k uses seed + k
+
+    def validate(self):
+        require_in_range("particles.number", self.number, 2)
+        require_in_range("particles.radius", self.radius, 0.0, low_open=True)
+        require_in_range("particles.density", self.density, 0.0, low_open=True)
+        require_in_range("particles.volume_fraction", self.volume_fraction, 0.0, 0.64, low_open=True, high_open=True)
+        require_choice("particles.placement", self.placement, {"random", "cubic", "hcp"})
+        require_in_range("particles.temperature", self.temperature, 0.0, low_open=True)
+
+    @property
+    def mass(self):
+        return 4.0 / 3.0 * math.pi * self.radius**3 * self.density
+
+    @property
+    def box_side(self):
+        return (self.number * 4.0 / 3.0 * math.pi * self.radius**3 / self.volume_fraction) ** (1.0 / 3.0)
+
+
+@dataclass(frozen=True)
+class BoundarySection:
+    kind: str = "periodic"             # "periodic" | "walls" | "open"
+
+    def validate(self):
+        require_choice("boundary.kind", self.kind, {"periodic", "walls", "open"})
+
+
+@dataclass(frozen=True)
+class ContactSection:
+    restitution: float = 0.9           # r, in (0, 1]
+    contact_time: float = 1e-3         # t_c [s]
+    clamp_calibrated: bool = True      # False: textbook eqs 3.8/3.11 mapping (as in the thesis)
+
+    def validate(self):
+        require_in_range("contact.restitution", self.restitution, 0.0, 1.0, low_open=True)
+        require_in_range("contact.contact_time", self.contact_time, 0.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class IntegrationSection:
+    steps_per_contact: float = 50.0    # z = t_c/dt, at least 50 (sec 5.2.2)
+    duration: float = 1.0              # production time after equilibration [s]
+    equilibration: float = 0.2         # elastic phase before dissipation starts [s] (ch 4, footnote 4)
+    record_every: int = 100            # steps between records
+    records_per_block: int = 50        # records per jitted block (= checkpoint interval)
+    skin: float = 0.5                  # neighbour-list skin in particle diameters
+
+    def validate(self):
+        require_in_range("integration.steps_per_contact", self.steps_per_contact, 50.0)
+        require_in_range("integration.duration", self.duration, 0.0, low_open=True)
+        require_in_range("integration.equilibration", self.equilibration, 0.0)
+        require_in_range("integration.record_every", self.record_every, 1)
+        require_in_range("integration.records_per_block", self.records_per_block, 1)
+        require_in_range("integration.skin", self.skin, 0.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class OutputSection:
+    snapshot_every: int = 0            # records between position/velocity snapshots; 0 = none
+
+    def validate(self):
+        require_in_range("output.snapshot_every", self.snapshot_every, 0)
+
+
+@dataclass(frozen=True)
+class EnsembleSection:
+    members: int = 1                   # independent replicas, vmapped
+
+    def validate(self):
+        require_in_range("ensemble.members", self.members, 1)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A whole run. ``Scene.from_dict`` / :func:`load_scene` build it from TOML data."""
+
+    particles: ParticlesSection = field(default_factory=ParticlesSection)
+    boundary: BoundarySection = field(default_factory=BoundarySection)
+    contact: ContactSection = field(default_factory=ContactSection)
+    integration: IntegrationSection = field(default_factory=IntegrationSection)
+    output: OutputSection = field(default_factory=OutputSection)
+    ensemble: EnsembleSection = field(default_factory=EnsembleSection)
+    name: str = "scene"
+
+    def __post_init__(self):
+        for section in _sections(self):
+            getattr(self, section).validate()
+        for key in ("record_every", "records_per_block"):
+            value = getattr(self.integration, key)
+            if int(value) != value:
+                raise ValueError(f"integration.{key} = {value!r} must be a whole number")
+
+    @classmethod
+    def from_dict(cls, data, name="scene"):
+        sections = _sections(cls)
+        unknown = set(data) - set(sections)
+        if unknown:
+            raise ValueError(f"unknown scene section {sorted(unknown)[0]!r}; allowed sections: {sorted(sections)}")
+        built = {}
+        for section, section_type in sections.items():
+            values = data.get(section, {})
+            if not isinstance(values, dict):
+                raise ValueError(f"scene section {section!r} must be a table, got {values!r}")
+            allowed = {f.name: f for f in dataclasses.fields(section_type)}
+            for key, value in values.items():
+                if key not in allowed:
+                    raise ValueError(f"unknown key {section}.{key} = {value!r}; allowed keys in [{section}]: {sorted(allowed)}")
+                _check_type(f"{section}.{key}", value, type(allowed[key].default))
+            built[section] = section_type(**values)
+        return cls(name=name, **built)
+
+    def to_dict(self):
+        return {s: dataclasses.asdict(getattr(self, s)) for s in _sections(self)}
+
+    def replace(self, **sections):
+        """Copy with some keys changed: ``scene.replace(contact={"restitution": 0.8})``."""
+        data = self.to_dict()
+        for section, values in sections.items():
+            if section not in data:
+                raise ValueError(f"unknown scene section {section!r}; allowed sections: {sorted(data)}")
+            data[section] = {**data[section], **values}
+        return Scene.from_dict(data, name=self.name)
+
+    @property
+    def time_step(self):
+        return self.contact.contact_time / self.integration.steps_per_contact
+
+
+def _sections(scene):
+    return {f.name: f.type for f in dataclasses.fields(scene) if f.name != "name"}
+
+
+def _check_type(key, value, expected):
+    if expected is bool:
+        ok = isinstance(value, bool)
+    elif expected is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif expected is float:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    else:
+        ok = isinstance(value, expected)
+    if not ok:
+        raise ValueError(f"{key} = {value!r} has the wrong type; expected {expected.__name__}")
+
+
+def load_scene(path):
+    """Read and validate a TOML scene file."""
+    with open(path, "rb") as handle:
+        data = tomllib.load(handle)
+    name = str(path).rsplit("/", 1)[-1].removesuffix(".toml")
+    return Scene.from_dict(data, name=name)
+
+
+def demo_scene():
+    """The embedded default: thesis homogeneous cooling, N = 1000, nu = 0.076, r = 0.9 (ch 4)."""
+    text = resources.files("granjax").joinpath("scenes/demo.toml").read_text()
+    return Scene.from_dict(tomllib.loads(text), name="demo")

@@ -1,0 +1,184 @@
+"""Running a simulation: blocks of jitted steps, records, overflow recovery, checks, output.
+
+The loop is the one jax-md documents for neighbour lists: a block of steps runs inside jit
+(``lax.scan`` over records, ``fori_loop`` over the steps between records); after the block
+the host looks at the overflow flag and, if any list ran out of room, reallocates it larger
+from the block's *starting* state and runs the block again, so the result is as if the
+capacity had always been enough. Non-finite states stop the run with the member and step.
+"""
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax_md import dataclasses
+
+from granjax import observables
+from granjax.contact import SpringDashpot, contact_forces
+from granjax.integrator import VelocityVerlet
+
+
+@dataclasses.dataclass
+class Parameters:
+    """Physical parameters a run can be vmapped (leading axis = member) or differentiated over.
+
+    Attributes:
+      contact: the :class:`SpringDashpot` law (restitution, contact duration).
+    """
+
+    contact: SpringDashpot
+
+
+class ForceResult(NamedTuple):
+    force: jax.Array
+    onsets: jax.Array
+    elastic_energy: jax.Array
+
+
+def contact_force_fn(boundary):
+    """Force function of a gas with contacts only: ``(state, neighbors, params, moved, dt)``."""
+    displacement = boundary.displacement_fn()
+
+    def force_fn(state, neighbors, params, moved, time_step):
+        result = contact_forces(
+            params.contact, displacement, state.position, state.velocity, state.mass, state.radius,
+            neighbors.idx, moved, time_step,
+        )
+        return ForceResult(result.force, result.onsets, result.elastic_energy)
+
+    return force_fn
+
+
+OBSERVABLES = {
+    "kinetic_energy": "J",
+    "temperature": "m^2 s^-2",
+    "collisions": "",
+    "momentum": "kg m s^-1",
+    "elastic_energy": "J",
+}
+
+
+def observe(state):
+    """Observables of one member (scalars, momentum [3])."""
+    return {
+        "kinetic_energy": observables.kinetic_energy(state.velocity, state.mass),
+        "temperature": observables.granular_temperature(state.velocity, state.mass),
+        "collisions": state.collisions,
+        "momentum": observables.momentum(state.velocity, state.mass),
+        "elastic_energy": state.elastic_energy,
+    }
+
+
+@dataclass
+class Records:
+    """Time series recorded during a run.
+
+    Attributes:
+      time: [T] times [s]; step: [T] step numbers.
+      values: name -> array [M, T, ...] (member first); names and units in ``OBSERVABLES``.
+      number: particles per member N.
+    """
+
+    time: np.ndarray
+    step: np.ndarray
+    values: dict
+    number: int
+
+    def __getitem__(self, name):
+        return self.values[name]
+
+    def mean(self, name):
+        """Ensemble mean of an observable, [T, ...]."""
+        return np.mean(self.values[name], axis=0)
+
+    def concatenate(self, other):
+        values = {k: np.concatenate([self.values[k], other.values[k]], axis=1) for k in self.values}
+        return Records(np.concatenate([self.time, other.time]), np.concatenate([self.step, other.step]), values, self.number)
+
+    @classmethod
+    def from_states(cls, states):
+        values = {k: np.asarray(v)[:, None] for k, v in jax.vmap(observe)(states).items()}
+        return cls(np.asarray(states.time[:1]), np.asarray(states.step[:1]), values, int(states.position.shape[1]))
+
+
+@lru_cache(maxsize=32)
+def _block_fn(integrator, record_every, records):
+    def one_record(carry, _):
+        states, neighbors, params = carry
+        states, neighbors = jax.lax.fori_loop(
+            0, record_every, lambda _, c: integrator.step(c[0], c[1], params), (states, neighbors)
+        )
+        return (states, neighbors, params), (jax.vmap(observe)(states), states.time[0], states.step[0])
+
+    @jax.jit
+    def block(states, neighbors, params):
+        (states, neighbors, _), recorded = jax.lax.scan(one_record, (states, neighbors, params), None, length=records)
+        return states, neighbors, recorded
+
+    return block
+
+
+@dataclass
+class Progress:
+    """Callbacks a driver passes to :func:`simulate` (all optional)."""
+
+    on_block: Callable | None = None
+    bar: object | None = field(default=None, repr=False)
+
+
+def simulate(integrator, states, neighbors, params, *, records, record_every, records_per_block, progress=None):
+    """Run ``records * record_every`` steps of an ensemble; returns (states, neighbors, Records).
+
+    ``progress.on_block(states, neighbors, block_records)`` is called after each accepted block
+    (the place to write output and checkpoints).
+    """
+    progress = progress or Progress()
+    collected = None
+    done = 0
+    while done < records:
+        count = min(records_per_block, records - done)
+        block = _block_fn(integrator, record_every, count)
+        new_states, new_neighbors, (values, time, step) = block(states, neighbors, params)
+        if integrator.search.overflowed(new_neighbors):
+            neighbors = grow(integrator.search, states.position, neighbors)
+            continue
+        check_finite(new_states)
+        states, neighbors = new_states, new_neighbors
+        block_records = Records(
+            np.asarray(time), np.asarray(step),
+            {k: np.swapaxes(np.asarray(v), 0, 1) for k, v in values.items()}, int(states.position.shape[1]),
+        )
+        collected = block_records if collected is None else collected.concatenate(block_records)
+        done += count
+        if progress.on_block is not None:
+            progress.on_block(states, neighbors, block_records)
+        if progress.bar is not None:
+            progress.bar.update(count * record_every)
+            progress.bar.set_postfix(T_g=f"{float(np.mean(block_records['temperature'][:, -1])):.3e}")
+    return states, neighbors, collected
+
+
+def grow(search, positions, neighbors):
+    """Reallocate an ensemble's lists at ``positions`` with at least 1.5x the capacity."""
+    n = positions.shape[1]
+    extra = max(1, int(np.ceil(0.5 * search.capacity(neighbors) / n)))
+    while True:
+        grown = search.allocate_ensemble(positions, extra_capacity=extra)
+        if not search.overflowed(grown) and search.capacity(grown) > search.capacity(neighbors):
+            return grown
+        extra *= 2
+
+
+def check_finite(states):
+    """Raise FloatingPointError naming the first member with a non-finite position or velocity."""
+    bad = ~(jnp.all(jnp.isfinite(states.position), axis=(1, 2)) & jnp.all(jnp.isfinite(states.velocity), axis=(1, 2)))
+    if bool(jnp.any(bad)):
+        member = int(np.argmax(np.asarray(bad)))
+        raise FloatingPointError(
+            f"non-finite position or velocity in ensemble member {member} by step {int(states.step[member])} "
+            f"(t = {float(states.time[member]):.6g} s); the time step is too large for the forces acting "
+            "(check granjax.advise_time_step) or the input was not finite"
+        )
