@@ -13,7 +13,7 @@ def require_in_range(name, value, low=-math.inf, high=math.inf, *, low_open=Fals
     too_low = values <= low if low_open else values < low
     too_high = values >= high if high_open else values > high
     if np.any(too_low) or np.any(too_high):
-        bad = values[too_low | too_high].ravel()[0]
+        bad = values[too_low | too_high].ravel()[0].item()
         raise ValueError(f"{name} = {bad!r} is out of range; allowed: {_interval(low, high, low_open, high_open)}")
 
 
@@ -23,7 +23,7 @@ def require_finite(name, array):
     bad = ~np.isfinite(values)
     if np.any(bad):
         index = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise ValueError(f"{name} has a non-finite entry {values[index]!r} at index {index}; all entries must be finite")
+        raise ValueError(f"{name} has a non-finite entry {values[index].item()!r} at index {index}; all entries must be finite")
 
 
 def require_choice(name, value, choices):

@@ -149,24 +149,29 @@ class SpringDashpot:
     def normal_force(self, overlap, overlap_rate, reduced_mass, time_step):
         """Magnitude of the clamped normal force [N] (eq 3.10) as velocity Verlet should see it.
 
-        The dashpot force jumps from 0 to gamma d(overlap)/dt when a contact opens. Velocity
-        Verlet applies the force at t_n over the kick window [t_n - dt/2, t_n + dt/2]; sampling
-        the jump at t_n makes the restitution error first order in dt (4 % at r = 0.1, dt = t_c/50).
-        We therefore weight the dashpot by the fraction of that window that lies after the onset,
-        extrapolated linearly, ``w = clip(overlap/(rate dt) + 1/2, 0, 1)`` while approaching
-        (w = 1 otherwise), which restores second order (0.2 % at r = 0.1, z = 50). The spring
-        term is continuous and left alone, so elastic contacts stay time reversible.
+        Velocity Verlet applies the force sampled at t_n over the kick window
+        [t_n - dt/2, t_n + dt/2]. Where a contact opens or closes inside that window the exact
+        force has a kink (spring) or a jump (dashpot), and sampling it at t_n makes the
+        restitution error first order in dt (4 % at r = 0.1, dt = t_c/50). We use instead the
+        window average of the force with the overlap extrapolated linearly, ``w`` being the
+        fraction of the window in contact, ``w = clip(overlap/(|rate| dt) + 1/2, 0, 1)``:
+
+            spring:  k <max(overlap, 0)> = k |rate| dt w^2 / 2   (= k overlap once w = 1)
+            dashpot: gamma rate w while approaching, gamma rate once separating,
+
+        the spring part symmetric in time so that elastic contacts stay reversible. The
+        restitution error is then O(dt^2) for r < 1 (0.2 % at r = 0.1, z = 50) and O(dt^4) for
+        r = 1 (7e-7 at z = 50); see tests/test_contact.py.
         """
         omega0 = self.natural_frequency
-        approaching = overlap_rate > 0.0
-        safe_rate = jnp.where(approaching, overlap_rate, 1.0)
-        window = jnp.where(approaching, jnp.clip(overlap / (safe_rate * time_step) + 0.5, 0.0, 1.0), 1.0)
-        per_mass = (
-            omega0**2 * jnp.maximum(overlap, 0.0)
-            + 2.0 * self.damping_ratio * omega0 * overlap_rate * window
-        )
-        acting = (overlap > 0.0) | (approaching & (window > 0.0))
-        return jnp.where(acting, reduced_mass * jnp.maximum(per_mass, 0.0), 0.0)
+        speed = jnp.abs(overlap_rate)
+        safe_speed = jnp.where(speed > 0.0, speed, 1.0)
+        window = jnp.where(speed > 0.0, jnp.clip(overlap / (safe_speed * time_step) + 0.5, 0.0, 1.0), (overlap > 0.0) * 1.0)
+        partial = window < 1.0
+        mean_overlap = jnp.where(partial, 0.5 * speed * time_step * window**2, overlap)
+        dashpot_window = jnp.where(overlap_rate > 0.0, window, 1.0)
+        per_mass = omega0**2 * mean_overlap + 2.0 * self.damping_ratio * omega0 * overlap_rate * dashpot_window
+        return jnp.where(window > 0.0, reduced_mass * jnp.maximum(per_mass, 0.0), 0.0)
 
 
 class ContactResult(NamedTuple):

@@ -24,14 +24,15 @@ def volume_fraction(radius, boundary):
     return float(np.sum(4.0 / 3.0 * np.pi * np.asarray(radius) ** 3) / boundary.volume)
 
 
-def random_gas(key, radius, boundary, *, max_sweeps=20000):
+def random_gas(key, radius, boundary, *, max_sweeps=2000):
     """Uniformly random positions [N, 3] with no two spheres overlapping.
 
-    Positions are drawn uniformly (inside [a, L - a] for walls), then overlapping pairs are
-    pushed apart along their normals, sweep after sweep, until no overlap is left. At the
-    dilute volume fractions of the thesis only a few per cent of the spheres ever move, so the
-    result is statistically a uniform hard-sphere-free placement; it is O(N) per sweep through
-    the cell list and fast for N = 1e5.
+    All centres are drawn uniformly (inside [a, L - a] for walls); then, sweep after sweep, one
+    sphere of every overlapping pair is drawn again, until no overlap is left. The result is the
+    uniform distribution conditioned on no overlap, without the pile-up of exactly touching
+    pairs that pushing overlaps apart would leave (those would all collide at t = 0). Each sweep
+    is O(N) through the cell list, so N = 1e5 takes seconds at the thesis's densities; above
+    nu ~ 0.35 redrawing stalls and the lattices are the way to go.
     """
     radius = jnp.asarray(radius, dtype=float)
     nu = volume_fraction(radius, boundary)
@@ -40,40 +41,37 @@ def random_gas(key, radius, boundary, *, max_sweeps=20000):
     box = boundary.box_array
     low = radius[:, None] if boundary.kind == "walls" else jnp.zeros((n, 1))
     high = box - radius[:, None] if boundary.kind == "walls" else jnp.broadcast_to(box, (n, 3))
-    position = low + jax.random.uniform(key, (n, 3), dtype=float) * (high - low)
+
+    def draw(key):
+        return low + jax.random.uniform(key, (n, 3), dtype=float) * (high - low)
+
     diameter = 2.0 * float(jnp.max(radius))
     search = ContactSearch(boundary, cutoff=diameter, skin=0.25 * diameter)
     displacement = jax.vmap(boundary.displacement_fn())
 
     @jax.jit
-    def sweep(position, neighbors):
+    def sweep(key, position, neighbors):
         neighbors = search.rebuild(position, neighbors)
         i, j = search.pairs(neighbors)
         valid = (i < n) & (j < n)
         i, j = jnp.where(valid, i, 0), jnp.where(valid, j, 0)
-        separation = displacement(position[i], position[j])
-        distance = jnp.linalg.norm(separation, axis=1)
-        overlap = jnp.where(valid, radius[i] + radius[j] - distance, 0.0)
-        overlapping = overlap > 0.0
-        normal = separation / jnp.where(distance > 0.0, distance, 1.0)[:, None]
-        # coincident centres have no normal: separate them along x
-        normal = jnp.where((distance > 0.0)[:, None], normal, jnp.array([1.0, 0.0, 0.0]))
-        push = jnp.where(overlapping, 0.5 * overlap * 1.001 + 1e-9 * diameter, 0.0)[:, None] * normal
-        moved = position + jax.ops.segment_sum(push, i, n) - jax.ops.segment_sum(push, j, n)
-        if boundary.kind == "periodic":
-            moved = jnp.mod(moved, box)
-        elif boundary.kind == "walls":
-            moved = jnp.clip(moved, low, high)
-        return moved, neighbors, jnp.sum(overlapping)
+        distance = jnp.linalg.norm(displacement(position[i], position[j]), axis=1)
+        overlapping = valid & (distance < radius[i] + radius[j])
+        redraw = jax.ops.segment_max(overlapping.astype(jnp.int32), jnp.maximum(i, j), n) > 0
+        return jnp.where(redraw[:, None], draw(key), position), neighbors, jnp.sum(overlapping)
 
+    key, first = jax.random.split(key)
+    position = draw(first)
     neighbors = search.allocate(position)
     for _ in range(max_sweeps):
-        position, neighbors, overlaps = sweep(position, neighbors)
+        key, subkey = jax.random.split(key)
+        candidate, neighbors, overlaps = sweep(subkey, position, neighbors)
         if search.overflowed(neighbors):
             neighbors = search.allocate(position, extra_capacity=2)
             continue
         if int(overlaps) == 0:
             return position
+        position = candidate
     raise RuntimeError(
         f"random_gas: overlaps remain after {max_sweeps} sweeps at volume_fraction = {nu:.3f}; "
         "use placement 'cubic' or 'hcp' for dense packings"

@@ -73,7 +73,8 @@ def run(scene, output=None, *, resume=False, progress=False):
     Args:
       scene: a validated :class:`Scene`.
       output: H5MD path, or None to keep records in memory only.
-      resume: continue from ``output + ".ckpt"`` (the scene must be the same).
+      resume: continue from ``output + ".ckpt"``; the scene must be the same except for
+        ``integration.duration``, so a finished run can also be extended.
       progress: show a progress bar with ETA and the current temperature.
     """
     from granjax import __version__
@@ -84,7 +85,7 @@ def run(scene, output=None, *, resume=False, progress=False):
     total_records = max(1, round(scene.integration.duration / dt / record_every))
     params = parameters(scene)
     checkpoint = None if output is None else f"{output}.ckpt"
-    scene_json = json.dumps(scene.to_dict(), sort_keys=True)
+    scene_json = _identity(scene)
 
     if resume:
         if output is None or not os.path.exists(checkpoint):
@@ -145,6 +146,13 @@ def _equilibrate(scene, integrator, states, neighbors):
         )
     zero = jnp.zeros_like(states.time)
     return states.set(time=zero, step=jnp.zeros_like(states.step), collisions=jnp.zeros_like(states.collisions)), neighbors
+
+
+def _identity(scene):
+    """What a checkpoint must match to be resumed: the scene less its duration (a resume may extend)."""
+    data = scene.to_dict()
+    data["integration"] = {k: v for k, v in data["integration"].items() if k != "duration"}
+    return json.dumps(data, sort_keys=True)
 
 
 def _checkpoint(path, states, neighbors, done, scene_json):

@@ -4,6 +4,8 @@ import jax
 import jax.numpy as jnp
 from jax_md import dataclasses
 
+from granjax._validation import require_finite, require_in_range
+
 
 @dataclasses.dataclass
 class ParticleState:
@@ -35,7 +37,15 @@ class ParticleState:
 
     @classmethod
     def create(cls, position, velocity, radius, mass, charge=None):
-        """State with zero force, time, step and collision count (forces are filled by the integrator)."""
+        """State with zero force, time, step and collision count (forces are filled by the integrator).
+
+        Concrete inputs are validated: finite positions and velocities, positive radii and masses.
+        """
+        if not isinstance(position, jax.core.Tracer):
+            require_finite("position", position)
+            require_finite("velocity", velocity)
+            require_in_range("radius", radius, 0.0, low_open=True)
+            require_in_range("mass", mass, 0.0, low_open=True)
         position = jnp.asarray(position, dtype=float)
         n = position.shape[0]
         radius = jnp.broadcast_to(jnp.asarray(radius, dtype=float), (n,))

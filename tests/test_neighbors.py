@@ -1,0 +1,68 @@
+"""Neighbour-list overflow is detected and recovered: no contact is ever lost."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import granjax
+from granjax import initial
+from granjax.boundary import Boundary
+from granjax.contact import SpringDashpot
+from granjax.integrator import VelocityVerlet
+from granjax.neighbors import ContactSearch
+from granjax.simulation import Parameters, contact_force_fn, simulate
+from granjax.state import ParticleState
+
+RADIUS = 5e-4
+MASS = 1.0472e-6
+
+
+def imploding_gas(number=300, side=0.012, seed=1):
+    """A dilute gas whose particles all fly towards the box centre: local density soars."""
+    boundary = Boundary("walls", (side,) * 3)
+    key = jax.random.PRNGKey(seed)
+    position = initial.random_gas(key, jnp.full((number,), RADIUS), boundary)
+    inward = 0.5 * side - position
+    velocity = 0.05 * inward / jnp.linalg.norm(inward, axis=1, keepdims=True)
+    state = ParticleState.create(position, velocity, RADIUS, MASS)
+    return boundary, jax.tree_util.tree_map(lambda a: a[None], state)
+
+
+def run(boundary, states, search, steps=3000, record_every=100):
+    dt = 1e-3 / 50
+    integrator = VelocityVerlet(boundary, search, contact_force_fn(boundary), dt)
+    params = jax.tree_util.tree_map(lambda a: a[None], Parameters(SpringDashpot.from_restitution(0.8, 1e-3)))
+    neighbors = search.allocate_ensemble(states.position)
+    capacity = search.capacity(neighbors)
+    states = integrator.initialize(states, neighbors, params)
+    states, neighbors, records = simulate(
+        integrator, states, neighbors, params, records=steps // record_every, record_every=record_every,
+        records_per_block=5,
+    )
+    return states, records, capacity, search.capacity(neighbors)
+
+
+def test_overflow_recovers_every_contact():
+    boundary, states = imploding_gas()
+    listed = ContactSearch(boundary, cutoff=2 * RADIUS, skin=0.5 * RADIUS, capacity_multiplier=1.0)
+    brute = ContactSearch(boundary, cutoff=2 * RADIUS, skin=0.5 * RADIUS, brute_force=True)
+    final, records, first_capacity, last_capacity = run(boundary, states, listed)
+    reference, reference_records, _, _ = run(boundary, states, brute)
+    assert last_capacity > first_capacity  # the compression overflowed the first allocation
+    np.testing.assert_array_equal(records["collisions"], reference_records["collisions"])
+    assert records["collisions"][0, -1] > 100
+    np.testing.assert_allclose(final.position, reference.position, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(records["kinetic_energy"], reference_records["kinetic_energy"], rtol=1e-9)
+
+
+def test_vmapped_members_match_single_runs():
+    """Members of an ensemble evolve exactly as they would alone (one shared rebuild decision)."""
+    scene = granjax.demo_scene().replace(
+        particles={"number": 200}, integration={"duration": 0.02, "equilibration": 0.0, "record_every": 100},
+        ensemble={"members": 2},
+    )
+    both = granjax.run(scene)
+    for member in range(2):
+        alone = granjax.run(scene.replace(particles={"seed": member}, ensemble={"members": 1}))
+        np.testing.assert_array_equal(both["collisions"][member], alone["collisions"][0])
+        np.testing.assert_allclose(both["kinetic_energy"][member], alone["kinetic_energy"][0], rtol=1e-12)

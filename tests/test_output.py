@@ -1,0 +1,114 @@
+"""H5MD layout, bit-identical resume, a killed run leaves a readable file, the CLI."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+
+import granjax
+from granjax.cli import main as cli_main
+from granjax.runner import read_records
+
+SMALL = granjax.demo_scene().replace(
+    particles={"number": 200},
+    integration={"duration": 0.06, "equilibration": 0.01, "record_every": 50, "records_per_block": 10},
+    output={"snapshot_every": 10},
+)
+
+SCENE_TOML = """
+[particles]
+number = 200
+volume_fraction = 0.076
+[contact]
+restitution = 0.9
+[integration]
+duration = 0.06
+equilibration = 0.01
+record_every = 50
+records_per_block = 10
+[output]
+snapshot_every = 10
+"""
+
+
+def test_h5md_layout(tmp_path):
+    path = tmp_path / "run.h5"
+    records = granjax.run(SMALL, str(path))
+    with h5py.File(path, "r") as f:
+        assert list(f["h5md"].attrs["version"]) == [1, 1]
+        assert f["h5md/creator"].attrs["name"] == "granjax"
+        assert f["h5md/creator"].attrs["version"] == granjax.__version__
+        for name in ("kinetic_energy", "temperature", "collisions"):
+            group = f[f"observables/{name}"]
+            assert group["step"].shape == group["time"].shape == group["value"].shape[:1] == (61,)
+        position = f["particles/all/position"]
+        assert position["value"].shape[1:] == (200, 3) and position["value"].attrs["unit"] == "m"
+        np.testing.assert_allclose(f["particles/all/box/edges"][:], [SMALL.particles.box_side] * 3)
+        assert list(f["particles/all/box"].attrs["boundary"]) == ["periodic"] * 3
+        assert f["parameters/contact"].attrs["restitution"] == 0.9
+        np.testing.assert_array_equal(f["observables/collisions/value"][:], records["collisions"][0])
+    # the last snapshot is the final state
+    with h5py.File(path, "r") as f:
+        assert f["particles/all/position/step"][-1] == records.step[-1]
+
+
+def test_resume_is_bit_identical(tmp_path):
+    whole = tmp_path / "whole.h5"
+    split = tmp_path / "split.h5"
+    reference = granjax.run(SMALL, str(whole))
+    granjax.run(SMALL.replace(integration={"duration": 0.02}), str(split))  # stops after 2 blocks
+    resumed = granjax.run(SMALL, str(split), resume=True)
+    for name in ("kinetic_energy", "temperature", "collisions", "momentum"):
+        np.testing.assert_array_equal(resumed[name], reference[name])
+    with h5py.File(whole, "r") as a, h5py.File(split, "r") as b:
+        np.testing.assert_array_equal(a["particles/all/position/value"][-1], b["particles/all/position/value"][-1])
+        np.testing.assert_array_equal(a["particles/all/position/step"][:], b["particles/all/position/step"][:])
+
+
+def test_killed_run_leaves_a_readable_file_and_resumes(tmp_path):
+    scene = tmp_path / "long.toml"
+    scene.write_text(SCENE_TOML.replace("duration = 0.06", "duration = 20.0"))
+    output = tmp_path / "long.h5"
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    process = subprocess.Popen([sys.executable, "-m", "granjax.cli", "run", str(scene), "-o", str(output), "--no-progress"], env=env)
+    deadline = time.time() + 240
+    while time.time() < deadline:
+        time.sleep(1.0)
+        if os.path.exists(f"{output}.ckpt"):
+            try:
+                with h5py.File(output, "r") as f:
+                    if f["observables/kinetic_energy/step"].shape[0] > 21:
+                        break
+            except OSError:
+                pass
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    records = read_records(str(output), 200)  # readable after SIGKILL
+    assert len(records.time) > 21
+    assert np.all(np.isfinite(records["kinetic_energy"]))
+    # resume from the checkpoint and finish 10 records later: a gap-free, uniformly stepped series
+    done = int(np.load(f"{output}.ckpt")["meta/records_done"])
+    scene.write_text(SCENE_TOML.replace("duration = 0.06", f"duration = {(done + 10) * 50 * 2e-5!r}"))
+    assert cli_main(["run", str(scene), "-o", str(output), "--resume", "--no-progress"]) == 0
+    resumed = read_records(str(output), 200)
+    assert len(resumed.time) == done + 11
+    np.testing.assert_array_equal(np.diff(resumed.step), 50)
+
+
+def test_cli_runs_a_scene_and_rejects_bad_keys(tmp_path):
+    scene = tmp_path / "small.toml"
+    scene.write_text(SCENE_TOML)
+    done = subprocess.run([sys.executable, "-m", "granjax.cli", "run", str(scene), "--no-progress"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "E_kin(t)/E_kin(0)" in done.stdout
+    assert (tmp_path / "small.h5").exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[contact]\nrestitutio = 0.9\n")
+    failed = subprocess.run([sys.executable, "-m", "granjax.cli", "run", str(bad)], capture_output=True, text=True, timeout=600)
+    assert failed.returncode == 2
+    assert "unknown key contact.restitutio" in failed.stderr

@@ -1,0 +1,70 @@
+"""Bad input fails early with a message that names the parameter, the value and the range."""
+
+import jax.numpy as jnp
+import pytest
+
+import granjax
+from granjax.scene import Scene
+
+
+@pytest.mark.parametrize(
+    "section, key, value, match",
+    [
+        ("particles", "volume_fraction", 0.64, r"particles.volume_fraction = 0.64 is out of range; allowed: \(0, 0.64\)"),
+        ("particles", "volume_fraction", 0.7, r"particles.volume_fraction"),
+        ("contact", "restitution", 0.0, r"contact.restitution = 0\.0 .*\(0, 1\]"),
+        ("contact", "restitution", 1.2, r"contact.restitution = 1\.2"),
+        ("particles", "radius", -1e-4, r"particles.radius = -0\.0001"),
+        ("integration", "steps_per_contact", 20.0, r"integration.steps_per_contact = 20"),
+        ("particles", "number", 1, r"particles.number"),
+        ("boundary", "kind", "spherical", r"boundary.kind = 'spherical'.*periodic"),
+    ],
+)
+def test_bad_scene_values(section, key, value, match):
+    with pytest.raises(ValueError, match=match):
+        Scene.from_dict({section: {key: value}})
+
+
+def test_unknown_keys_and_sections():
+    with pytest.raises(ValueError, match=r"unknown key contact.restition = 0.9; allowed keys in \[contact\]"):
+        Scene.from_dict({"contact": {"restition": 0.9}})
+    with pytest.raises(ValueError, match=r"unknown scene section 'contacts'"):
+        Scene.from_dict({"contacts": {}})
+    with pytest.raises(ValueError, match=r"particles.number = 10.5 has the wrong type"):
+        Scene.from_dict({"particles": {"number": 10.5}})
+
+
+def test_unsafe_time_step_is_refused_with_a_safe_value():
+    with pytest.raises(ValueError, match=r"time_step = 5e-05 s is unsafe.*z = t_c/dt = 20.*time_step <= 2e-05"):
+        granjax.advise_time_step(1e-3, 5e-5)
+    assert granjax.advise_time_step(1e-3) == pytest.approx(2e-5)
+
+
+def test_non_finite_state_stops_the_run():
+    from granjax import runner
+    from granjax.simulation import simulate
+
+    scene = granjax.demo_scene().replace(particles={"number": 50}, integration={"equilibration": 0.0})
+    boundary, integrator = runner.build(scene)
+    states = runner.initial_states(scene, boundary)
+    states = states.set(position=states.position.at[0, 3, 1].set(jnp.nan))
+    neighbors = integrator.search.allocate_ensemble(jnp.nan_to_num(states.position))
+    params = runner.parameters(scene)
+    with pytest.raises(FloatingPointError, match=r"non-finite position or velocity in ensemble member 0"):
+        simulate(integrator, states, neighbors, params, records=1, record_every=10, records_per_block=1)
+
+
+def test_non_finite_check_names_the_entry():
+    from granjax._validation import require_finite
+
+    with pytest.raises(ValueError, match=r"positions has a non-finite entry inf at index \(2, 0\)"):
+        require_finite("positions", [[0, 0, 0], [1, 1, 1], [float("inf"), 0, 0]])
+
+
+def test_state_rejects_non_finite_positions_and_negative_radius():
+    from granjax.state import ParticleState
+
+    with pytest.raises(ValueError, match=r"position has a non-finite entry nan at index \(1, 2\)"):
+        ParticleState.create([[0.0, 0, 0], [1, 1, float("nan")]], [[0.0, 0, 0]] * 2, 1e-3, 1e-6)
+    with pytest.raises(ValueError, match=r"radius = -0.001 is out of range; allowed: \(0, inf\]"):
+        ParticleState.create([[0.0, 0, 0], [1, 1, 1]], [[0.0, 0, 0]] * 2, -1e-3, 1e-6)
