@@ -1,0 +1,1 @@
+"""Experiments reproducing the thesis's figures and tables; each has a --quick mode for CI."""
