@@ -1,0 +1,138 @@
+"""Direct summation of the long-range pair interaction (thesis sec 3.2, eqs 2.1-2.3, 2.11).
+
+``phi_ij = -k c_i c_j / r^s`` and ``F_i = -s k c_i c_j r_ij / r^(s+2)``, r_ij = r_i - r_j; k > 0
+attracts. The sum is tiled: targets in tiles of ``tile`` rows are mapped over, sources are
+scanned in tiles, so memory is O(tile^2), never N x N.
+
+Images: ``"open"`` (all pairs, as in free space or between walls); ``"minimum_image"``
+(particle-centred nearest image in a periodic box); ``"sphere"`` (minimum image with the outer
+cut-off r_oco = L_min/2 of eq 3.17); ``"shifted"`` (the cut-off with the force shifted to vanish
+at r_oco, eq 3.18; the potential is its consistent integral ``phi(r) - phi(r_oco) -
+(r - r_oco) phi'(r_oco)``, because the potential printed in eq 3.18 is not the antiderivative of
+the force printed beside it); ``"cell_image"`` (each pair through the image whose linked cell lies
+in the 3^H-cell cube centred on the target's cell: what periodic HLC covers).
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from granjax._validation import require_choice, require_finite, require_in_range
+
+IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
+
+
+def _pair_terms(separation, target_charge, source_charge, strength, exponent, valid, images, cutoff):
+    """Force [.., 3] and potential [..] of sources on targets for separations [.., 3]."""
+    r2 = jnp.sum(separation**2, axis=-1)
+    valid = valid & (r2 > 0.0)
+    if images in ("sphere", "shifted"):
+        valid = valid & (r2 < cutoff**2)
+    safe_r2 = jnp.where(valid, r2, 1.0)
+    r = jnp.sqrt(safe_r2)
+    coupling = strength * target_charge * source_charge
+    inv_rs = safe_r2 ** (-0.5 * exponent)
+    potential = -coupling * inv_rs
+    radial = -exponent * coupling * inv_rs / r  # dphi/dr ... force along r_ij is -dphi/dr
+    if images == "shifted":
+        inv_cut = cutoff ** (-exponent)
+        radial_cut = -exponent * coupling * inv_cut / cutoff
+        potential = potential - (-coupling * inv_cut) + (r - cutoff) * (-radial_cut)
+        radial = radial - radial_cut
+    # F = -dphi/dr rhat; dphi/dr = s k c c / r^(s+1) = -radial
+    force = (radial / r)[..., None] * separation
+    return jnp.where(valid[..., None], force, 0.0), jnp.where(valid, potential, 0.0)
+
+
+def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=1.0, levels=None, tile=512):
+    """Forces [N, 3] and per-particle potential energies [N] (phi_i summed over j != i).
+
+    The total potential energy is ``0.5 * sum(potentials)``. ``levels`` is H for
+    ``images="cell_image"`` (3^H linked cells per axis). Jittable for fixed shapes.
+    """
+    positions = jnp.asarray(positions, dtype=float)
+    charges = jnp.asarray(charges, dtype=float)
+    n = positions.shape[0]
+    tile = int(min(tile, max(n, 1)))
+    padded = -(-n // tile) * tile
+    pad = padded - n
+    pos = jnp.concatenate([positions, jnp.zeros((pad, 3))])
+    chg = jnp.concatenate([charges, jnp.zeros((pad,))])
+    index = jnp.arange(padded)
+    box_array = None if box is None else jnp.broadcast_to(jnp.asarray(box, dtype=float), (3,))
+    cutoff = None if box_array is None else 0.5 * jnp.min(box_array)
+    if images == "cell_image":
+        cells = 3**levels
+        width = box_array / cells
+        cell = jnp.clip(jnp.floor(pos / width).astype(jnp.int32), 0, cells - 1)
+
+    def separation(ti, si):
+        d = pos[ti][:, None, :] - pos[si][None, :, :]
+        if images in ("minimum_image", "sphere", "shifted"):
+            d = d - box_array * jnp.round(d / box_array)
+        elif images == "cell_image":
+            offset = cell[ti][:, None, :] - cell[si][None, :, :]
+            half = (cells - 1) // 2
+            wrapped = jnp.mod(offset + half, cells) - half
+            d = d - (offset - wrapped) * width  # whole boxes: (offset - wrapped)/cells of them
+        return d
+
+    def target_tile(t):
+        ti = t * tile + jnp.arange(tile)
+
+        def source_tile(carry, s):
+            si = s * tile + jnp.arange(tile)
+            d = separation(ti, si)
+            valid = (ti[:, None] != si[None, :]) & (si[None, :] < n) & (ti[:, None] < n)
+            f, p = _pair_terms(d, chg[ti][:, None], chg[si][None, :], strength, exponent, valid, images, cutoff)
+            return (carry[0] + jnp.sum(f, axis=1), carry[1] + jnp.sum(p, axis=1)), None
+
+        (f, p), _ = jax.lax.scan(source_tile, (jnp.zeros((tile, 3)), jnp.zeros((tile,))), jnp.arange(padded // tile))
+        return f, p
+
+    forces, potentials = jax.lax.map(target_tile, jnp.arange(padded // tile))
+    return forces.reshape(padded, 3)[:n], potentials.reshape(padded)[:n]
+
+
+def _check(positions, charges, box, periodic):
+    require_finite("positions", positions)
+    require_finite("charges", charges)
+    positions = np.asarray(positions)
+    if positions.ndim != 2 or positions.shape[1] != 3:
+        raise ValueError(f"positions must have shape (N, 3), got {positions.shape}")
+    if np.shape(charges) != positions.shape[:1]:
+        raise ValueError(f"charges must have shape ({positions.shape[0]},), got {np.shape(charges)}")
+    if periodic and box is None:
+        raise ValueError("periodic = True needs a box (a scalar or a length-3 array) [m]")
+    if box is not None:
+        box = np.broadcast_to(np.asarray(box, dtype=float), (3,))
+        require_in_range("box", box, 0.0, low_open=True)
+        outside = np.any((positions < 0.0) | (positions > box), axis=1)
+        if np.any(outside):
+            k = int(np.argmax(outside))
+            raise ValueError(f"positions[{k}] = {positions[k].tolist()} lies outside the box [0, {box.tolist()}]; "
+                             "positions must lie in [0, box) when a box is given")
+
+
+def direct(positions, charges, strength, *, box=None, periodic=False, images=None, exponent=1.0):
+    """Exact long-range forces [N, 3] [N] by direct summation (eqs 2.3, 2.11).
+
+    Args:
+      positions: [N, 3] in [0, box) when a box is given [m]; charges: [N] (any sign).
+      strength: k of eq 2.1 (k > 0 attracts; thesis: k = -c G).
+      box, periodic: periodic=True uses the particle-centred minimum image.
+      images: override ("open", "minimum_image", "sphere", "shifted"); see the module doc.
+      exponent: s of eq 2.1.
+    """
+    _check(positions, charges, box, periodic)
+    images = images or ("minimum_image" if periodic else "open")
+    require_choice("images", images, set(IMAGES) - {"cell_image"})
+    return pair_sum(positions, charges, strength, box=box, images=images, exponent=exponent)[0]
+
+
+def direct_energy(positions, charges, strength, *, box=None, periodic=False, images=None, exponent=1.0):
+    """Total long-range potential energy 1/2 sum_i sum_j phi_ij [J] of the same sum as :func:`direct`."""
+    _check(positions, charges, box, periodic)
+    images = images or ("minimum_image" if periodic else "open")
+    require_choice("images", images, set(IMAGES) - {"cell_image"})
+    return 0.5 * jnp.sum(pair_sum(positions, charges, strength, box=box, images=images, exponent=exponent)[1])

@@ -1,0 +1,409 @@
+"""The Hierarchical Linked Cell method (thesis sec 3.6) for 1/r^s forces, in fixed shapes.
+
+Geometry (SPEC sec 2, our reading of the thesis). The box holds ``3^H`` linked cells per axis
+(``3^H x 3^H x 1`` when ``flat``, for thin rings). Every particle has its own hierarchy centred on
+its cell: at level h = 1..H the pseudo particles are the ``3^d - 1`` blocks of ``b = 3^(h-1)``
+cells per side around the central block of the same size (level 1: the 26 neighbour cells).
+The blocks of all levels and the central cell tile the cube of 3^H cells centred on the
+particle's cell exactly once (``tests/test_hlc.py`` checks the tables).
+
+* Near field: every other particle of the particle's own cell, and the particles of the 26
+  neighbour cells closer than the inner cut-off ``r_ico = l_LC`` (sec 3.6.2), act exactly; they
+  are removed from the level-1 pseudo particles, so every pair acts once.
+  ``near_field="cells"`` treats the whole 27-cell neighbourhood exactly instead.
+* Far field: each pseudo particle acts through its monopole (``order="m"``) or monopole, dipole
+  and quadrupole (``"m+q"``) about its centre of |c| (eq 2.13, 2.14); ``"exact"`` replaces every
+  pseudo particle by its members (the coverage reference).
+* Block moments come from cell moments (segment sums over cell ids) and box-filter sums over the
+  cell grid, ``B_(h+1)[x] = B_h[x] + B_h[x + b] + B_h[x + 2b]`` per axis, exact and cheap.
+* Periodic: the grid is extended by periodic images with their moments shifted, so each other
+  particle acts once, through the image whose cell lies in the cube centred on the target's
+  cell (not the particle-centred minimum image of the direct sum). ``background=True`` adds the
+  field of a neutralising uniform background over that cube, ``+k c_i rho (4 pi/3) delta_i``
+  with delta_i the offset of i from its cell centre, which removes the spurious field of the
+  mean density inside an off-centre cube (SPEC sec 2).
+* Walls/open: the grid is extended by empty fringe cells (sec 3.6.4). ``cover="full"`` adds a
+  level H + 1 so that the whole box is covered for every particle; ``cover="thesis"`` stops at
+  H and leaves part of the box uncovered near walls, as the thesis does.
+"""
+
+import math
+from dataclasses import dataclass
+from functools import cached_property, lru_cache
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from granjax._validation import require_choice, require_finite, require_in_range
+
+ORDERS = ("m", "m+q", "exact")
+NEAR_FIELDS = ("sphere", "cells")
+COVERS = ("full", "thesis")
+_K = 18  # moments per cell: count, q, |q|, |q| r (3), q r (3), q r r^T (9)
+
+
+def _offsets(flat):
+    """Unit offsets of the pseudo particles around a central block: 26 in 3D, 8 when flat."""
+    span = [-1, 0, 1]
+    grid = np.array([(i, j, k) for i in span for j in span for k in ([0] if flat else span)])
+    return grid[np.any(grid != 0, axis=1)]
+
+
+@dataclass(frozen=True)
+class HLC:
+    """Static description of one HLC structure (hashable: it fixes compiled shapes).
+
+    Attributes:
+      box: edge lengths [m].
+      levels: H, 3^H linked cells per axis (z: 1 cell when flat).
+      periodic: periodic box (else walls/open: fringe cells are empty).
+      capacity: particle slots per linked cell (near field and "exact").
+      order: "m", "m+q" or "exact".
+      near_field: "sphere" (inner cut-off, thesis) or "cells" (27 cells exact).
+      cover: "full" (whole box for every particle) or "thesis" (walls only).
+      background: neutralising background (periodic only; default on when periodic).
+      flat: 3^H x 3^H x 1 cells, 8 pseudo particles per level.
+      exponent: s of eq 2.1.
+    """
+
+    box: tuple
+    levels: int
+    periodic: bool
+    capacity: int
+    order: str = "m+q"
+    near_field: str = "sphere"
+    cover: str = "full"
+    background: bool | None = None
+    flat: bool = False
+    exponent: float = 1.0
+
+    def __post_init__(self):
+        require_choice("order", self.order, ORDERS)
+        require_choice("near_field", self.near_field, NEAR_FIELDS)
+        require_choice("cover", self.cover, COVERS)
+        require_in_range("levels", self.levels, 1, 8)
+        object.__setattr__(self, "box", tuple(float(x) for x in np.broadcast_to(np.asarray(self.box, float), (3,))))
+        if self.background is None:
+            object.__setattr__(self, "background", bool(self.periodic))
+        if self.background and not self.periodic:
+            raise ValueError("background = True needs periodic = True (a neutralising background fills a periodic box)")
+
+    # geometry ---------------------------------------------------------------------------
+    @property
+    def cells(self):
+        n = 3**self.levels
+        return (n, n, 1 if self.flat else n)
+
+    @property
+    def width(self):
+        return tuple(b / n for b, n in zip(self.box, self.cells))
+
+    @property
+    def inner_cutoff(self):
+        """r_ico = smallest linked-cell edge among the divided axes (sec 3.6.2) [m]."""
+        return min(self.width[:2] if self.flat else self.width)
+
+    @property
+    def far_levels(self):
+        """Number of pseudo-particle levels: H, or H + 1 for full cover without periodicity."""
+        return self.levels + (1 if (not self.periodic and self.cover == "full") else 0)
+
+    @property
+    def block_sizes(self):
+        return [3 ** (h - 1) for h in range(1, self.far_levels + 1)]
+
+    @cached_property
+    def offsets(self):
+        return _offsets(self.flat)
+
+    @property
+    def divided(self):
+        """Axes cut into blocks (z is not when flat)."""
+        return (True, True, not self.flat)
+
+    @property
+    def padding(self):
+        """Fringe/image cells added on each side of each axis."""
+        top = self.block_sizes[-1]
+        return tuple((3 * top - 1) // 2 if d else 0 for d in self.divided)
+
+    def block_start(self, h_index, offset):
+        """Start of block (level index, unit offset) relative to the target's cell, per axis."""
+        b = self.block_sizes[h_index]
+        return np.where(self.divided, -(b - 1) // 2 + np.asarray(offset) * b, 0)
+
+    def block_extent(self, h_index):
+        b = self.block_sizes[h_index]
+        return np.where(self.divided, b, 1)
+
+    @cached_property
+    def covered_offsets(self):
+        """Every relative cell offset the hierarchy covers, each once, own cell first [K, 3]."""
+        parts = [np.zeros((1, 3), int)]
+        for h in range(self.far_levels):
+            extent = self.block_extent(h)
+            local = np.stack(np.meshgrid(*[np.arange(e) for e in extent], indexing="ij"), -1).reshape(-1, 3)
+            for o in self.offsets:
+                parts.append(self.block_start(h, o) + local)
+        return np.concatenate(parts)
+
+    # moments ------------------------------------------------------------------------------
+    def cell_of(self, positions):
+        width = jnp.asarray(self.width)
+        return jnp.clip(jnp.floor(positions / width).astype(jnp.int32), 0, jnp.asarray(self.cells) - 1)
+
+    def _flat_id(self, cell):
+        _, ny, nz = self.cells
+        return (cell[..., 0] * ny + cell[..., 1]) * nz + cell[..., 2]
+
+    @staticmethod
+    def _particle_moments(positions, charges):
+        weight = jnp.abs(charges)
+        return jnp.concatenate(
+            [
+                jnp.ones_like(charges)[:, None],
+                charges[:, None],
+                weight[:, None],
+                weight[:, None] * positions,
+                charges[:, None] * positions,
+                (charges[:, None, None] * positions[:, :, None] * positions[:, None, :]).reshape(-1, 9),
+            ],
+            axis=1,
+        )
+
+    @staticmethod
+    def _shift_moments(m, shift):
+        """Moments of the same charges translated by ``shift`` [.., 3]."""
+        count, q, a = m[..., 0:1], m[..., 1:2], m[..., 2:3]
+        s1, d, m2 = m[..., 3:6], m[..., 6:9], m[..., 9:18].reshape(m.shape[:-1] + (3, 3))
+        outer = d[..., :, None] * shift[..., None, :]
+        m2 = m2 + outer + jnp.swapaxes(outer, -1, -2) + q[..., None] * shift[..., :, None] * shift[..., None, :]
+        return jnp.concatenate([count, q, a, s1 + a * shift, d + q * shift, m2.reshape(m.shape[:-1] + (9,))], axis=-1)
+
+    def _extended_index(self, axis):
+        n, pad = self.cells[axis], self.padding[axis]
+        x = np.arange(-pad, n + pad)
+        if self.periodic and self.divided[axis]:
+            return np.mod(x, n), np.floor_divide(x, n), np.ones_like(x, bool)
+        return np.clip(x, 0, n - 1), np.zeros_like(x), (x >= 0) & (x < n)
+
+    def block_moments(self, positions, charges):
+        """Box-filtered moment grids, one per far level, on the extended grid [ex, ey, ez, 18]."""
+        cell = self.cell_of(positions)
+        moments = jax.ops.segment_sum(self._particle_moments(positions, charges), self._flat_id(cell), int(np.prod(self.cells)))
+        grid = moments.reshape(self.cells + (_K,))
+        base, image, inside = zip(*(self._extended_index(a) for a in range(3)))
+        grid = grid[np.ix_(base[0], base[1], base[2])]
+        mask = inside[0][:, None, None] & inside[1][None, :, None] & inside[2][None, None, :]
+        shift = np.stack(np.meshgrid(*[image[a] * self.box[a] for a in range(3)], indexing="ij"), axis=-1)
+        grid = jnp.where(mask[..., None], self._shift_moments(grid, jnp.asarray(shift, dtype=float)), 0.0)
+        grids = [grid]
+        for h in range(1, self.far_levels):
+            b = self.block_sizes[h - 1]
+            g = grids[-1]
+            for axis in range(3):
+                if self.divided[axis]:
+                    g = _shifted(g, 0, axis) + _shifted(g, b, axis) + _shifted(g, 2 * b, axis)
+            grids.append(g)
+        return grids
+
+    # cell table ----------------------------------------------------------------------------
+    def cell_table(self, positions):
+        """[cells, capacity] particle indices per cell (N pads) and the largest occupancy."""
+        n = positions.shape[0]
+        ids = self._flat_id(self.cell_of(positions))
+        order = jnp.argsort(ids, stable=True)
+        sorted_ids = ids[order]
+        count = jnp.bincount(ids, length=int(np.prod(self.cells)))
+        start = jnp.cumsum(count) - count
+        slot = jnp.arange(n) - start[sorted_ids]
+        table = jnp.full((int(np.prod(self.cells)), self.capacity), n, dtype=jnp.int32)
+        table = table.at[sorted_ids, jnp.minimum(slot, self.capacity - 1)].set(
+            jnp.where(slot < self.capacity, order, n).astype(jnp.int32), mode="drop"
+        )
+        return table, jnp.max(count)
+
+    def _neighbour_cells(self, cell, relative):
+        """Flat ids [.., K] of cells at ``relative`` [K, 3] offsets, their image shifts [.., K, 3], validity."""
+        target = cell[..., None, :] + jnp.asarray(relative)
+        cells = jnp.asarray(self.cells)
+        if self.periodic:
+            wrapped = jnp.mod(target, cells)
+            image = jnp.floor_divide(target, cells)
+            valid = jnp.ones(target.shape[:-1], bool)
+            if self.flat:
+                valid = target[..., 2] == 0
+        else:
+            wrapped = jnp.clip(target, 0, cells - 1)
+            image = jnp.zeros_like(target)
+            valid = jnp.all((target >= 0) & (target < cells), axis=-1)
+        return self._flat_id(wrapped), image * jnp.asarray(self.box), valid
+
+    # forces ----------------------------------------------------------------------------------
+    def __call__(self, positions, charges, strength, tile=256):
+        """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag."""
+        positions = jnp.asarray(positions, dtype=float)
+        charges = jnp.asarray(charges, dtype=float)
+        n = positions.shape[0]
+        table, occupancy = self.cell_table(positions)
+        grids = None if self.order == "exact" else self.block_moments(positions, charges)
+        tile = int(min(tile, n))
+        padded = -(-n // tile) * tile
+        index = jnp.concatenate([jnp.arange(n), jnp.full((padded - n,), n)]).reshape(-1, tile)
+        ext_positions = jnp.concatenate([positions, jnp.zeros((1, 3))])  # slot N: padding, zero charge
+        ext_charges = jnp.concatenate([charges, jnp.zeros((1,))])
+
+        def one_tile(ids):
+            return jax.vmap(lambda i: self._one(i, ext_positions, ext_charges, strength, table, grids))(ids)
+
+        forces, potentials = jax.lax.map(one_tile, index)
+        forces = forces.reshape(padded, 3)[:n]
+        potentials = potentials.reshape(padded)[:n]
+        if self.background:
+            forces, potentials = self._add_background(positions, charges, strength, forces, potentials)
+        return forces, potentials, occupancy > self.capacity
+
+    def _pair(self, target, target_charge, sources, source_charges, strength, mask):
+        d = target - sources
+        r2 = jnp.sum(d**2, axis=-1)
+        ok = mask & (r2 > 0.0)
+        safe = jnp.where(ok, r2, 1.0)
+        s = self.exponent
+        inv = safe ** (-0.5 * s)
+        coupling = strength * target_charge * source_charges
+        force = jnp.where(ok[..., None], (-s * coupling * inv / safe)[..., None] * d, 0.0)
+        return jnp.sum(force.reshape(-1, 3), axis=0), jnp.sum(jnp.where(ok, -coupling * inv, 0.0))
+
+    def _one(self, i, positions, charges, strength, table, grids):
+        n = positions.shape[0] - 1
+        target = positions[i]
+        cell = self.cell_of(target)
+        if self.order == "exact":
+            return self._exact(i, cell, positions, charges, strength, table)
+        near = np.concatenate([np.zeros((1, 3), int), self.offsets])  # own cell first, then the level-1 blocks
+        ids, shift, valid = self._neighbour_cells(cell, near)
+        members = table[ids]  # [27, capacity]
+        source = positions[members] + shift[:, None, :]
+        use = valid[:, None] & (members < n) & (members != i)
+        distance = jnp.linalg.norm(target - source, axis=-1)
+        if self.near_field == "sphere":
+            exact = use & (jnp.arange(len(near))[:, None] == 0) | use & (distance < self.inner_cutoff)
+        else:
+            exact = use
+        force, potential = self._pair(target, charges[i], source, charges[members], strength, exact)
+        for h, grid in enumerate(grids):
+            if h == 0 and self.near_field == "cells":
+                continue
+            start = cell[None, :] + jnp.asarray(np.stack([self.block_start(h, o) for o in self.offsets])) + jnp.asarray(self.padding)
+            block = grid[start[:, 0], start[:, 1], start[:, 2]]  # [offsets, 18]
+            if h == 0:
+                removed = jax.vmap(self._particle_moments)(source[1:], jnp.where(exact[1:], charges[members[1:]], 0.0))
+                removed = removed.at[..., 0].set(jnp.where(exact[1:], 1.0, 0.0))
+                block = block - jnp.sum(removed, axis=1)
+            f, p = self._far(target, charges[i], block, strength)
+            force, potential = force + f, potential + p
+        return force, potential
+
+    def _far(self, target, target_charge, block, strength):
+        """Multipole forces of pseudo particles with moments ``block`` [P, 18] on one target."""
+        count, q, a = block[:, 0], block[:, 1], block[:, 2]
+        occupied = count > 0.5
+        safe_a = jnp.where(occupied & (a > 0.0), a, 1.0)
+        center = block[:, 3:6] / safe_a[:, None]
+        d = target - center
+        r2 = jnp.sum(d**2, axis=-1)
+        occupied = occupied & (a > 0.0) & (r2 > 0.0)
+        safe_r2 = jnp.where(occupied, r2, 1.0)
+        s = self.exponent
+        inv = safe_r2 ** (-0.5 * s)
+        coupling = strength * target_charge
+        # monopole
+        potential = -coupling * q * inv
+        force = (-s * coupling * q * inv / safe_r2)[:, None] * d
+        if self.order == "m+q":
+            dipole = block[:, 6:9] - q[:, None] * center
+            outer = block[:, 6:9][:, :, None] * center[:, None, :]
+            second = block[:, 9:18].reshape(-1, 3, 3) - outer - jnp.swapaxes(outer, 1, 2) + q[:, None, None] * center[:, :, None] * center[:, None, :]
+            pd = jnp.sum(dipole * d, axis=1)
+            md = jnp.einsum("pab,pb->pa", second, d)
+            dmd = jnp.sum(d * md, axis=1)
+            trace = jnp.trace(second, axis1=1, axis2=2)
+            # phi = -k c [s p.d / r^(s+2) + (s(s+2) dMd / r^(s+4) - s trM / r^(s+2)) / 2]; F = -grad phi
+            potential = potential - coupling * (s * pd * inv / safe_r2 + 0.5 * (s * (s + 2) * dmd * inv / safe_r2**2 - s * trace * inv / safe_r2))
+            grad_dipole = s * (dipole * (inv / safe_r2)[:, None] - (s + 2) * (pd * inv / safe_r2**2)[:, None] * d)
+            grad_quad = 0.5 * (
+                s * (s + 2) * (2 * md * (inv / safe_r2**2)[:, None] - (s + 4) * (dmd * inv / safe_r2**3)[:, None] * d)
+                - s * trace[:, None] * (-(s + 2) * (inv / safe_r2**2)[:, None] * d)
+            )
+            force = force + coupling * (grad_dipole + grad_quad)
+        force = jnp.where(occupied[:, None], force, 0.0)
+        return jnp.sum(force, axis=0), jnp.sum(jnp.where(occupied, potential, 0.0))
+
+    def _exact(self, i, cell, positions, charges, strength, table):
+        n = positions.shape[0] - 1
+        ids, shift, valid = self._neighbour_cells(cell, self.covered_offsets)
+        members = table[ids]
+        source = positions[members] + shift[:, None, :]
+        use = valid[:, None] & (members < n) & (members != i)
+        return self._pair(positions[i], charges[i], source, charges[members], strength, use)
+
+    def _add_background(self, positions, charges, strength, forces, potentials):
+        density = jnp.sum(charges) / float(np.prod(self.box))
+        centre = (self.cell_of(positions) + 0.5) * jnp.asarray(self.width)
+        offset = positions - centre
+        forces = forces + strength * charges[:, None] * density * (4.0 * math.pi / 3.0) * offset
+        potentials = potentials - strength * charges * density * (2.0 * math.pi / 3.0) * jnp.sum(offset**2, axis=1)
+        return forces, potentials
+
+
+def _shifted(grid, amount, axis):
+    """grid[x + amount] along ``axis`` with zeros past the end (same shape)."""
+    if amount == 0:
+        return grid
+    tail = [(0, 0)] * grid.ndim
+    tail[axis] = (0, amount)
+    return jnp.pad(jax.lax.slice_in_dim(grid, amount, grid.shape[axis], axis=axis), tail)
+
+
+def choose_levels(number, box, flat=False, particles_per_cell=10.0):
+    """Smallest H with at most ``particles_per_cell`` particles per linked cell on average."""
+    for levels in range(1, 9):
+        cells = 9**levels if flat else 27**levels
+        if number / cells <= particles_per_cell:
+            return levels
+    return 8
+
+
+def hlc(positions, charges, strength, *, box, periodic, levels=None, order="m+q", tolerance=None,
+        near_field="sphere", cover="full", background=None, flat=False, exponent=1.0):
+    """Long-range forces [N, 3] by the HLC method (see the module doc for every option).
+
+    ``levels`` defaults to the smallest H with <= 10 particles per cell (the thesis keeps ~10).
+    Positions must lie in [0, box). ``tolerance`` (an accuracy-controlled far field) is not
+    implemented yet and raises.
+    """
+    if tolerance is not None:
+        raise NotImplementedError("hlc(tolerance=...): the accuracy-controlled far field is not implemented yet")
+    require_finite("positions", positions)
+    require_finite("charges", charges)
+    positions = np.asarray(positions, dtype=float)
+    box_array = np.broadcast_to(np.asarray(box, dtype=float), (3,))
+    outside = np.any((positions < 0.0) | (positions >= box_array), axis=1)
+    if np.any(outside):
+        k = int(np.argmax(outside))
+        raise ValueError(f"positions[{k}] = {positions[k].tolist()} lies outside the box [0, {box_array.tolist()}); "
+                         "allowed: 0 <= x < box")
+    levels = choose_levels(len(positions), box_array, flat) if levels is None else int(levels)
+    structure = HLC(tuple(box_array), levels, periodic, capacity=1, order=order, near_field=near_field,
+                    cover=cover, background=background, flat=flat, exponent=exponent)
+    _, occupancy = structure.cell_table(jnp.asarray(positions))
+    structure = HLC(tuple(box_array), levels, periodic, capacity=max(1, int(occupancy)), order=order,
+                    near_field=near_field, cover=cover, background=background, flat=flat, exponent=exponent)
+    return compiled(structure)(jnp.asarray(positions), jnp.asarray(charges, dtype=float), strength)[0]
+
+
+@lru_cache(maxsize=64)
+def compiled(structure):
+    """The jitted evaluation ``(positions, charges, strength) -> (forces, potentials, overflow)``."""
+    return jax.jit(structure.__call__)
