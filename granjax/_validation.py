@@ -2,11 +2,19 @@
 
 import math
 
+import jax
 import numpy as np
+
+
+def is_traced(*values):
+    """True if any value is a jax tracer: inside jit/grad/vmap the checks are skipped."""
+    return any(isinstance(v, jax.core.Tracer) for v in values)
 
 
 def require_in_range(name, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False):
     """Raise ValueError unless every element of ``value`` lies in the stated interval."""
+    if is_traced(value):
+        return
     values = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(values)):
         raise ValueError(f"{name} = {value!r} is not finite; allowed: a finite number in {_interval(low, high, low_open, high_open)}")
@@ -19,6 +27,8 @@ def require_in_range(name, value, low=-math.inf, high=math.inf, *, low_open=Fals
 
 def require_finite(name, array):
     """Raise ValueError naming the first non-finite entry of ``array``."""
+    if is_traced(array):
+        return
     values = np.asarray(array)
     bad = ~np.isfinite(values)
     if np.any(bad):

@@ -108,10 +108,8 @@ class SpringDashpot:
         (what the thesis did): the clamped collision then ends slightly more elastic and shorter
         than requested, e.g. r = 0.9 -> 0.902 and t_c -> 0.979 t_c.
         """
-        if not isinstance(restitution, jax.core.Tracer):
-            require_in_range("restitution", restitution, 0.0, 1.0, low_open=True)
-        if not isinstance(contact_time, jax.core.Tracer):
-            require_in_range("contact_time", contact_time, 0.0, low_open=True)
+        require_in_range("restitution", restitution, 0.0, 1.0, low_open=True)
+        require_in_range("contact_time", contact_time, 0.0, low_open=True)
         restitution = jnp.asarray(restitution, dtype=float)
         contact_time = jnp.asarray(contact_time, dtype=float)
         if clamp_calibrated:

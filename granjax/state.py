@@ -41,11 +41,10 @@ class ParticleState:
 
         Concrete inputs are validated: finite positions and velocities, positive radii and masses.
         """
-        if not isinstance(position, jax.core.Tracer):
-            require_finite("position", position)
-            require_finite("velocity", velocity)
-            require_in_range("radius", radius, 0.0, low_open=True)
-            require_in_range("mass", mass, 0.0, low_open=True)
+        require_finite("position", position)
+        require_finite("velocity", velocity)
+        require_in_range("radius", radius, 0.0, low_open=True)
+        require_in_range("mass", mass, 0.0, low_open=True)
         position = jnp.asarray(position, dtype=float)
         n = position.shape[0]
         radius = jnp.broadcast_to(jnp.asarray(radius, dtype=float), (n,))

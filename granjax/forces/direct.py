@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax._validation import require_choice, require_finite, require_in_range
+from granjax._validation import is_traced, require_choice, require_finite, require_in_range
 
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
 
@@ -37,7 +37,7 @@ def _pair_terms(separation, target_charge, source_charge, strength, exponent, va
     if images == "shifted":
         inv_cut = cutoff ** (-exponent)
         radial_cut = -exponent * coupling * inv_cut / cutoff
-        potential = potential - (-coupling * inv_cut) + (r - cutoff) * (-radial_cut)
+        potential = potential + coupling * inv_cut + (r - cutoff) * radial_cut  # phi - phi(rc) - (r - rc) phi'(rc)
         radial = radial - radial_cut
     # F = -dphi/dr rhat; dphi/dr = s k c c / r^(s+1) = -radial
     force = (radial / r)[..., None] * separation
@@ -95,6 +95,8 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
 
 
 def _check(positions, charges, box, periodic):
+    if is_traced(positions, charges):
+        return
     require_finite("positions", positions)
     require_finite("charges", charges)
     positions = np.asarray(positions)

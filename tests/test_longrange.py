@@ -1,0 +1,246 @@
+"""Long-range forces: direct sum, multipole terms and HLC against independent numpy sums."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from granjax import forces, multipole
+from granjax.forces.hlc import HLC, hlc
+
+
+def numpy_forces(positions, charges, strength, separation, exponent=1.0, mask=None):
+    """Independent reference: F_i = -s k c_i sum_j c_j d_ij / |d_ij|^(s+2) over all given pairs."""
+    r = np.linalg.norm(separation, axis=-1)
+    np.fill_diagonal(r, np.inf)
+    if mask is not None:
+        r = np.where(mask, r, np.inf)
+    coupling = strength * charges[:, None, None] * charges[None, :, None]
+    return -(exponent * coupling * separation / r[..., None] ** (exponent + 2)).sum(axis=1)
+
+
+def cell_image_separation(positions, box, levels, flat=False):
+    """r_i - r_j through the image whose cell lies in the 3^H cube centred on i's cell."""
+    cells = np.array([3**levels, 3**levels, 1 if flat else 3**levels])
+    width = box / cells
+    cell = np.clip(np.floor(positions / width).astype(int), 0, cells - 1)
+    offset = cell[:, None] - cell[None]
+    half = (cells - 1) // 2
+    wrapped = np.mod(offset + half, cells) - half
+    return positions[:, None] - positions[None] - (offset - wrapped) * width, offset
+
+
+def rel_rms(a, b):
+    return float(np.sqrt(np.sum((np.asarray(a) - b) ** 2) / np.sum(b**2)))
+
+
+def awkward_configuration(seed, n, box, levels, flat=False):
+    """Random gas plus a crowded cell, empty cells, particles on cell faces, mixed charges."""
+    rng = np.random.default_rng(seed)
+    cells = np.array([3**levels, 3**levels, 1 if flat else 3**levels])
+    width = box / cells
+    positions = rng.uniform(0, 1, (n, 3)) * box * np.array([0.6, 1.0, 1.0])  # the x > 0.6 L slab stays empty
+    positions[:12] = width * (np.array([1, 1, 0]) + rng.uniform(0.2, 0.8, (12, 3)) * np.array([1, 1, 0.5]))  # crowded
+    positions[12:20] = width * rng.integers(0, cells, (8, 3))  # exactly on cell corners and faces
+    positions[12:20, 2] += np.arange(8) * 0.01 * width[2]  # ... but never two at one point
+    charges = rng.uniform(0.5, 1.5, n) * np.where(rng.uniform(size=n) < 0.3, -1.0, 1.0)
+    return np.minimum(positions, box * (1 - 1e-12)), charges
+
+
+# --- direct sum ---------------------------------------------------------------------------------
+
+def test_direct_open_and_periodic_against_numpy():
+    rng = np.random.default_rng(0)
+    positions = rng.uniform(0, 0.02, (300, 3))
+    charges = rng.normal(size=300)
+    d = positions[:, None] - positions[None]
+    np.testing.assert_allclose(forces.direct(positions, charges, -2.0), numpy_forces(positions, charges, -2.0, d), rtol=1e-12, atol=0)
+    image = d - 0.02 * np.round(d / 0.02)
+    periodic = forces.direct(positions, charges, -2.0, box=0.02, periodic=True)
+    assert rel_rms(periodic, numpy_forces(positions, charges, -2.0, image)) < 1e-13
+    s2 = forces.direct(positions, charges, 0.5, exponent=2.0)
+    assert rel_rms(s2, numpy_forces(positions, charges, 0.5, d, exponent=2.0)) < 1e-13
+
+
+def test_direct_cutoffs():
+    rng = np.random.default_rng(1)
+    box = 0.02
+    positions = rng.uniform(0, box, (200, 3))
+    charges = np.ones(200)
+    d = positions[:, None] - positions[None]
+    image = d - box * np.round(d / box)
+    inside = np.linalg.norm(image, axis=-1) < box / 2
+    sphere = forces.direct(positions, charges, 1.0, box=box, periodic=True, images="sphere")
+    assert rel_rms(sphere, numpy_forces(positions, charges, 1.0, image, mask=inside)) < 1e-13
+    # shifted force (eq 3.18): continuous, zero at r_oco, and minus the gradient of its potential
+    pair = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    values = []
+    for r in (0.0099, 0.01 - 1e-12):
+        pair[1, 0] = r
+        values.append(float(forces.direct(pair + 0.005, np.ones(2), 1.0, box=box, periodic=True, images="shifted")[0, 0]))
+    assert abs(values[1]) < 1e-7 * abs(values[0])  # F(r_oco - eps) ~ eps dF/dr
+    grad = jax.grad(lambda p: forces.direct_energy(p, charges, 1.0, box=box, periodic=True, images="shifted"))
+    assert rel_rms(-grad(jnp.asarray(positions)), forces.direct(positions, charges, 1.0, box=box, periodic=True, images="shifted")) < 1e-12
+
+
+def test_direct_gradient_of_potential_is_minus_force():
+    rng = np.random.default_rng(2)
+    positions = jnp.asarray(rng.uniform(0, 1, (150, 3)))
+    charges = jnp.asarray(rng.normal(size=150))
+    force = forces.direct(positions, charges, 0.3)
+    grad = jax.grad(lambda p: forces.pair_sum(p, charges, 0.3)[1].sum() * 0.5)(positions)
+    assert rel_rms(-grad, force) < 1e-13
+    # and the energy is differentiable in the strength: dE/dk = E/k
+    energy = lambda k: forces.direct_energy(positions, charges, k)
+    np.testing.assert_allclose(jax.grad(energy)(0.3), energy(0.3) / 0.3, rtol=1e-12)
+
+
+def test_direct_rejects_bad_input():
+    with pytest.raises(ValueError, match=r"charges has a non-finite entry nan at index \(1,\)"):
+        forces.direct(np.zeros((2, 3)), [1.0, float("nan")], 1.0)
+    with pytest.raises(ValueError, match=r"positions\[1\] = \[0.5, 0.5, 1.5\] lies outside the box"):
+        forces.direct(np.array([[0.5, 0.5, 0.5], [0.5, 0.5, 1.5]]), [1.0, 1.0], 1.0, box=1.0, periodic=True)
+
+
+# --- multipoles ------------------------------------------------------------------------------
+
+def test_multipole_terms_hand_derived():
+    a, distance = 0.1, 2.0
+    target = np.array([0.0, 0.0, distance])
+    # same sign (Table 2.1, case 1 in spirit): +1 at z = +-a; centre of |c| at the origin, no dipole
+    same = multipole.terms(target, 1.0, np.array([[0, 0, a], [0, 0, -a]]), np.array([1.0, 1.0]), 1.0)
+    np.testing.assert_allclose(same["monopole"], [0, 0, -2 / distance**2], atol=1e-15)
+    np.testing.assert_allclose(same["dipole"], 0.0, atol=1e-15)
+    np.testing.assert_allclose(same["quadrupole"], [0, 0, -6 * a**2 / distance**4], atol=1e-15)
+    # mixed sign (case 2): +1 at +a, -1 at -a: no monopole, dipole p = 2a along z, no zz quadrupole
+    mixed = multipole.terms(target, 1.0, np.array([[0, 0, a], [0, 0, -a]]), np.array([1.0, -1.0]), 1.0)
+    np.testing.assert_allclose(mixed["monopole"], 0.0, atol=1e-15)
+    np.testing.assert_allclose(mixed["dipole"], [0, 0, -4 * a / distance**3], atol=1e-15)
+    np.testing.assert_allclose(mixed["quadrupole"], 0.0, atol=1e-15)
+    # expanded about a member (case B of Table 2.1): the dipole no longer vanishes for equal signs
+    shifted = multipole.terms(target, 1.0, np.array([[0, 0, a], [0, 0, -a]]), np.array([1.0, 1.0]), 1.0, center=[0, 0, a])
+    exact = -1 / (distance - a) ** 2 - 1 / (distance + a) ** 2
+    error_member = abs(float(shifted["total"][2]) / exact - 1)
+    error_centre = abs(float(same["total"][2]) / exact - 1)
+    assert abs(float(shifted["dipole"][2])) > 0
+    # leading remainders: 5 (a/D)^4 about the centre, 2 (2a/D)^3 about a member (from the series of 1/r^2)
+    x = a / distance
+    assert 4 * x**4 < error_centre < 6 * x**4
+    assert 2 * (2 * x) ** 3 < error_member < 3 * (2 * x) ** 3
+
+
+def test_multipole_error_falls_with_the_expected_power():
+    rng = np.random.default_rng(3)
+    group = rng.uniform(-0.5, 0.5, (20, 3))
+    charges = rng.uniform(0.2, 1.0, 20) * np.where(np.arange(20) < 7, -1.0, 1.0)  # mixed, net charge != 0
+    direction = np.array([0.48, 0.6, 0.64])
+    distances = np.geomspace(8, 64, 6)
+    errors = {"m": [], "m+q": []}
+    for distance in distances:
+        target = distance * direction
+        d = target - group
+        exact = -(charges[:, None] * d / np.linalg.norm(d, axis=1)[:, None] ** 3).sum(0)
+        out = multipole.terms(target, 1.0, group, charges, 1.0)
+        errors["m"].append(np.linalg.norm(np.asarray(out["monopole"]) - exact) / np.linalg.norm(exact))
+        errors["m+q"].append(np.linalg.norm(np.asarray(out["total"]) - exact) / np.linalg.norm(exact))
+    slope_m = np.polyfit(np.log(distances), np.log(errors["m"]), 1)[0]
+    slope_q = np.polyfit(np.log(distances), np.log(errors["m+q"]), 1)[0]
+    assert abs(slope_m + 1) < 0.15, slope_m  # (size/distance)^(p+1), p = 0
+    assert abs(slope_q + 3) < 0.15, slope_q  # p = 2
+
+
+# --- HLC -------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("levels, flat", [(1, False), (2, False), (2, True), (3, True)])
+def test_hierarchy_tiles_the_cube_once(levels, flat):
+    for periodic in (True, False):
+        structure = HLC((1.0, 1.0, 1.0), levels, periodic, capacity=1, flat=flat)
+        covered = structure.covered_offsets
+        assert len(np.unique(covered, axis=0)) == len(covered)
+        reach = (3 ** structure.far_levels - 1) // 2
+        assert np.all(np.abs(covered[:, :2]) <= reach) and len(covered) == (2 * reach + 1) ** (2 if flat else 3)
+
+
+@pytest.mark.parametrize("levels", [1, 2])
+def test_hlc_exact_equals_cell_image_sum_periodic(levels):
+    box = 0.05
+    positions, charges = awkward_configuration(4, 377, box, levels)
+    d, _ = cell_image_separation(positions, box, levels)
+    reference = numpy_forces(positions, charges, -1.5, d)
+    got = hlc(positions, charges, -1.5, box=box, periodic=True, levels=levels, order="exact", background=False)
+    assert rel_rms(got, reference) < 1e-12
+
+
+@pytest.mark.parametrize("flat", [False, True])
+def test_hlc_exact_with_walls_is_the_open_sum(flat):
+    box = np.array([0.05, 0.05, 0.004 if flat else 0.05])
+    positions, charges = awkward_configuration(5, 301, box, 2, flat)
+    reference = numpy_forces(positions, charges, 0.8, positions[:, None] - positions[None])
+    got = hlc(positions, charges, 0.8, box=box, periodic=False, levels=2, order="exact", flat=flat)
+    assert rel_rms(got, reference) < 1e-12
+    # the thesis's literal cover misses part of the box near walls
+    _, offset = cell_image_separation(positions, box, 2, flat)
+    inside = np.all(np.abs(offset) <= 4, axis=-1)
+    thesis = hlc(positions, charges, 0.8, box=box, periodic=False, levels=2, order="exact", flat=flat, cover="thesis")
+    assert rel_rms(thesis, numpy_forces(positions, charges, 0.8, positions[:, None] - positions[None], mask=inside)) < 1e-12
+
+
+def test_hlc_exact_flat_periodic():
+    box = np.array([0.05, 0.05, 0.003])
+    positions, charges = awkward_configuration(6, 250, box, 2, flat=True)
+    d, _ = cell_image_separation(positions, box, 2, flat=True)
+    d[..., 2] = positions[:, None, 2] - positions[None, :, 2]  # z is not periodic in the flat geometry
+    got = hlc(positions, charges, 1.0, box=box, periodic=True, levels=2, order="exact", flat=True, background=False)
+    assert rel_rms(got, numpy_forces(positions, charges, 1.0, d)) < 1e-12
+
+
+def test_hlc_orders_improve_and_single_members_are_exact():
+    rng = np.random.default_rng(7)
+    box = 0.03
+    positions = rng.uniform(0, box, (600, 3))
+    charges = np.ones(600)
+    exact = hlc(positions, charges, 1.0, box=box, periodic=False, levels=2, order="exact")
+    m = hlc(positions, charges, 1.0, box=box, periodic=False, levels=2, order="m")
+    mq = hlc(positions, charges, 1.0, box=box, periodic=False, levels=2, order="m+q")
+    assert rel_rms(mq, exact) < rel_rms(m, exact) < 0.2
+    # three particles far apart: every pseudo particle holds one member, so "m" is exact
+    sparse = np.array([[0.001, 0.001, 0.001], [0.029, 0.015, 0.002], [0.012, 0.027, 0.028]])
+    np.testing.assert_allclose(
+        hlc(sparse, np.array([1.0, -2.0, 0.5]), 1.0, box=box, periodic=False, levels=2, order="m"),
+        numpy_forces(sparse, np.array([1.0, -2.0, 0.5]), 1.0, sparse[:, None] - sparse[None]), rtol=1e-12)
+
+
+def test_hlc_background_correction_removes_the_spurious_cube_field():
+    """The cell-centred cube of images carries the field of its mean density around the cell
+    centre; the neutralising background removes it. Reference: the minimum-image direct sum,
+    which has no such field. Measured (N = 1500, H = 2): 13 % RMS apart without, 2.2 % with."""
+    rng = np.random.default_rng(8)
+    box = 0.04
+    positions = rng.uniform(0, box, (1500, 3))
+    charges = np.ones(1500)
+    minimum_image = np.asarray(forces.direct(positions, charges, 1.0, box=box, periodic=True))
+    cube = hlc(positions, charges, 1.0, box=box, periodic=True, levels=2, order="exact", background=False)
+    neutralised = hlc(positions, charges, 1.0, box=box, periodic=True, levels=2, order="exact", background=True)
+    assert rel_rms(neutralised, minimum_image) < rel_rms(cube, minimum_image) / 3
+    m = hlc(positions, charges, 1.0, box=box, periodic=True, levels=2, order="m", background=True)
+    mq = hlc(positions, charges, 1.0, box=box, periodic=True, levels=2, order="m+q", background=True)
+    assert rel_rms(mq, neutralised) < rel_rms(m, neutralised) < 0.1
+
+
+def test_hlc_gradient_with_respect_to_strength_flows():
+    from granjax.forces.hlc import compiled
+
+    rng = np.random.default_rng(9)
+    positions = jnp.asarray(rng.uniform(0, 0.02, (200, 3)))
+    structure = HLC((0.02,) * 3, 1, True, capacity=40)
+    energy = lambda k: 0.5 * jnp.sum(compiled(structure)(positions, jnp.ones(200), k)[1])
+    np.testing.assert_allclose(jax.grad(energy)(2.0), energy(2.0) / 2.0, rtol=1e-12)
+
+
+def test_hlc_rejects_bad_input():
+    with pytest.raises(ValueError, match="lies outside the box"):
+        hlc(np.array([[0.1, 0.1, 1.0]]), [1.0], 1.0, box=1.0, periodic=True)
+    with pytest.raises(ValueError, match="charges has a non-finite entry"):
+        hlc(np.array([[0.1, 0.1, 0.1]]), [float("inf")], 1.0, box=1.0, periodic=True)
+    with pytest.raises(ValueError, match="order = 'q' is not allowed"):
+        hlc(np.array([[0.1, 0.1, 0.1]]), [1.0], 1.0, box=1.0, periodic=True, order="q")
