@@ -11,8 +11,8 @@ _jax.config.update("jax_enable_x64", True)
 from granjax import contact, initial, observables, theory  # noqa: E402
 from granjax.boundary import Boundary  # noqa: E402
 from granjax.contact import SpringDashpot  # noqa: E402
-from granjax.scene import Scene, demo_scene, load_scene  # noqa: E402
 from granjax.runner import run  # noqa: E402
+from granjax.scene import Scene, demo_scene, load_scene  # noqa: E402
 from granjax.simulation import Records  # noqa: E402
 from granjax.state import ParticleState  # noqa: E402
 from granjax.timestep import advise_time_step  # noqa: E402

@@ -28,7 +28,7 @@ class VelocityVerlet:
       boundary: the :class:`Boundary`.
       search: the :class:`ContactSearch` providing candidate pairs.
       force_fn: ``force_fn(state, neighbors, params, step_displacement, time_step) -> ForceResult``
-        for one member; ``ForceResult`` has ``force``, ``onsets``, ``elastic_energy``.
+        for one member (see :class:`granjax.simulation.ForceModel`).
       time_step: dt [s].
     """
 
@@ -55,6 +55,8 @@ class VelocityVerlet:
             step=state.step + 1,
             collisions=state.collisions + result.onsets,
             elastic_energy=result.elastic_energy,
+            potential_energy=result.potential_energy,
+            overflow=state.overflow | result.overflow,
         )
 
     def initialize(self, states, neighbors, params):
@@ -62,7 +64,8 @@ class VelocityVerlet:
 
         def one(state, nbrs, p):
             result = self.force_fn(state, nbrs, p, jnp.zeros_like(state.position), self.time_step)
-            return state.set(force=result.force, elastic_energy=result.elastic_energy)
+            return state.set(force=result.force, elastic_energy=result.elastic_energy,
+                             potential_energy=result.potential_energy, overflow=state.overflow | result.overflow)
 
         return jax.vmap(one)(states, neighbors, params)
 

@@ -9,7 +9,6 @@ production phase. With an output path it writes H5MD and a checkpoint after ever
 import dataclasses
 import json
 import os
-from functools import lru_cache
 
 import jax
 import jax.numpy as jnp
@@ -19,28 +18,56 @@ from tqdm.auto import tqdm
 from granjax import initial
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
+from granjax.forces.hlc import HLC, choose_levels
+from granjax.integrator import VelocityVerlet
 from granjax.io.checkpoint import load_checkpoint, save_checkpoint
 from granjax.io.h5md import H5MDWriter, read_observable
-from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
-from granjax.simulation import OBSERVABLES, Parameters, Progress, Records, contact_force_fn, simulate
+from granjax.simulation import (
+    OBSERVABLES,
+    ForceModel,
+    LongRange,
+    Parameters,
+    Progress,
+    Records,
+    simulate,
+)
 from granjax.state import ParticleState
 from granjax.timestep import advise_time_step
 
 
-def build(scene):
-    """Static pieces of a scene: (boundary, integrator)."""
+def build(scene, positions=None):
+    """Static pieces of a scene: (boundary, integrator).
+
+    ``positions`` [M, N, 3] size the HLC cell capacity (1.5x the fullest cell); without them a
+    capacity of 4x the mean occupancy is allocated (it grows on overflow either way).
+    """
     p = scene.particles
     boundary = Boundary(scene.boundary.kind, (p.box_side,) * 3)
     diameter = 2.0 * p.radius
     search = ContactSearch(boundary, cutoff=diameter, skin=scene.integration.skin * diameter)
     time_step = advise_time_step(scene.contact.contact_time, scene.time_step)
-    return boundary, VelocityVerlet(boundary, search, _force_fn(boundary), time_step)
+    forces = ForceModel(boundary, long_range_term(scene, boundary, positions))
+    return boundary, VelocityVerlet(boundary, search, forces, time_step)
 
 
-@lru_cache(maxsize=None)
-def _force_fn(boundary):
-    return contact_force_fn(boundary)
+def long_range_term(scene, boundary, positions=None):
+    """The :class:`LongRange` term a scene asks for, or None."""
+    lr = scene.long_range
+    if lr.method == "none":
+        return None
+    periodic = boundary.kind == "periodic"
+    if lr.method == "direct":
+        return LongRange("direct", images=lr.images if periodic else "open", box=boundary.box)
+    levels = lr.levels or choose_levels(scene.particles.number, boundary.box)
+    structure = HLC(boundary.box, levels, periodic, capacity=1, order=lr.order, near_field=lr.near_field,
+                    cover=lr.cover, background=lr.background and periodic)
+    if positions is None:
+        capacity = max(4, int(4 * scene.particles.number / np.prod(structure.cells)))
+    else:
+        occupancy = max(int(structure.cell_table(jnp.asarray(x))[1]) for x in positions)
+        capacity = max(2, int(1.5 * occupancy) + 1)
+    return LongRange("hlc", structure=dataclasses.replace(structure, capacity=capacity))
 
 
 def initial_states(scene, boundary):
@@ -57,13 +84,17 @@ def initial_states(scene, boundary):
     return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *states)
 
 
-def parameters(scene, restitution=None):
-    """Per-member :class:`Parameters` (leading axis M) for the scene, or for another restitution."""
+def parameters(scene, restitution=None, long_range=True):
+    """Per-member :class:`Parameters` (leading axis M) for the scene, or another restitution.
+
+    ``long_range=False`` sets the strength to zero (the elastic equilibration of ch. 4).
+    """
     c = scene.contact
     law = SpringDashpot.from_restitution(
         c.restitution if restitution is None else restitution, c.contact_time, clamp_calibrated=c.clamp_calibrated
     )
-    params = Parameters(contact=law)
+    strength = scene.long_range.coupling if long_range else 0.0
+    params = Parameters(contact=law, strength=jnp.asarray(strength, dtype=float))
     return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (scene.ensemble.members,) + jnp.shape(x)), params)
 
 
@@ -79,7 +110,9 @@ def run(scene, output=None, *, resume=False, progress=False):
     """
     from granjax import __version__
 
-    boundary, integrator = build(scene)
+    boundary = Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
+    states = None if resume else initial_states(scene, boundary)
+    _, integrator = build(scene, None if states is None else states.position)
     dt = integrator.time_step
     record_every = scene.integration.record_every
     total_records = max(1, round(scene.integration.duration / dt / record_every))
@@ -94,7 +127,6 @@ def run(scene, output=None, *, resume=False, progress=False):
         writer = H5MDWriter.reopen(output, members=scene.ensemble.members, number=scene.particles.number)
         writer.truncate(int(states.step[0]))
     else:
-        states = initial_states(scene, boundary)
         neighbors = integrator.search.allocate_ensemble(states.position)
         states, neighbors = _equilibrate(scene, integrator, states, neighbors)
         states = integrator.initialize(states, neighbors, params)
@@ -136,7 +168,7 @@ def run(scene, output=None, *, resume=False, progress=False):
 def _equilibrate(scene, integrator, states, neighbors):
     """Elastic phase (r = 1) of ``scene.integration.equilibration`` seconds; counters reset after."""
     steps = round(scene.integration.equilibration / integrator.time_step)
-    elastic = parameters(scene, restitution=1.0)
+    elastic = parameters(scene, restitution=1.0, long_range=scene.long_range.during_equilibration)
     states = integrator.initialize(states, neighbors, elastic)
     if steps > 0:
         per_record = min(steps, 1000)
@@ -206,6 +238,10 @@ def summary(scene, records):
         f"E_kin(t)/E_kin(0) = {e[-1] / e[0]:.4g} (Haff, eq 4.14 with tau = 6/((1-r^2) f0_E): {haff[-1] / e[0]:.4g})",
         f"m T_g: {p.mass * records.mean('temperature')[0]:.4g} J -> {p.mass * records.mean('temperature')[-1]:.4g} J",
     ]
+    if scene.long_range.method != "none":
+        energy = records.mean("potential_energy")
+        lines.append(f"long range ({scene.long_range.method}, k = {scene.long_range.coupling:.4g}): "
+                     f"potential energy {energy[0]:.4g} J -> {energy[-1]:.4g} J")
     return "\n".join(lines)
 
 

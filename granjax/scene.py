@@ -60,6 +60,40 @@ class ContactSection:
 
 
 @dataclass(frozen=True)
+class LongRangeSection:
+    method: str = "none"               # "none" | "direct" | "hlc"
+    strength: float = 0.0              # k of eq 2.1 [m^3 kg^-1 s^-2]; k > 0 attracts (c_i = m_i)
+    thesis_c: float = 0.0              # alternative: k = -c G (c_b > 0 repulsive, c_e < 0 attractive)
+    images: str = "minimum_image"      # direct, periodic: "minimum_image" | "sphere" | "shifted"
+    levels: int = 0                    # HLC: H (3^H cells per axis); 0 chooses <= 10 per cell
+    order: str = "m+q"                 # HLC: "m" | "m+q" | "exact"
+    near_field: str = "sphere"         # HLC: "sphere" (inner cut-off) | "cells"
+    background: bool = True            # HLC, periodic: neutralising background correction
+    cover: str = "full"                # HLC, walls/open: "full" | "thesis"
+    during_equilibration: bool = False # thesis ch 4: long-range forces start with dissipation
+
+    def validate(self):
+        require_choice("long_range.method", self.method, {"none", "direct", "hlc"})
+        require_in_range("long_range.strength", self.strength)
+        require_in_range("long_range.thesis_c", self.thesis_c)
+        if self.strength != 0.0 and self.thesis_c != 0.0:
+            raise ValueError("long_range: give strength or thesis_c, not both "
+                             f"(strength = {self.strength!r}, thesis_c = {self.thesis_c!r})")
+        require_choice("long_range.images", self.images, {"minimum_image", "sphere", "shifted"})
+        require_in_range("long_range.levels", self.levels, 0, 8)
+        require_choice("long_range.order", self.order, {"m", "m+q", "exact"})
+        require_choice("long_range.near_field", self.near_field, {"sphere", "cells"})
+        require_choice("long_range.cover", self.cover, {"full", "thesis"})
+
+    @property
+    def coupling(self):
+        """k [m^3 kg^-1 s^-2] with the thesis's k = -c G when thesis_c is given."""
+        from granjax.forces import strength_from_thesis
+
+        return strength_from_thesis(self.thesis_c) if self.thesis_c != 0.0 else self.strength
+
+
+@dataclass(frozen=True)
 class IntegrationSection:
     steps_per_contact: float = 50.0    # z = t_c/dt, at least 50 (sec 5.2.2)
     duration: float = 1.0              # production time after equilibration [s]
@@ -100,6 +134,7 @@ class Scene:
     particles: ParticlesSection = field(default_factory=ParticlesSection)
     boundary: BoundarySection = field(default_factory=BoundarySection)
     contact: ContactSection = field(default_factory=ContactSection)
+    long_range: LongRangeSection = field(default_factory=LongRangeSection)
     integration: IntegrationSection = field(default_factory=IntegrationSection)
     output: OutputSection = field(default_factory=OutputSection)
     ensemble: EnsembleSection = field(default_factory=EnsembleSection)
@@ -108,6 +143,16 @@ class Scene:
     def __post_init__(self):
         for section in _sections(self):
             getattr(self, section).validate()
+        if self.long_range.method == "hlc":
+            levels = self.long_range.levels
+            if levels:
+                width = self.particles.box_side / 3**levels
+                if width < 2.0 * self.particles.radius:
+                    raise ValueError(
+                        f"long_range.levels = {levels} makes linked cells {width:.3g} m wide, smaller than a particle "
+                        f"diameter {2 * self.particles.radius:.3g} m; allowed: levels <= "
+                        f"{int(math.log(self.particles.box_side / (2 * self.particles.radius), 3))}"
+                    )
         for key in ("record_every", "records_per_block"):
             value = getattr(self.integration, key)
             if int(value) != value:

@@ -7,6 +7,7 @@ from the block's *starting* state and runs the block again, so the result is as 
 capacity had always been enough. Non-finite states stop the run with the member and step.
 """
 
+import dataclasses as dataclasses_std
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Callable, NamedTuple
@@ -18,7 +19,7 @@ from jax_md import dataclasses
 
 from granjax import observables
 from granjax.contact import SpringDashpot, contact_forces
-from granjax.integrator import VelocityVerlet
+from granjax.forces.direct import pair_sum
 
 
 @dataclasses.dataclass
@@ -27,29 +28,77 @@ class Parameters:
 
     Attributes:
       contact: the :class:`SpringDashpot` law (restitution, contact duration).
+      strength: k of eq 2.1 [m^3 kg^-1 s^-2 for c = m]; k > 0 attracts, 0 switches it off.
     """
 
     contact: SpringDashpot
+    strength: jax.Array
 
 
 class ForceResult(NamedTuple):
     force: jax.Array
     onsets: jax.Array
     elastic_energy: jax.Array
+    potential_energy: jax.Array
+    overflow: jax.Array
 
 
-def contact_force_fn(boundary):
-    """Force function of a gas with contacts only: ``(state, neighbors, params, moved, dt)``."""
-    displacement = boundary.displacement_fn()
+@dataclass(frozen=True)
+class LongRange:
+    """Static choice of the long-range method (hashable; it fixes compiled code).
 
-    def force_fn(state, neighbors, params, moved, time_step):
-        result = contact_forces(
-            params.contact, displacement, state.position, state.velocity, state.mass, state.radius,
-            neighbors.idx, moved, time_step,
+    Attributes:
+      method: "direct" (exact pair sum, ``images`` as in :func:`granjax.forces.direct`) or
+        "hlc" (``structure``, a :class:`granjax.forces.hlc.HLC`).
+      images: direct-sum images ("open", "minimum_image", "sphere", "shifted").
+      box: box edges for periodic direct sums [m].
+      structure: the HLC structure (its capacity grows on overflow).
+    """
+
+    method: str
+    images: str = "open"
+    box: tuple | None = None
+    structure: object = None
+
+    def __call__(self, position, charge, strength):
+        """(forces [N, 3], potential energy, overflow flag) for one member."""
+        if self.method == "direct":
+            force, potentials = pair_sum(position, charge, strength, box=self.box, images=self.images)
+            return force, 0.5 * jnp.sum(potentials), jnp.zeros((), bool)
+        force, potentials, overflow = self.structure(position, charge, strength)
+        return force, 0.5 * jnp.sum(potentials), overflow
+
+    def grown(self):
+        """The same method with twice the HLC cell capacity."""
+        if self.method != "hlc":
+            return self
+        structure = dataclasses_std.replace(self.structure, capacity=2 * self.structure.capacity)
+        return dataclasses_std.replace(self, structure=structure)
+
+
+@dataclass(frozen=True)
+class ForceModel:
+    """Total force on one member: contacts plus an optional long-range term.
+
+    ``ForceModel(boundary, long_range)(state, neighbors, params, moved, dt) -> ForceResult``.
+    """
+
+    boundary: object
+    long_range: LongRange | None = None
+
+    def __call__(self, state, neighbors, params, moved, time_step):
+        contact = contact_forces(
+            params.contact, self.boundary.displacement_fn(), state.position, state.velocity, state.mass,
+            state.radius, neighbors.idx, moved, time_step,
         )
-        return ForceResult(result.force, result.onsets, result.elastic_energy)
+        if self.long_range is None:
+            zero = jnp.zeros((), float)
+            return ForceResult(contact.force, contact.onsets, contact.elastic_energy, zero, jnp.zeros((), bool))
+        force, energy, overflow = self.long_range(state.position, state.charge, params.strength)
+        return ForceResult(contact.force + force, contact.onsets, contact.elastic_energy, energy, overflow)
 
-    return force_fn
+    def grown(self):
+        return self if self.long_range is None else dataclasses_std.replace(self, long_range=self.long_range.grown())
 
 
 OBSERVABLES = {
@@ -58,6 +107,7 @@ OBSERVABLES = {
     "collisions": "",
     "momentum": "kg m s^-1",
     "elastic_energy": "J",
+    "potential_energy": "J",
 }
 
 
@@ -69,6 +119,7 @@ def observe(state):
         "collisions": state.collisions,
         "momentum": observables.momentum(state.velocity, state.mass),
         "elastic_energy": state.elastic_energy,
+        "potential_energy": state.potential_energy,
     }
 
 
@@ -133,9 +184,13 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
     """Run ``records * record_every`` steps of an ensemble; returns (states, neighbors, Records).
 
     ``progress.on_block(states, neighbors, block_records)`` is called after each accepted block
-    (the place to write output and checkpoints).
+    (the place to write output and checkpoints). A block whose neighbour lists or long-range
+    cells overflowed is redone with larger capacities.
     """
     progress = progress or Progress()
+    while bool(jnp.any(states.overflow)):  # the forces we start from were computed without room
+        integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())
+        states = integrator.initialize(states.set(overflow=jnp.zeros_like(states.overflow)), neighbors, params)
     collected = None
     done = 0
     while done < records:
@@ -144,6 +199,9 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
         new_states, new_neighbors, (values, time, step) = block(states, neighbors, params)
         if integrator.search.overflowed(new_neighbors):
             neighbors = grow(integrator.search, states.position, neighbors)
+            continue
+        if bool(jnp.any(new_states.overflow)):
+            integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())
             continue
         check_finite(new_states)
         states, neighbors = new_states, new_neighbors

@@ -22,6 +22,9 @@ class ParticleState:
       step: number of production steps taken.
       collisions: cumulative number of contact onsets C(t) (eq 4.13).
       elastic_energy: spring energy stored in current overlaps [J].
+      potential_energy: long-range potential energy 1/2 sum_ij phi_ij [J].
+      overflow: True once a fixed-capacity structure of the force computation (HLC cells) ran
+        out of room; the driver then grows it and redoes the block.
     """
 
     position: jax.Array
@@ -34,6 +37,8 @@ class ParticleState:
     step: jax.Array
     collisions: jax.Array
     elastic_energy: jax.Array
+    potential_energy: jax.Array
+    overflow: jax.Array
 
     @classmethod
     def create(cls, position, velocity, radius, mass, charge=None):
@@ -61,4 +66,6 @@ class ParticleState:
             step=jnp.zeros((), jnp.int64),
             collisions=jnp.zeros((), jnp.int64),
             elastic_energy=jnp.zeros((), float),
+            potential_energy=jnp.zeros((), float),
+            overflow=jnp.zeros((), bool),
         )

@@ -9,7 +9,7 @@ from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
 from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
-from granjax.simulation import Parameters, contact_force_fn
+from granjax.simulation import ForceModel, Parameters
 from granjax.state import ParticleState
 
 RADIUS = 5e-4
@@ -24,14 +24,14 @@ def head_on(restitution, steps_per_contact, phase, law=None):
     law = law or SpringDashpot.from_restitution(restitution, CONTACT_TIME)
     boundary = Boundary("open", (0.01,) * 3)
     search = ContactSearch(boundary, cutoff=2 * RADIUS, skin=RADIUS, brute_force=True)
-    integrator = VelocityVerlet(boundary, search, contact_force_fn(boundary), dt)
+    integrator = VelocityVerlet(boundary, search, ForceModel(boundary), dt)
     gap = 2 * SPEED * dt * (2.0 + phase)  # onset falls at a chosen fraction of a step
     x = 0.005 + 0.5 * (2 * RADIUS + gap)
     position = jnp.array([[x, 0.005, 0.005], [0.01 - x, 0.005, 0.005]])
     velocity = jnp.array([[-SPEED, 0.0, 0.0], [SPEED, 0.0, 0.0]])
     states = jax.tree_util.tree_map(lambda a: a[None], ParticleState.create(position, velocity, RADIUS, MASS))
     neighbors = jax.tree_util.tree_map(lambda a: a[None], search.allocate(position))
-    params = jax.tree_util.tree_map(lambda a: a[None], Parameters(contact=law))
+    params = jax.tree_util.tree_map(lambda a: a[None], Parameters(contact=law, strength=jnp.zeros(())))
     states = integrator.initialize(states, neighbors, params)
     steps = int(4 * steps_per_contact)
 

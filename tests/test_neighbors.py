@@ -10,7 +10,7 @@ from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
 from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
-from granjax.simulation import Parameters, contact_force_fn, simulate
+from granjax.simulation import ForceModel, Parameters, simulate
 from granjax.state import ParticleState
 
 RADIUS = 5e-4
@@ -30,8 +30,8 @@ def imploding_gas(number=300, side=0.012, seed=1):
 
 def run(boundary, states, search, steps=3000, record_every=100):
     dt = 1e-3 / 50
-    integrator = VelocityVerlet(boundary, search, contact_force_fn(boundary), dt)
-    params = jax.tree_util.tree_map(lambda a: a[None], Parameters(SpringDashpot.from_restitution(0.8, 1e-3)))
+    integrator = VelocityVerlet(boundary, search, ForceModel(boundary), dt)
+    params = jax.tree_util.tree_map(lambda a: a[None], Parameters(SpringDashpot.from_restitution(0.8, 1e-3), jnp.zeros(())))
     neighbors = search.allocate_ensemble(states.position)
     capacity = search.capacity(neighbors)
     states = integrator.initialize(states, neighbors, params)

@@ -17,7 +17,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax._validation import is_traced, require_choice, require_finite, require_in_range
+from granjax._validation import (
+    is_traced,
+    require_choice,
+    require_finite,
+    require_in_range,
+)
+from granjax.forces.kernel import inverse_power
 
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
 
@@ -31,7 +37,7 @@ def _pair_terms(separation, target_charge, source_charge, strength, exponent, va
     safe_r2 = jnp.where(valid, r2, 1.0)
     r = jnp.sqrt(safe_r2)
     coupling = strength * target_charge * source_charge
-    inv_rs = safe_r2 ** (-0.5 * exponent)
+    inv_rs = inverse_power(safe_r2, exponent)
     potential = -coupling * inv_rs
     radial = -exponent * coupling * inv_rs / r  # dphi/dr ... force along r_ij is -dphi/dr
     if images == "shifted":
@@ -58,7 +64,6 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
     pad = padded - n
     pos = jnp.concatenate([positions, jnp.zeros((pad, 3))])
     chg = jnp.concatenate([charges, jnp.zeros((pad,))])
-    index = jnp.arange(padded)
     box_array = None if box is None else jnp.broadcast_to(jnp.asarray(box, dtype=float), (3,))
     cutoff = None if box_array is None else 0.5 * jnp.min(box_array)
     if images == "cell_image":

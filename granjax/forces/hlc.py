@@ -36,6 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from granjax._validation import require_choice, require_finite, require_in_range
+from granjax.forces.kernel import inverse_power
 
 ORDERS = ("m", "m+q", "exact")
 NEAR_FIELDS = ("sphere", "cells")
@@ -270,7 +271,7 @@ class HLC:
         ok = mask & (r2 > 0.0)
         safe = jnp.where(ok, r2, 1.0)
         s = self.exponent
-        inv = safe ** (-0.5 * s)
+        inv = inverse_power(safe, s)
         coupling = strength * target_charge * source_charges
         force = jnp.where(ok[..., None], (-s * coupling * inv / safe)[..., None] * d, 0.0)
         return jnp.sum(force.reshape(-1, 3), axis=0), jnp.sum(jnp.where(ok, -coupling * inv, 0.0))
@@ -316,7 +317,7 @@ class HLC:
         occupied = occupied & (a > 0.0) & (r2 > 0.0)
         safe_r2 = jnp.where(occupied, r2, 1.0)
         s = self.exponent
-        inv = safe_r2 ** (-0.5 * s)
+        inv = inverse_power(safe_r2, s)
         coupling = strength * target_charge
         # monopole
         potential = -coupling * q * inv

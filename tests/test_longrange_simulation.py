@@ -1,0 +1,127 @@
+"""Long-range forces as a term of the simulation: signs, energy, capacity growth, scene checks."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import granjax
+from granjax import runner
+from granjax.boundary import Boundary
+from granjax.contact import SpringDashpot
+from granjax.forces.hlc import HLC
+from granjax.integrator import VelocityVerlet
+from granjax.neighbors import ContactSearch
+from granjax.scene import Scene
+from granjax.simulation import ForceModel, LongRange, Parameters, simulate
+from granjax.state import ParticleState
+
+MASS = 1.0472e-6
+RADIUS = 5e-4
+
+
+def two_body(strength, separation, speed, steps, dt=2e-5):
+    boundary = Boundary("open", (0.05,) * 3)
+    search = ContactSearch(boundary, cutoff=2 * RADIUS, skin=RADIUS, brute_force=True)
+    integrator = VelocityVerlet(boundary, search, ForceModel(boundary, LongRange("direct")), dt)
+    position = jnp.array([[0.025 - separation / 2, 0.025, 0.025], [0.025 + separation / 2, 0.025, 0.025]])
+    velocity = jnp.array([[speed, 0.0, 0.0], [-speed, 0.0, 0.0]])
+    states = jax.tree_util.tree_map(lambda a: a[None], ParticleState.create(position, velocity, RADIUS, MASS))
+    neighbors = search.allocate_ensemble(states.position)
+    params = jax.tree_util.tree_map(lambda a: a[None], Parameters(SpringDashpot.from_restitution(1.0, 1e-3), jnp.asarray(strength)))
+    states = integrator.initialize(states, neighbors, params)
+
+    def body(carry, _):
+        s, n = integrator.step(*carry, params)
+        return (s, n), (s.position[0, 1, 0] - s.position[0, 0, 0], s.potential_energy[0],
+                        0.5 * MASS * jnp.sum(s.velocity[0] ** 2))
+
+    _, (distance, potential, kinetic) = jax.lax.scan(body, (states, neighbors), None, length=steps)
+    return np.asarray(distance), np.asarray(potential), np.asarray(kinetic)
+
+
+def test_repulsion_turns_two_spheres_around_at_the_energy_barrier():
+    """k < 0 repels: 1/2 m_red v^2 = |k| m^2 (1/r_min - 1/r_0), an independent closed form."""
+    strength = -2e8 * 6.67e-11 * 0.5  # k = -c G with c = 1e8
+    r0, speed = 0.008, 0.002
+    distance, potential, kinetic = two_body(strength, r0, speed, 30000, dt=1e-4)  # no contact: dt free
+    coupling = -strength * MASS**2
+    kinetic0 = 0.5 * (MASS / 2) * (2 * speed) ** 2
+    r_min = 1.0 / (kinetic0 / coupling + 1.0 / r0)
+    assert r_min > 2 * RADIUS  # they never touch
+    assert abs(distance.min() / r_min - 1) < 1e-6
+    energy = kinetic + potential
+    assert np.max(np.abs(energy / energy[0] - 1)) < 1e-8
+    assert distance[-1] > distance.min()  # and fly apart again
+
+
+def test_attraction_pulls_resting_spheres_together_in_the_free_fall_time():
+    """k > 0 attracts: radial Kepler fall from rest, r(t) from the cycloid, checked at t_ff/2."""
+    strength = 2e7 * 6.67e-11
+    r0 = 0.01
+    mu = strength * 2 * MASS  # G (m1 + m2)
+    steps = 30000
+    distance, potential, kinetic = two_body(strength, r0, 0.0, steps)
+    time = 2e-5 * np.arange(1, steps + 1)
+    # cycloid: r = r0 (1 + cos eta)/2, t = sqrt(r0^3 / (8 mu)) (eta + sin eta)
+    eta = np.linspace(0, np.pi * 0.9, 2000)
+    r_theory = r0 * (1 + np.cos(eta)) / 2
+    t_theory = np.sqrt(r0**3 / (8 * mu)) * (eta + np.sin(eta))
+    mask = distance > 0.3 * r0
+    np.testing.assert_allclose(distance[mask], np.interp(time[mask], t_theory, r_theory), rtol=1e-6)
+    assert potential[0] < 0  # attractive potential is negative (eq 2.1 convention)
+
+
+def test_elastic_gas_with_long_range_forces_conserves_energy():
+    scene = granjax.demo_scene().replace(
+        particles={"number": 300}, contact={"restitution": 1.0},
+        long_range={"method": "direct", "thesis_c": 2e8, "images": "shifted", "during_equilibration": True},
+        integration={"duration": 0.05, "equilibration": 0.0, "record_every": 100, "records_per_block": 25},
+    )
+    records = granjax.run(scene)
+    energy = records["kinetic_energy"][0] + records["elastic_energy"][0] + records["potential_energy"][0]
+    assert records["potential_energy"][0, 0] > 0  # repulsive: positive potential energy
+    # velocity Verlet, z = 50: bounded O(dt^2) error; measured 6e-6 over 5000 steps at N = 300
+    assert np.max(np.abs(energy / energy[0] - 1)) < 2e-5
+    assert np.max(np.abs(records["momentum"][0])) < 1e-18  # pair forces are antisymmetric
+
+
+def test_hlc_capacity_grows_and_the_run_matches_a_roomy_one():
+    scene = granjax.demo_scene().replace(
+        particles={"number": 150}, contact={"restitution": 0.9},
+        long_range={"method": "hlc", "thesis_c": 2e8, "levels": 1},
+        integration={"duration": 0.01, "equilibration": 0.0, "record_every": 50, "records_per_block": 10},
+    )
+    boundary = Boundary("periodic", (scene.particles.box_side,) * 3)
+    states = runner.initial_states(scene, boundary)
+    _, integrator = runner.build(scene, states.position)
+    neighbors = integrator.search.allocate_ensemble(states.position)
+    params = runner.parameters(scene)
+    results = []
+    for capacity in (4, 100):
+        structure = dataclasses.replace(integrator.force_fn.long_range.structure, capacity=capacity)
+        model = ForceModel(boundary, LongRange("hlc", structure=structure))
+        tight = dataclasses.replace(integrator, force_fn=model)
+        start = tight.initialize(states, neighbors, params)  # overflows when tight: simulate regrows
+        final, _, records = simulate(tight, start, neighbors, params, records=4, record_every=50, records_per_block=2)
+        results.append((final, records))
+    # equal up to the summation order of differently padded cell tables
+    np.testing.assert_allclose(results[0][0].position, results[1][0].position, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(results[0][1]["potential_energy"], results[1][1]["potential_energy"], rtol=1e-10)
+
+
+def test_scene_long_range_validation():
+    with pytest.raises(ValueError, match=r"long_range.levels = 3 makes linked cells .* smaller than a particle diameter"):
+        Scene.from_dict({"long_range": {"method": "hlc", "levels": 3}})
+    with pytest.raises(ValueError, match="give strength or thesis_c, not both"):
+        Scene.from_dict({"long_range": {"method": "direct", "strength": 1.0, "thesis_c": 2e7}})
+    with pytest.raises(ValueError, match=r"long_range.method = 'pp'"):
+        Scene.from_dict({"long_range": {"method": "pp"}})
+    assert Scene.from_dict({"long_range": {"thesis_c": 2e7}}).long_range.coupling == pytest.approx(-2e7 * 6.67e-11)
+
+
+def test_hlc_structure_rejects_background_without_periodicity():
+    with pytest.raises(ValueError, match="background = True needs periodic = True"):
+        HLC((1.0,) * 3, 2, False, capacity=4, background=True)
