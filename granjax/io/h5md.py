@@ -70,7 +70,7 @@ class H5MDWriter:
         group = f.create_group(path)
         group.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,))
         group.create_dataset("time", shape=(0,), maxshape=(None,), dtype=float, chunks=(1024,)).attrs["unit"] = "s"
-        chunk = (max(1, min(1024, 2**20 // max(1, int(np.prod(shape))))),) + tuple(shape)
+        chunk = (max(1, min(1024, 2**17 // max(1, int(np.prod(shape))))),) + tuple(shape)  # ~1 MiB chunks
         value = group.create_dataset("value", shape=(0,) + tuple(shape), maxshape=(None,) + tuple(shape), dtype=float, chunks=chunk)
         if unit:
             value.attrs["unit"] = unit
