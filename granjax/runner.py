@@ -123,7 +123,8 @@ def run(scene, output=None, *, resume=False, progress=False):
     if resume:
         if output is None or not os.path.exists(checkpoint):
             raise FileNotFoundError(f"resume: no checkpoint {checkpoint!r} to resume from")
-        states, neighbors, done = _restore(checkpoint, integrator.search, scene_json)
+        states, neighbors, done, capacity = _restore(checkpoint, integrator.search, scene_json)
+        integrator = _with_capacity(integrator, capacity)
         writer = H5MDWriter.reopen(output, members=scene.ensemble.members, number=scene.particles.number)
         writer.truncate(int(states.step[0]))
     else:
@@ -137,21 +138,21 @@ def run(scene, output=None, *, resume=False, progress=False):
                                 number=scene.particles.number, version=__version__)
             writer.append_records(Records.from_states(states))
             writer.append_snapshot(0, 0.0, states.position, states.velocity)
-            _checkpoint(checkpoint, states, neighbors, 0, scene_json)
+            _checkpoint(checkpoint, states, neighbors, 0, scene_json, integrator)
 
-    last_snapshot = [done]
+    last_snapshot = done
 
-    def on_block(states, neighbors, block):
-        nonlocal done
+    def on_block(states, neighbors, block, integrator):
+        nonlocal done, last_snapshot
         done += len(block.time)
         if writer is None:
             return
         writer.append_records(block)
         every = scene.output.snapshot_every
-        if every and done - last_snapshot[0] >= every:
+        if every and done - last_snapshot >= every:
             writer.append_snapshot(int(states.step[0]), float(states.time[0]), states.position, states.velocity)
-            last_snapshot[0] = done
-        _checkpoint(checkpoint, states, neighbors, done, scene_json)
+            last_snapshot = done
+        _checkpoint(checkpoint, states, neighbors, done, scene_json, integrator)
 
     first = Records.from_states(states) if not resume else None
     bar = tqdm(total=(total_records - done) * record_every, unit="step", disable=not progress, dynamic_ncols=True)
@@ -187,9 +188,25 @@ def _identity(scene):
     return json.dumps(data, sort_keys=True)
 
 
-def _checkpoint(path, states, neighbors, done, scene_json):
+def _hlc_capacity(integrator):
+    long_range = integrator.force_fn.long_range
+    return 0 if long_range is None or long_range.structure is None else long_range.structure.capacity
+
+
+def _with_capacity(integrator, capacity):
+    """The integrator with the HLC cell capacity a checkpointed run had (bit-identical resume)."""
+    long_range = integrator.force_fn.long_range
+    if not capacity or long_range is None or long_range.structure is None:
+        return integrator
+    structure = dataclasses.replace(long_range.structure, capacity=int(capacity))
+    forces = dataclasses.replace(integrator.force_fn, long_range=dataclasses.replace(long_range, structure=structure))
+    return dataclasses.replace(integrator, force_fn=forces)
+
+
+def _checkpoint(path, states, neighbors, done, scene_json, integrator):
     if path is not None:
-        save_checkpoint(path, states=states, neighbors=neighbors, meta={"records_done": done, "scene": scene_json})
+        meta = {"records_done": done, "scene": scene_json, "hlc_capacity": _hlc_capacity(integrator)}
+        save_checkpoint(path, states=states, neighbors=neighbors, meta=meta)
 
 
 def _restore(path, search, scene_json):
@@ -209,7 +226,7 @@ def _restore(path, search, scene_json):
             max_occupancy=int(arrays["idx"].shape[-1]),
             cell_list_capacity=None if capacity < 0 else capacity,
         )
-    return states, neighbors, int(meta["records_done"])
+    return states, neighbors, int(meta["records_done"]), int(meta.get("hlc_capacity", 0))
 
 
 def read_records(path, number):

@@ -183,7 +183,7 @@ class Progress:
 def simulate(integrator, states, neighbors, params, *, records, record_every, records_per_block, progress=None):
     """Run ``records * record_every`` steps of an ensemble; returns (states, neighbors, Records).
 
-    ``progress.on_block(states, neighbors, block_records)`` is called after each accepted block
+    ``progress.on_block(states, neighbors, block_records, integrator)`` is called after each accepted block
     (the place to write output and checkpoints). A block whose neighbour lists or long-range
     cells overflowed is redone with larger capacities.
     """
@@ -212,7 +212,7 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
         collected = block_records if collected is None else collected.concatenate(block_records)
         done += count
         if progress.on_block is not None:
-            progress.on_block(states, neighbors, block_records)
+            progress.on_block(states, neighbors, block_records, integrator)
         if progress.bar is not None:
             progress.bar.update(count * record_every)
             progress.bar.set_postfix(T_g=f"{float(np.mean(block_records['temperature'][:, -1])):.3e}")

@@ -8,6 +8,7 @@ import time
 
 import h5py
 import numpy as np
+import pytest
 
 import granjax
 from granjax.cli import main as cli_main
@@ -56,13 +57,18 @@ def test_h5md_layout(tmp_path):
         assert f["particles/all/position/step"][-1] == records.step[-1]
 
 
-def test_resume_is_bit_identical(tmp_path):
+WITH_HLC = SMALL.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels": 1},
+                         integration={"duration": 0.03, "record_every": 25})
+
+
+@pytest.mark.parametrize("scene", [SMALL, WITH_HLC], ids=["contacts", "contacts+hlc"])
+def test_resume_is_bit_identical(tmp_path, scene):
     whole = tmp_path / "whole.h5"
     split = tmp_path / "split.h5"
-    reference = granjax.run(SMALL, str(whole))
-    granjax.run(SMALL.replace(integration={"duration": 0.02}), str(split))  # stops after 2 blocks
-    resumed = granjax.run(SMALL, str(split), resume=True)
-    for name in ("kinetic_energy", "temperature", "collisions", "momentum"):
+    reference = granjax.run(scene, str(whole))
+    granjax.run(scene.replace(integration={"duration": scene.integration.duration / 3}), str(split))
+    resumed = granjax.run(scene, str(split), resume=True)
+    for name in ("kinetic_energy", "temperature", "collisions", "momentum", "potential_energy"):
         np.testing.assert_array_equal(resumed[name], reference[name])
     with h5py.File(whole, "r") as a, h5py.File(split, "r") as b:
         np.testing.assert_array_equal(a["particles/all/position/value"][-1], b["particles/all/position/value"][-1])
