@@ -14,14 +14,13 @@ import json
 import os
 import pathlib
 import platform
-import statistics
-import time
 
 import jax
 import jax.numpy as jnp
 from jax_md import partition, space
 
 import granjax
+from benchmarks.timing import median_time
 from granjax import runner, simulation
 
 
@@ -34,15 +33,10 @@ def granjax_step_time(number, steps, repeats):
     params = runner.parameters(scene)
     states = integrator.initialize(states, neighbors, params)
     block = simulation._block_fn(integrator, steps, 1)
-    jax.block_until_ready(block(states, neighbors, params))
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        out = jax.block_until_ready(block(states, neighbors, params))
-        times.append((time.perf_counter() - start) / steps)
+    seconds, out = median_time(lambda: block(states, neighbors, params), repeats)
     if integrator.search.overflowed(out[1]):
         raise RuntimeError("granjax neighbour list overflowed during the benchmark")
-    return statistics.median(times), states.position[0], scene
+    return seconds / steps, states.position[0], scene
 
 
 def jax_md_step_time(position, scene, steps, repeats):
@@ -82,13 +76,8 @@ def jax_md_step_time(position, scene, steps, repeats):
         return jax.lax.fori_loop(0, steps, body, (R, V, jnp.zeros_like(R), nbrs))
 
     V = jnp.zeros_like(position) + 0.01
-    jax.block_until_ready(run(position, V, nbrs))
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        out = jax.block_until_ready(run(position, V, nbrs))
-        times.append((time.perf_counter() - start) / steps)
-    return statistics.median(times), bool(out[3].did_buffer_overflow)
+    seconds, out = median_time(lambda: run(position, V, nbrs), repeats)
+    return seconds / steps, bool(out[3].did_buffer_overflow)
 
 
 def main(argv=None):
@@ -120,7 +109,10 @@ def main(argv=None):
     n = [r["N"] for r in rows]
     plt.loglog(n, [r["granjax_particle_steps_per_s"] for r in rows], "o-", label="granjax")
     plt.loglog(n, [r["jax_md_particle_steps_per_s"] for r in rows], "s--", label="plain jax-md step")
-    plt.xlabel("N"); plt.ylabel("particle-steps / s"); plt.legend(); plt.title("contact-only step, nu = 0.076")
+    plt.xlabel("N")
+    plt.ylabel("particle-steps / s")
+    plt.legend()
+    plt.title("contact-only step, nu = 0.076")
     plt.savefig(out / "contact_step.png", dpi=120)
 
 

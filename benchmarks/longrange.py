@@ -16,13 +16,12 @@ import json
 import os
 import pathlib
 import platform
-import statistics
-import time
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from benchmarks.timing import median_time
 from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels, compiled
 
@@ -41,13 +40,7 @@ def configuration(kind, number, seed=0):
 
 
 def timed(fn, repeats):
-    jax.block_until_ready(fn())
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        jax.block_until_ready(fn())
-        samples.append(time.perf_counter() - start)
-    return statistics.median(samples)
+    return median_time(fn, repeats)[0]
 
 
 def errors(force, reference):

@@ -59,6 +59,8 @@ def long_range_term(scene, boundary, positions=None):
     periodic = boundary.kind == "periodic"
     if lr.method == "direct":
         return LongRange("direct", images=lr.images if periodic else "open", box=boundary.box)
+    if lr.method == "pme":
+        return LongRange("pme", box=boundary.box)
     levels = lr.levels or choose_levels(scene.particles.number, boundary.box)
     structure = HLC(boundary.box, levels, periodic, capacity=1, order=lr.order, near_field=lr.near_field,
                     cover=lr.cover, background=lr.background and periodic)

@@ -20,6 +20,7 @@ from jax_md import dataclasses
 from granjax import observables
 from granjax.contact import SpringDashpot, contact_forces
 from granjax.forces.direct import pair_sum
+from granjax.forces.pme import pme_sum
 
 
 @dataclasses.dataclass
@@ -48,8 +49,9 @@ class LongRange:
     """Static choice of the long-range method (hashable; it fixes compiled code).
 
     Attributes:
-      method: "direct" (exact pair sum, ``images`` as in :func:`granjax.forces.direct`) or
-        "hlc" (``structure``, a :class:`granjax.forces.hlc.HLC`).
+      method: "direct" (exact pair sum, ``images`` as in :func:`granjax.forces.direct`),
+        "pme" (the neutralised periodic sum, :func:`granjax.forces.pme`) or "hlc"
+        (``structure``, a :class:`granjax.forces.hlc.HLC`).
       images: direct-sum images ("open", "minimum_image", "sphere", "shifted").
       box: box edges for periodic direct sums [m].
       structure: the HLC structure (its capacity grows on overflow).
@@ -65,6 +67,9 @@ class LongRange:
         if self.method == "direct":
             force, potentials = pair_sum(position, charge, strength, box=self.box, images=self.images)
             return force, 0.5 * jnp.sum(potentials), jnp.zeros((), bool)
+        if self.method == "pme":
+            force, energy = pme_sum(position, charge, strength, box=self.box)
+            return force, energy, jnp.zeros((), bool)
         force, potentials, overflow = self.structure(position, charge, strength)
         return force, 0.5 * jnp.sum(potentials), overflow
 

@@ -125,3 +125,16 @@ def test_scene_long_range_validation():
 def test_hlc_structure_rejects_background_without_periodicity():
     with pytest.raises(ValueError, match="background = True needs periodic = True"):
         HLC((1.0,) * 3, 2, False, capacity=4, background=True)
+
+
+def test_pme_term_in_a_run_and_its_scene_check():
+    scene = granjax.demo_scene().replace(
+        particles={"number": 100}, contact={"restitution": 1.0},
+        long_range={"method": "pme", "thesis_c": 2e8, "during_equilibration": True},
+        integration={"duration": 0.01, "equilibration": 0.0, "record_every": 50, "records_per_block": 10},
+    )
+    records = granjax.run(scene)
+    energy = records["kinetic_energy"][0] + records["elastic_energy"][0] + records["potential_energy"][0]
+    assert np.max(np.abs(energy / energy[0] - 1)) < 1e-5  # PME forces are the gradient of its energy
+    with pytest.raises(ValueError, match="'pme' needs boundary.kind = 'periodic'"):
+        Scene.from_dict({"long_range": {"method": "pme"}, "boundary": {"kind": "walls"}})

@@ -5,6 +5,8 @@ k < 0 repels (Coulomb). The thesis writes k = -c G with c_b > 0 repulsive and c_
 """
 
 from granjax.forces.direct import direct, direct_energy, pair_sum
+from granjax.forces.hlc import hlc
+from granjax.forces.pme import pme, pme_sum
 
 GRAVITATIONAL_CONSTANT = 6.67e-11  # G [m^3 kg^-1 s^-2] as the thesis uses it
 
@@ -14,4 +16,4 @@ def strength_from_thesis(c):
     return -c * GRAVITATIONAL_CONSTANT
 
 
-__all__ = ["GRAVITATIONAL_CONSTANT", "direct", "direct_energy", "pair_sum", "strength_from_thesis"]
+__all__ = ["GRAVITATIONAL_CONSTANT", "direct", "direct_energy", "hlc", "pair_sum", "pme", "pme_sum", "strength_from_thesis"]

@@ -28,8 +28,11 @@ from granjax.forces.kernel import inverse_power
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
 
 
-def _pair_terms(separation, target_charge, source_charge, strength, exponent, valid, images, cutoff):
-    """Force [.., 3] and potential [..] of sources on targets for separations [.., 3]."""
+def _pair_terms(separation, target_charge, source_charge, strength, exponent, valid, images, cutoff, screening=0.0):
+    """Force [.., 3] and potential [..] of sources on targets for separations [.., 3].
+
+    ``screening`` alpha > 0 (s = 1 only) gives the real-space Ewald kernel erfc(alpha r)/r.
+    """
     r2 = jnp.sum(separation**2, axis=-1)
     valid = valid & (r2 > 0.0)
     if images in ("sphere", "shifted"):
@@ -45,16 +48,23 @@ def _pair_terms(separation, target_charge, source_charge, strength, exponent, va
         radial_cut = -exponent * coupling * inv_cut / cutoff
         potential = potential + coupling * inv_cut + (r - cutoff) * radial_cut  # phi - phi(rc) - (r - rc) phi'(rc)
         radial = radial - radial_cut
+    if screening:
+        # phi = -k c c erfc(a r)/r; F = -k c c (erfc(a r)/r^2 + 2a/sqrt(pi) exp(-a^2 r^2)/r) rhat
+        potential = -coupling * jax.scipy.special.erfc(screening * r) / r
+        radial = -coupling * (jax.scipy.special.erfc(screening * r) / safe_r2
+                              + 2.0 * screening / jnp.sqrt(jnp.pi) * jnp.exp(-(screening * r) ** 2) / r)
     # F = -dphi/dr rhat; dphi/dr = s k c c / r^(s+1) = -radial
     force = (radial / r)[..., None] * separation
     return jnp.where(valid[..., None], force, 0.0), jnp.where(valid, potential, 0.0)
 
 
-def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=1.0, levels=None, tile=512):
+def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=1.0, levels=None, tile=512,
+             screening=0.0):
     """Forces [N, 3] and per-particle potential energies [N] (phi_i summed over j != i).
 
     The total potential energy is ``0.5 * sum(potentials)``. ``levels`` is H for
-    ``images="cell_image"`` (3^H linked cells per axis). Jittable for fixed shapes.
+    ``images="cell_image"`` (3^H linked cells per axis); ``screening`` > 0 is the real-space
+    part of an Ewald sum (see :mod:`granjax.forces.pme`). Jittable for fixed shapes.
     """
     positions = jnp.asarray(positions, dtype=float)
     charges = jnp.asarray(charges, dtype=float)
@@ -89,7 +99,7 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
             si = s * tile + jnp.arange(tile)
             d = separation(ti, si)
             valid = (ti[:, None] != si[None, :]) & (si[None, :] < n) & (ti[:, None] < n)
-            f, p = _pair_terms(d, chg[ti][:, None], chg[si][None, :], strength, exponent, valid, images, cutoff)
+            f, p = _pair_terms(d, chg[ti][:, None], chg[si][None, :], strength, exponent, valid, images, cutoff, screening)
             return (carry[0] + jnp.sum(f, axis=1), carry[1] + jnp.sum(p, axis=1)), None
 
         (f, p), _ = jax.lax.scan(source_tile, (jnp.zeros((tile, 3)), jnp.zeros((tile,))), jnp.arange(padded // tile))
