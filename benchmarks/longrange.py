@@ -2,8 +2,9 @@
 
 Configurations: a homogeneous periodic gas, a homogeneous open cube (walls), a thin ring (flat
 HLC geometry, walls). For each N: the direct sum's time; HLC's time and its relative RMS and
-99th-percentile force error against its exact cover (``order="exact"``: the direct sum over the
-images HLC covers, equal to the open sum for walls), for levels H and H + 1, orders m and m+q,
+99th-percentile force error against its exact cover (periodic: ``order="exact"``, the direct
+sum over the images HLC covers; walls: the open direct sum, which full cover equals), for
+levels H and H + 1, orders m and m+q,
 both near-field variants and, periodic, with and without the background correction, whose
 distance to the minimum-image direct sum is reported too. Medians over repeats after warm-up,
 each time also as a ratio to the direct sum timed in the same process.
@@ -69,7 +70,7 @@ def main(argv=None):
             direct_force = np.asarray(direct_fn(positions)[0])
             rows.append({"config": kind, "N": number, "method": "direct", "seconds": direct_time, "ratio_to_direct": 1.0})
             print(json.dumps(rows[-1]), flush=True)
-            base = choose_levels(number, box, flat)
+            base = choose_levels(number, flat)
             for levels in (base, base + 1):
                 width = np.min(box[:2] if flat else box) / 3**levels
                 if width < 1e-3:
@@ -77,8 +78,12 @@ def main(argv=None):
                 for background in ((True, False) if periodic else (False,)):
                     probe = HLC(tuple(box), levels, periodic, capacity=1, background=background, flat=flat)
                     capacity = int(probe.cell_table(positions)[1]) + 1
-                    exact_structure = HLC(tuple(box), levels, periodic, capacity=capacity, order="exact", background=background, flat=flat)
-                    reference = np.asarray(compiled(exact_structure)(positions, charges, 1.0)[0])
+                    if periodic:  # the images HLC covers (its exact mode); with walls that is the open sum
+                        exact_structure = HLC(tuple(box), levels, periodic, capacity=capacity, order="exact",
+                                              background=background, flat=flat)
+                        reference = np.asarray(compiled(exact_structure)(positions, charges, 1.0)[0])
+                    else:
+                        reference = direct_force
                     for order in ("m", "m+q"):
                         for near_field in ("sphere", "cells"):
                             structure = HLC(tuple(box), levels, periodic, capacity=capacity, order=order,

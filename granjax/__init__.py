@@ -8,7 +8,7 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
-from granjax import contact, initial, observables, theory  # noqa: E402
+from granjax import contact, forces, initial, multipole, observables, theory  # noqa: E402
 from granjax.boundary import Boundary  # noqa: E402
 from granjax.contact import SpringDashpot  # noqa: E402
 from granjax.runner import run  # noqa: E402
@@ -28,8 +28,10 @@ __all__ = [
     "advise_time_step",
     "contact",
     "demo_scene",
+    "forces",
     "initial",
     "load_scene",
+    "multipole",
     "observables",
     "run",
     "theory",

@@ -61,7 +61,9 @@ def long_range_term(scene, boundary, positions=None):
         return LongRange("direct", images=lr.images if periodic else "open", box=boundary.box)
     if lr.method == "pme":
         return LongRange("pme", box=boundary.box)
-    levels = lr.levels or choose_levels(scene.particles.number, boundary.box)
+    levels = lr.levels or choose_levels(scene.particles.number)
+    while levels > 1 and min(boundary.box) / 3**levels < 2.0 * scene.particles.radius:
+        levels -= 1  # automatic choice: never cells narrower than a particle
     structure = HLC(boundary.box, levels, periodic, capacity=1, order=lr.order, near_field=lr.near_field,
                     cover=lr.cover, background=lr.background and periodic)
     if positions is None:

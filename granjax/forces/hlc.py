@@ -367,7 +367,7 @@ def _shifted(grid, amount, axis):
     return jnp.pad(jax.lax.slice_in_dim(grid, amount, grid.shape[axis], axis=axis), tail)
 
 
-def choose_levels(number, box, flat=False, particles_per_cell=10.0):
+def choose_levels(number, flat=False, particles_per_cell=10.0):
     """Smallest H with at most ``particles_per_cell`` particles per linked cell on average."""
     for levels in range(1, 9):
         cells = 9**levels if flat else 27**levels
@@ -395,7 +395,7 @@ def hlc(positions, charges, strength, *, box, periodic, levels=None, order="m+q"
         k = int(np.argmax(outside))
         raise ValueError(f"positions[{k}] = {positions[k].tolist()} lies outside the box [0, {box_array.tolist()}); "
                          "allowed: 0 <= x < box")
-    levels = choose_levels(len(positions), box_array, flat) if levels is None else int(levels)
+    levels = choose_levels(len(positions), flat) if levels is None else int(levels)
     structure = HLC(tuple(box_array), levels, periodic, capacity=1, order=order, near_field=near_field,
                     cover=cover, background=background, flat=flat, exponent=exponent)
     _, occupancy = structure.cell_table(jnp.asarray(positions))
