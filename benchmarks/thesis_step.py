@@ -1,0 +1,67 @@
+"""The thesis's headline (sec 3.8): one full step (contacts + long range) at N = 5832.
+
+Thesis (Xeon 3.06 GHz, 2007): direct 2.26 s, HLC H = 2 1.59 s, HLC H = 3 0.25 s per step
+(235, 166 and 26 days for 9e6 steps). Here: the homogeneous periodic gas, nu = 0.076,
+c_b = 2e8, r = 0.85, dt = t_c/50; medians over repeats of a jitted block of steps, each also
+as a ratio to the contact-only step timed in the same process.
+
+    python -m benchmarks.thesis_step [--steps 20] [--repeats 3]
+"""
+
+import argparse
+import json
+import os
+import pathlib
+import platform
+
+import jax
+
+import granjax
+from benchmarks.timing import median_time
+from granjax import runner, simulation
+
+THESIS_SECONDS = {"direct": 2.26, "hlc H=2": 1.59, "hlc H=3": 0.25}
+
+
+def step_time(scene, steps, repeats):
+    boundary = granjax.Boundary("periodic", (scene.particles.box_side,) * 3)
+    states = runner.initial_states(scene, boundary)
+    _, integrator = runner.build(scene, states.position)
+    neighbors = integrator.search.allocate_ensemble(states.position)
+    params = runner.parameters(scene)
+    states = integrator.initialize(states, neighbors, params)
+    block = simulation._block_fn(integrator, steps, 1)
+    seconds, _ = median_time(lambda: block(states, neighbors, params), repeats)
+    return seconds / steps
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--out", default="benchmarks/out")
+    args = parser.parse_args(argv)
+    base = granjax.demo_scene().replace(particles={"number": 5832}, contact={"restitution": 0.85})
+    variants = {
+        "contacts only": base,
+        "direct": base.replace(long_range={"method": "direct", "thesis_c": 2e8}),
+        "hlc H=2": base.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels": 2, "near_field": "cells"}),
+        "hlc H=3": base.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels": 3, "near_field": "cells"}),
+    }
+    rows = {}
+    for name, scene in variants.items():
+        rows[name] = {"seconds_per_step": step_time(scene, args.steps, args.repeats), "thesis_seconds": THESIS_SECONDS.get(name)}
+        print(name, json.dumps(rows[name]), flush=True)
+    contact = rows["contacts only"]["seconds_per_step"]
+    for row in rows.values():
+        row["ratio_to_contacts_only"] = row["seconds_per_step"] / contact
+        if row["thesis_seconds"]:
+            row["days_for_9e6_steps"] = row["seconds_per_step"] * 9e6 / 86400
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__}, "rows": rows}
+    (out / "thesis_step.json").write_text(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()
