@@ -20,23 +20,13 @@ import jax.numpy as jnp
 from jax_md import partition, space
 
 import granjax
-from benchmarks.timing import median_time
-from granjax import runner, simulation
+from benchmarks.timing import median_time, scene_step_time
 
 
 def granjax_step_time(number, steps, repeats):
     scene = granjax.demo_scene().replace(particles={"number": number})
-    boundary = granjax.Boundary("periodic", (scene.particles.box_side,) * 3)
-    states = runner.initial_states(scene, boundary)
-    _, integrator = runner.build(scene, states.position)
-    neighbors = integrator.search.allocate_ensemble(states.position)
-    params = runner.parameters(scene)
-    states = integrator.initialize(states, neighbors, params)
-    block = simulation._block_fn(integrator, steps, 1)
-    seconds, out = median_time(lambda: block(states, neighbors, params), repeats)
-    if integrator.search.overflowed(out[1]):
-        raise RuntimeError("granjax neighbour list overflowed during the benchmark")
-    return seconds / steps, states.position[0], scene
+    seconds, position = scene_step_time(scene, steps, repeats)
+    return seconds, position, scene
 
 
 def jax_md_step_time(position, scene, steps, repeats):

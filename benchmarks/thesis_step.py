@@ -17,22 +17,13 @@ import platform
 import jax
 
 import granjax
-from benchmarks.timing import median_time
-from granjax import runner, simulation
+from benchmarks.timing import scene_step_time
 
 THESIS_SECONDS = {"direct": 2.26, "hlc H=2": 1.59, "hlc H=3": 0.25}
 
 
 def step_time(scene, steps, repeats):
-    boundary = granjax.Boundary("periodic", (scene.particles.box_side,) * 3)
-    states = runner.initial_states(scene, boundary)
-    _, integrator = runner.build(scene, states.position)
-    neighbors = integrator.search.allocate_ensemble(states.position)
-    params = runner.parameters(scene)
-    states = integrator.initialize(states, neighbors, params)
-    block = simulation._block_fn(integrator, steps, 1)
-    seconds, _ = median_time(lambda: block(states, neighbors, params), repeats)
-    return seconds / steps
+    return scene_step_time(scene, steps, repeats)[0]
 
 
 def main(argv=None):

@@ -15,3 +15,24 @@ def median_time(fn, repeats):
         result = jax.block_until_ready(fn())
         samples.append(time.perf_counter() - start)
     return statistics.median(samples), result
+
+
+def scene_step_time(scene, steps, repeats):
+    """Median seconds per step of a scene's jitted block of ``steps`` steps, and its initial positions.
+
+    Raises if a neighbour list overflowed while timing (the timing would be of a wrong run).
+    """
+    import granjax
+    from granjax import runner, simulation
+
+    boundary = granjax.Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
+    states = runner.initial_states(scene, boundary)
+    _, integrator = runner.build(scene, states.position)
+    neighbors = integrator.search.allocate_ensemble(states.position)
+    params = runner.parameters(scene)
+    states = integrator.initialize(states, neighbors, params)
+    block = simulation._block_fn(integrator, steps, 1)
+    seconds, out = median_time(lambda: block(states, neighbors, params), repeats)
+    if integrator.search.overflowed(out[1]):
+        raise RuntimeError("neighbour list overflowed during the benchmark")
+    return seconds / steps, states.position[0]
