@@ -39,3 +39,52 @@ def haff_energy(time, initial_energy, initial_frequency, restitution):
 def haff_frequency(time, initial_frequency, restitution):
     """Collision frequency of the homogeneous cooling state (eq 4.15, with tau above) [1/s]."""
     return initial_frequency / (1.0 + time / haff_time_scale(initial_frequency, restitution))
+
+
+def repulsive_correction(barrier_ratio):
+    """Two-particle correction of the collision frequency for repulsion, exp(-E_b/(m T_g)) (eq 4.17, A.18).
+
+    ``barrier_ratio`` is the order parameter x = E_b/(m T_g) >= 0.
+    """
+    return jnp.exp(-jnp.asarray(barrier_ratio, dtype=float))
+
+
+def attractive_correction(escape_ratio):
+    """Two-particle correction for attraction, 2 - exp(-E_e/(m T_g)) (eq 4.27, A.20)."""
+    return 2.0 - jnp.exp(-jnp.asarray(escape_ratio, dtype=float))
+
+
+# Eq 4.26 as fitted in the thesis (Table 4.2, lower part): data to compare with, not constants of
+# the simulator; pass your own fit as ``parameters``.
+THESIS_BARRIER_FIT = {"a0": 1.00, "b0": 5.468, "c0": 0.628, "a1": 0.065, "b1": 9.002, "c1": 0.790}
+
+
+def barrier_fit_parameters(volume_fraction, parameters=None):
+    """(delta(nu), epsilon(nu)) of the effective-barrier model eq 4.25, from eq 4.26.
+
+    ``delta = a0 exp(-b0 nu^c0)``, ``epsilon = a1 exp(-b1 nu^c1)``; default parameters are the
+    thesis's fit (:data:`THESIS_BARRIER_FIT`).
+    """
+    p = THESIS_BARRIER_FIT if parameters is None else parameters
+    nu = jnp.asarray(volume_fraction, dtype=float)
+    return p["a0"] * jnp.exp(-p["b0"] * nu ** p["c0"]), p["a1"] * jnp.exp(-p["b1"] * nu ** p["c1"])
+
+
+def optical_length(volume_fraction, box_side, radius):
+    """Dimensionless optical length l_opt = nu L/(2a) (sec 4.4.6, footnote 12)."""
+    return volume_fraction * box_side / (2.0 * radius)
+
+
+def instability_restitution(optical_length):
+    """Critical restitutions (r_cl, r_sh) for cluster and shear instability (sec 4.4.6, Table 4.4).
+
+    ``r_cl = sqrt(1 - 25 pi^3/(192 l^2))``, ``r_sh = sqrt(1 - 5 pi^3/(144 l^2))``; NaN where the
+    radicand is negative (the box is too small for the mode to grow at any dissipation).
+    """
+    length = jnp.asarray(optical_length, dtype=float)
+
+    def critical(coefficient):
+        radicand = 1.0 - coefficient / length**2
+        return jnp.where(radicand >= 0.0, jnp.sqrt(jnp.maximum(radicand, 0.0)), jnp.nan)
+
+    return critical(25.0 * jnp.pi**3 / 192.0), critical(5.0 * jnp.pi**3 / 144.0)
