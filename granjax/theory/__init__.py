@@ -24,6 +24,8 @@ from granjax.theory.corrections import (
     repulsive_correction,
     repulsive_correction_erf,
     repulsive_correction_taylor,
+    screened_correction,
+    screening_parameter,
 )
 from granjax.theory.instability import instability_restitution, optical_length
 from granjax.theory.kinetic import (
@@ -45,7 +47,7 @@ __all__ = [
     "arrhenius_alpha", "attractive_correction", "attractive_correction_erf", "attractive_correction_taylor",
     "attractive_linear_correction", "barrier_fit_parameters", "contact_energy", "linear_barrier_correction",
     "order_parameter", "power_barrier_correction", "quadratic_barrier_correction", "repulsive_correction",
-    "repulsive_correction_erf", "repulsive_correction_taylor", "instability_restitution", "optical_length",
+    "repulsive_correction_erf", "repulsive_correction_taylor", "screened_correction", "screening_parameter", "instability_restitution", "optical_length",
     "dimensionless_dissipation", "dimensionless_frequency", "dissipation_rate", "enskog_frequency", "g0_contact",
     "haff_dimensionless_dissipation", "haff_dimensionless_frequency", "haff_energy", "haff_frequency",
     "haff_time_scale", "number_density",

@@ -125,3 +125,24 @@ def quadratic_barrier_correction(order_parameter, delta, epsilon):
 def attractive_linear_correction(order_parameter, alpha):
     """1 + alpha x, the small-x form of 2 - exp(-alpha x) for attraction (eq 4.31, Table 4.3)."""
     return 1.0 + alpha * _x(order_parameter)
+
+
+def screening_parameter(order_parameter, volume_fraction):
+    """kappa 2a = 2 sqrt(6 nu x): the contact distance in Debye lengths (beyond the thesis, SPEC sec 7).
+
+    Debye-Hueckel for the 1/r gas: ``kappa^2 = 4 pi n |k| c^2/(m T_g)``; with
+    ``|k| c^2 = 2 a x m T_g`` and ``n = 3 nu/(4 pi a^3)`` this is ``kappa a = sqrt(6 nu x)``.
+    """
+    return 2.0 * jnp.sqrt(6.0 * jnp.asarray(volume_fraction, dtype=float) * _x(order_parameter))
+
+
+def screened_correction(order_parameter, volume_fraction):
+    """Repulsive factor with the Debye-Hueckel screened barrier, exp(-x/(1 + 2 kappa a)), no fit parameter.
+
+    The linearised Poisson-Boltzmann potential around a sphere that others cannot enter closer
+    than 2a (the Debye-Hueckel result with an exclusion radius) lowers the pair energy at contact by
+    ``1/(1 + kappa 2a)``; the collision rate follows g(2a) (eq 4.23). It tends to exp(-x) for
+    nu x -> 0 and gives the density-dependent effective barrier the thesis fits with eqs 4.21-4.26.
+    """
+    x = _x(order_parameter)
+    return jnp.exp(-x / (1.0 + screening_parameter(x, volume_fraction)))

@@ -1,0 +1,136 @@
+"""Elastic equilibrium sweeps: one vmapped ensemble over interaction strength and temperature.
+
+The thesis measures its many-body corrections in elastic simulations that relax to a constant
+temperature T_g(inf) (sec 4.3.5, footnote 8). Here every member of one ensemble gets its own
+strength k and initial temperature (and, over replicas, its own seed), all members step together
+in one jitted program, and equilibration is checked rather than assumed: the production phase
+starts only when the temperature of every member has stopped drifting.
+"""
+
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+import numpy as np
+
+from granjax import runner, theory
+from granjax.boundary import Boundary
+from granjax.simulation import Parameters, simulate
+
+
+@dataclass
+class SweepResult:
+    """Per-member results; arrays have the member axis first.
+
+    Attributes:
+      strength: [M] k; temperature_start: [M] initial T_g; replica: [M] replica index.
+      records: the production :class:`~granjax.simulation.Records` (t = 0 at its start).
+      equilibration_time: elastic time spent before production [s].
+      final_states: the states at the end (for g(r) snapshots use ``snapshots``).
+      snapshots: [S, M, N, 3] positions at the end of each production block.
+    """
+
+    strength: np.ndarray
+    temperature_start: np.ndarray
+    replica: np.ndarray
+    records: object
+    equilibration_time: float
+    final_states: object
+    snapshots: np.ndarray
+
+
+def sweep_members(strengths, temperatures, replicas):
+    """The member grid: every (strength, temperature) pair, ``replicas`` times (outermost)."""
+    strength, temperature = np.meshgrid(np.asarray(strengths, float), np.asarray(temperatures, float), indexing="ij")
+    strength, temperature = strength.ravel(), temperature.ravel()
+    return (np.tile(strength, replicas), np.tile(temperature, replicas),
+            np.repeat(np.arange(replicas), strength.size))
+
+
+def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, production_blocks=8,
+                      block_time=None, drift_tolerance=0.02, max_equilibration_blocks=20, progress=False):
+    """Run an elastic ensemble over ``strengths`` x ``temperatures`` x ``replicas`` members.
+
+    Args:
+      scene: particles, boundary, contact duration, long-range method and integration settings
+        (its restitution is ignored: the sweep is elastic; its ensemble size is replaced).
+      strengths: k values [m^3 kg^-1 s^-2] (k < 0 repels); temperatures: initial T_g values
+        (default: the scene's).
+      production_blocks: blocks of ``block_time`` recorded after equilibrium; block_time
+        defaults to the scene's ``record_every * records_per_block`` steps.
+      drift_tolerance: equilibrium is declared when, for every member, the mean temperature of
+        the last block differs from the block before by less than this fraction.
+    Raises:
+      RuntimeError if equilibrium is not reached within ``max_equilibration_blocks``.
+    """
+    temperatures = [scene.particles.temperature] if temperatures is None else temperatures
+    strength, temperature, replica = sweep_members(strengths, temperatures, replicas)
+    members = strength.size
+    scene = scene.replace(ensemble={"members": members}, contact={"restitution": 1.0})
+    boundary = Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
+    states = runner.initial_states(scene, boundary)
+    scale = jnp.sqrt(jnp.asarray(temperature) / scene.particles.temperature)
+    states = states.set(velocity=states.velocity * scale[:, None, None])
+    _, integrator = runner.build(scene, states.position)
+    base = runner.parameters(scene)
+    params = Parameters(contact=base.contact, strength=jnp.asarray(strength))
+    neighbors = integrator.search.allocate_ensemble(states.position)
+    states = integrator.initialize(states, neighbors, params)
+    per_record = scene.integration.record_every
+    records_per_block = scene.integration.records_per_block
+    if block_time is not None:
+        records_per_block = max(1, round(block_time / integrator.time_step / per_record))
+
+    def block(states, neighbors):
+        return simulate(integrator, states, neighbors, params, records=records_per_block, record_every=per_record,
+                        records_per_block=records_per_block)
+
+    previous = None
+    for _ in range(max_equilibration_blocks):
+        states, neighbors, rec = block(states, neighbors)
+        current = rec["temperature"].mean(axis=1)
+        if previous is not None and np.all(np.abs(current / previous - 1.0) < drift_tolerance):
+            break
+        previous = current
+    else:
+        raise RuntimeError(f"equilibrium_sweep: temperatures still drift by more than {drift_tolerance:.0%} per block "
+                           f"after {max_equilibration_blocks} blocks; raise max_equilibration_blocks or block_time")
+    equilibration_time = float(states.time[0])
+    states = states.set(time=jnp.zeros_like(states.time), step=jnp.zeros_like(states.step),
+                        collisions=jnp.zeros_like(states.collisions))
+    collected, snapshots = None, []
+    for _ in range(production_blocks):
+        states, neighbors, rec = block(states, neighbors)
+        collected = rec if collected is None else collected.concatenate(rec)
+        snapshots.append(np.asarray(states.position))
+    return SweepResult(strength, temperature, replica, collected, equilibration_time, states, np.stack(snapshots))
+
+
+@dataclass
+class CollisionRatio:
+    """Measured f_E/f0_E per member with its Poisson error, against x = E/(m T_g)."""
+
+    order_parameter: np.ndarray  #: x = E_b/(m T_g(inf)) per member
+    ratio: np.ndarray  #: f_E / f0_E(T_g(inf)) (Enskog at the measured temperature)
+    error: np.ndarray  #: one standard error, from the Poisson count sqrt(C)
+    collisions: np.ndarray  #: collisions counted in production
+
+
+def collision_ratio(scene, result):
+    """f_E/f0_E of each member of a sweep (eq 4.23, right): counts over the production time.
+
+    The temperature is the time average of T_g over production; ``x = E/(m T_g)`` uses the
+    pair energy at contact of :func:`granjax.theory.contact_energy` with c = m.
+    """
+    p = scene.particles
+    records = result.records
+    duration = records.time[-1] - records.time[0]
+    counted = records["collisions"][:, -1] - records["collisions"][:, 0]
+    temperature = records["temperature"].mean(axis=1)
+    frequency = 2.0 * counted / (p.number * duration)
+    enskog = np.asarray(theory.enskog_frequency(p.number / p.box_side**3, p.radius, temperature, p.volume_fraction))
+    energy = np.asarray(theory.contact_energy(result.strength, p.mass, p.radius))
+    return CollisionRatio(energy / (p.mass * temperature), frequency / enskog,
+                          frequency / enskog / np.sqrt(np.maximum(counted, 1)), counted)
+
+
+__all__ = ["CollisionRatio", "SweepResult", "collision_ratio", "equilibrium_sweep", "sweep_members"]
