@@ -4,6 +4,7 @@ Thesis sec 4.1: the granular temperature is the velocity variance per degree of 
 the mean flow removed, mass weighted (eq 4.2); it reduces to eq 4.3 when the mean flow is zero.
 """
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -53,3 +54,67 @@ def dissipation_rate(time, kinetic_energy):
     time = np.asarray(time, float)
     energy = np.asarray(kinetic_energy, float)
     return 0.5 * (time[1:] + time[:-1]), np.diff(energy, axis=-1) / np.diff(time)
+
+
+def pair_distribution(positions, box, edges, *, block=256):
+    """Radial pair distribution g(r) of periodic configurations (minimum image, eq 4.11).
+
+    Args:
+      positions: [..., N, 3] in a periodic box (leading axes are snapshots/members, averaged).
+      box: scalar or [3] box edges [m]; edges: [B+1] bin edges [m], at most half the shortest edge.
+      block: rows of the distance matrix formed at a time (memory ~ block * N).
+    Returns:
+      (bin centres [B], g [B]): pair counts over the ideal-gas count N(N-1)/2 * shell / V.
+    """
+    positions = jnp.asarray(positions, dtype=float)
+    configurations = positions.reshape((-1,) + positions.shape[-2:])
+    number = configurations.shape[1]
+    box = jnp.broadcast_to(jnp.asarray(box, dtype=float), (3,))
+    edges = jnp.asarray(edges, dtype=float)
+    rows = -(-number // block) * block
+    index = jnp.arange(rows)
+
+    def counts(configuration):
+        padded = jnp.concatenate([configuration, jnp.zeros((rows - number, 3))])
+
+        def row_block(start):
+            i = jax.lax.dynamic_slice(index, (start,), (block,))
+            d = jax.lax.dynamic_slice(padded, (start, 0), (block, 3))[:, None, :] - configuration[None]
+            d = d - box * jnp.round(d / box)
+            r = jnp.sqrt(jnp.sum(d**2, axis=-1))
+            keep = (i[:, None] < jnp.arange(number)[None]) & (i[:, None] < number)  # each pair once
+            return jnp.histogram(jnp.where(keep, r, -1.0), bins=edges)[0]
+
+        return jnp.sum(jax.lax.map(row_block, jnp.arange(0, rows, block)), axis=0)
+
+    total = jnp.sum(jax.lax.map(counts, configurations), axis=0)
+    shells = 4.0 / 3.0 * jnp.pi * (edges[1:] ** 3 - edges[:-1] ** 3)
+    ideal = configurations.shape[0] * 0.5 * number * (number - 1) * shells / jnp.prod(box)
+    return 0.5 * (edges[1:] + edges[:-1]), total / ideal
+
+
+def contact_value(positions, box, radius, *, bin_width=0.05, fit_range=(1.0, 1.4)):
+    """g(2a) of equal spheres by linear extrapolation of g(r) to contact (thesis appendix C).
+
+    g(r) is histogrammed in bins of ``bin_width`` x 2a from r/2a = ``fit_range[0]``, fitted with
+    a straight line over ``fit_range`` (where it is steepest, Fig C.1) and evaluated at the
+    range's start (r = 2a by default). Pairs closer than 2a are left out: in a soft-sphere gas they
+    are pairs caught mid-collision, which a hard-sphere gas does not have. Appendix C suggests adding
+    them to the first bin; with overlaps of a few per cent of a radius that overestimates g(2a) at
+    nu = 0.076 by ~12 % (measured, tests/test_pair_distribution.py), while leaving them out
+    reproduces eq 4.8. An independent estimate is the collision rate route of eq 4.23,
+    ``g0(2a) * f_E/f0_E`` (:func:`granjax.sweep.collision_ratio`).
+
+    Args:
+      positions: [N, 3] or [..., N, 3] periodic configurations (a stack is pooled).
+      box: box edge(s) [m]; radius: a [m].
+    Returns:
+      the estimate of g(2a) (a jax scalar).
+    """
+    diameter = 2.0 * radius
+    low, high = fit_range
+    bins = int(round((high - low) / bin_width))
+    edges = diameter * (low + bin_width * jnp.arange(bins + 1))
+    centres, g = pair_distribution(positions, box, edges)
+    slope, intercept = jnp.polyfit(centres / diameter, g, 1)
+    return slope * low + intercept

@@ -47,7 +47,8 @@ def sweep_members(strengths, temperatures, replicas):
 
 
 def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, production_blocks=8,
-                      block_time=None, drift_tolerance=0.02, max_equilibration_blocks=20, progress=False):
+                      block_time=None, drift_tolerance=0.02, min_equilibration_blocks=2,
+                      max_equilibration_blocks=20):
     """Run an elastic ensemble over ``strengths`` x ``temperatures`` x ``replicas`` members.
 
     Args:
@@ -58,7 +59,9 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
       production_blocks: blocks of ``block_time`` recorded after equilibrium; block_time
         defaults to the scene's ``record_every * records_per_block`` steps.
       drift_tolerance: equilibrium is declared when, for every member, the mean temperature of
-        the last block differs from the block before by less than this fraction.
+        the last block differs from the block before by less than this fraction, and at
+        least ``min_equilibration_blocks`` blocks have run (the structure, g(r), relaxes in a
+        few collision times even where the temperature does not move).
     Raises:
       RuntimeError if equilibrium is not reached within ``max_equilibration_blocks``.
     """
@@ -85,10 +88,10 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
                         records_per_block=records_per_block)
 
     previous = None
-    for _ in range(max_equilibration_blocks):
+    for done in range(1, max_equilibration_blocks + 1):
         states, neighbors, rec = block(states, neighbors)
         current = rec["temperature"].mean(axis=1)
-        if previous is not None and np.all(np.abs(current / previous - 1.0) < drift_tolerance):
+        if done >= min_equilibration_blocks and previous is not None and np.all(np.abs(current / previous - 1.0) < drift_tolerance):
             break
         previous = current
     else:
