@@ -1,0 +1,136 @@
+"""Fitting correction factors to measured ratios with optax (thesis secs 4.3.5, 4.4.4; Tables 4.2, 4.3).
+
+Data are ratios ``y = g(2a)/g0(2a)`` or ``f_E/f0_E`` with standard errors, against the order
+parameter x (and the volume fraction nu for the global eq 4.26 fit). The fits minimise
+``chi^2 = sum ((ln y - ln model)/(err/y))^2`` (the models are exponentials, their logs are
+smooth, and relative errors are what the Poisson counts give) with optax's L-BFGS; parameter
+uncertainties come from the inverse Hessian of chi^2/2 at the optimum, scaled by the reduced
+chi^2 when it exceeds one. The quality factor q = data/model is that of Figs 4.12, 4.13, 4.24.
+"""
+
+from dataclasses import dataclass
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from granjax import theory
+
+
+@dataclass
+class Fit:
+    """A finished fit: best parameters, their one-sigma errors and the fit statistics."""
+
+    parameters: dict
+    errors: dict
+    chi2: float
+    dof: int
+    model: Callable  #: model(parameters, x) -> prediction, for quality factors and plots
+
+    def quality(self, x, ratio):
+        """q = measured ratio / fitted model (Figs 4.12, 4.13, 4.24)."""
+        return np.asarray(ratio) / np.asarray(self.model(self.parameters, x))
+
+
+def fit_model(model, initial, x, ratio, error, *, iterations=500):
+    """Least-squares fit of ``model(parameters, x)`` to ratios in log space with optax L-BFGS.
+
+    Args:
+      model: ``model(parameters: dict, x) -> prediction`` (positive), jax-traceable.
+      initial: dict of starting values (floats).
+      x: the abscissa pytree the model takes (e.g. an array or an ``(x, nu)`` tuple).
+      ratio, error: [P] measured ratios and their standard errors.
+    """
+    log_ratio = jnp.log(jnp.asarray(ratio, float))
+    weight = jnp.asarray(ratio, float) / jnp.asarray(error, float)
+    names = sorted(initial)
+    # optimise in units of the starting values so that every coordinate is O(1) (epsilon ~ 0.01
+    # beside delta ~ 0.5 would otherwise make the first L-BFGS steps overshoot)
+    scale = jnp.asarray([abs(float(initial[k])) or 1.0 for k in names])
+
+    def chi2(scaled):
+        params = dict(zip(names, scaled * scale))
+        # a trial step that drives the model to <= 0 (e.g. 1 + epsilon x^2 < 0) must look bad, not NaN
+        prediction = jnp.log(jnp.maximum(model(params, x), jnp.finfo(float).tiny))
+        return jnp.sum(((log_ratio - prediction) * weight) ** 2)
+
+    optimizer = optax.lbfgs()
+    value_and_grad = optax.value_and_grad_from_state(chi2)
+
+    @jax.jit
+    def run(vector):
+        def step(carry, _):
+            vector, state = carry
+            value, grad = value_and_grad(vector, state=state)
+            updates, state = optimizer.update(grad, state, vector, value=value, grad=grad, value_fn=chi2)
+            return (optax.apply_updates(vector, updates), state), None
+
+        (vector, _), _ = jax.lax.scan(step, (vector, optimizer.init(vector)), None, length=iterations)
+        return vector
+
+    best = run(jnp.asarray([float(initial[k]) for k in names]) / scale)
+    value = float(chi2(best))
+    dof = max(1, int(log_ratio.size) - len(names))
+    covariance = np.linalg.inv(0.5 * np.asarray(jax.hessian(chi2)(best))) * max(1.0, value / dof)
+    covariance = covariance * np.outer(scale, scale)
+    best = best * scale
+    return Fit({k: float(v) for k, v in zip(names, best)},
+               {k: float(np.sqrt(covariance[i, i])) for i, k in enumerate(names)}, value, dof, model)
+
+
+def fit_linear_barrier(x, ratio, error):
+    """alpha of eq 4.21 (exp(-alpha x)) for one density."""
+    return fit_model(lambda p, x: theory.linear_barrier_correction(x, p["alpha"]), {"alpha": 0.5}, x, ratio, error)
+
+
+def fit_power_barrier(x, ratio, error):
+    """beta, gamma of eq 4.24 with alpha = 1, as the thesis fits it (Table 4.2, Fit 2)."""
+    return fit_model(lambda p, x: theory.power_barrier_correction(x, 1.0, p["beta"], p["gamma"]),
+                     {"beta": 0.5, "gamma": 1.0}, x, ratio, error)
+
+
+def fit_quadratic_barrier(x, ratio, error):
+    """delta, epsilon of eq 4.25 for one density (Table 4.2, Fit 4)."""
+    return fit_model(lambda p, x: theory.quadratic_barrier_correction(x, p["delta"], p["epsilon"]),
+                     {"delta": 0.5, "epsilon": 0.01}, x, ratio, error)
+
+
+def fit_barrier_densities(x, volume_fraction, ratio, error, initial=None):
+    """The six parameters of eq 4.26 from all densities at once (eq 4.25 with delta(nu), epsilon(nu)).
+
+    ``x``, ``volume_fraction``, ``ratio``, ``error`` are [P] arrays over every point of every
+    density. ``initial`` defaults to the thesis's fit (:data:`granjax.theory.THESIS_BARRIER_FIT`).
+    """
+    def model(p, data):
+        x, nu = data
+        return theory.quadratic_barrier_correction(x, *theory.barrier_fit_parameters(nu, p))
+
+    start = theory.THESIS_BARRIER_FIT if initial is None else initial
+    return fit_model(model, start, (jnp.asarray(x, float), jnp.asarray(volume_fraction, float)), ratio, error)
+
+
+def fit_attractive_linear(x, ratio, error):
+    """alpha of eq 4.31 (1 + alpha x, attraction at small x; Table 4.3)."""
+    return fit_model(lambda p, x: theory.attractive_linear_correction(x, p["alpha"]), {"alpha": 0.5}, x, ratio, error)
+
+
+def arrhenius_slope(x, log_ratio, error=None):
+    """alpha of the Arrhenius plot ln(I/I0) = -alpha x (Fig 4.11): weighted least squares through 0.
+
+    Returns (alpha, its standard error). Without errors the points weigh equally and the error
+    comes from the residual scatter.
+    """
+    x = np.asarray(x, float)
+    y = np.asarray(log_ratio, float)
+    w = np.ones_like(x) if error is None else 1.0 / np.asarray(error, float) ** 2
+    alpha = -np.sum(w * x * y) / np.sum(w * x * x)
+    if error is None:
+        residual = y + alpha * x
+        return alpha, float(np.sqrt(np.sum(residual**2) / max(1, x.size - 1) / np.sum(x * x)))
+    return alpha, float(1.0 / np.sqrt(np.sum(w * x * x)))
+
+
+__all__ = ["Fit", "arrhenius_slope", "fit_attractive_linear", "fit_barrier_densities", "fit_linear_barrier",
+           "fit_model", "fit_power_barrier", "fit_quadratic_barrier"]

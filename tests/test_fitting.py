@@ -1,0 +1,68 @@
+"""optax fits recover known parameters from synthetic ratios (statistics stated per test)."""
+
+import numpy as np
+
+from granjax import fitting, theory
+
+DENSITIES = (0.010, 0.038, 0.076, 0.152)
+
+
+def synthetic(model, x, relative_error, seed):
+    """Ratios = model * (1 + relative_error * N(0,1)) with their one-sigma errors."""
+    rng = np.random.default_rng(seed)
+    ratio = np.asarray(model(x)) * (1.0 + relative_error * rng.standard_normal(np.shape(x)))
+    return ratio, relative_error * ratio
+
+
+def within(fit, truth, sigmas=3.5):
+    """Every parameter within `sigmas` of its Hessian error (3.5 sigma: < 0.1 % two-sided per parameter)."""
+    for name, value in truth.items():
+        assert abs(fit.parameters[name] - value) < sigmas * fit.errors[name], (name, fit.parameters, fit.errors)
+
+
+def test_per_density_fits_recover_parameters():
+    x = np.linspace(0.5, 25.0, 40)
+    for seed, nu in enumerate((0.010, 0.152)):  # the ends of the thesis range
+        delta, epsilon = map(float, theory.barrier_fit_parameters(nu))
+        ratio, error = synthetic(lambda x: theory.quadratic_barrier_correction(x, delta, epsilon), x, 0.03, seed)
+        fit = fitting.fit_quadratic_barrier(x, ratio, error)
+        within(fit, {"delta": delta, "epsilon": epsilon})
+        assert fit.errors["delta"] < 0.05 * delta
+        assert 0.4 < fit.chi2 / fit.dof < 1.9  # chi^2 with 38 dof: 99 % interval
+        q = fit.quality(x, ratio)
+        assert abs(np.mean(q) - 1.0) < 3 * 0.03 / np.sqrt(x.size)
+    alpha = 0.34
+    ratio, error = synthetic(lambda x: theory.linear_barrier_correction(x, alpha), x, 0.03, 11)
+    within(fitting.fit_linear_barrier(x, ratio, error), {"alpha": alpha})
+    ratio, error = synthetic(lambda x: theory.power_barrier_correction(x, 1.0, 0.677, 1.057), x, 0.03, 12)
+    within(fitting.fit_power_barrier(x, ratio, error), {"beta": 0.677, "gamma": 1.057})
+    small = np.linspace(0.0, 0.15, 16)
+    ratio, error = synthetic(lambda x: theory.attractive_linear_correction(x, 0.75), small, 0.01, 13)
+    within(fitting.fit_attractive_linear(small, ratio, error), {"alpha": 0.75})
+
+
+def test_global_eq_4_26_fit_recovers_the_six_parameters():
+    """Data from eq 4.25/4.26 with the thesis's parameters, 2 % noise, fit from a perturbed start."""
+    x = np.tile(np.linspace(0.5, 25.0, 30), len(DENSITIES))
+    nu = np.repeat(DENSITIES, 30)
+    truth = theory.THESIS_BARRIER_FIT
+    ratio, error = synthetic(lambda x: theory.quadratic_barrier_correction(x, *theory.barrier_fit_parameters(nu)),
+                             x, 0.02, 7)
+    start = {k: v * (1.15 if i % 2 else 0.9) for i, (k, v) in enumerate(truth.items())}
+    fit = fitting.fit_barrier_densities(x, nu, ratio, error, initial=start)
+    within(fit, truth)
+    for density in DENSITIES:  # the derived delta(nu) is pinned to better than 2 %
+        got = float(theory.barrier_fit_parameters(density, fit.parameters)[0])
+        assert abs(got / float(theory.barrier_fit_parameters(density)[0]) - 1) < 0.02
+
+
+def test_arrhenius_slope():
+    x = np.linspace(0.2, 3.0, 30)
+    rng = np.random.default_rng(3)
+    error = np.full_like(x, 0.05)
+    y = -0.46 * x + error * rng.standard_normal(x.size)
+    alpha, sigma = fitting.arrhenius_slope(x, y, error)
+    assert abs(alpha - 0.46) < 3.5 * sigma
+    alpha_unweighted, sigma_unweighted = fitting.arrhenius_slope(x, y)
+    assert abs(alpha_unweighted - 0.46) < 3.5 * sigma_unweighted
+    np.testing.assert_allclose(sigma_unweighted, sigma, rtol=0.4)  # residual scatter ~ the stated error
