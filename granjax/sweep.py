@@ -14,6 +14,7 @@ import numpy as np
 
 from granjax import runner, theory
 from granjax.boundary import Boundary
+from granjax.sharding import shard_members
 from granjax.simulation import Parameters, simulate
 
 
@@ -48,7 +49,7 @@ def sweep_members(strengths, temperatures, replicas):
 
 def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, production_blocks=8,
                       block_time=None, drift_tolerance=0.02, min_equilibration_blocks=2,
-                      max_equilibration_blocks=20):
+                      max_equilibration_blocks=20, shard=False):
     """Run an elastic ensemble over ``strengths`` x ``temperatures`` x ``replicas`` members.
 
     Args:
@@ -62,6 +63,8 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         the last block differs from the block before by less than this fraction, and at
         least ``min_equilibration_blocks`` blocks have run (the structure, g(r), relaxes in a
         few collision times even where the temperature does not move).
+      shard: spread the members over all devices (:func:`granjax.sharding.shard_members`); the
+        member count must divide over them.
     Raises:
       RuntimeError if equilibrium is not reached within ``max_equilibration_blocks``.
     """
@@ -77,6 +80,8 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
     base = runner.parameters(scene)
     params = Parameters(contact=base.contact, strength=jnp.asarray(strength))
     neighbors = integrator.search.allocate_ensemble(states.position)
+    if shard:
+        states, neighbors, params = shard_members((states, neighbors, params))
     states = integrator.initialize(states, neighbors, params)
     per_record = scene.integration.record_every
     records_per_block = scene.integration.records_per_block
