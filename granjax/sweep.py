@@ -70,19 +70,8 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
     """
     temperatures = [scene.particles.temperature] if temperatures is None else temperatures
     strength, temperature, replica = sweep_members(strengths, temperatures, replicas)
-    members = strength.size
-    scene = scene.replace(ensemble={"members": members}, contact={"restitution": 1.0})
-    boundary = Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
-    states = runner.initial_states(scene, boundary)
-    scale = jnp.sqrt(jnp.asarray(temperature) / scene.particles.temperature)
-    states = states.set(velocity=states.velocity * scale[:, None, None])
-    _, integrator = runner.build(scene, states.position)
-    base = runner.parameters(scene)
-    params = Parameters(contact=base.contact, strength=jnp.asarray(strength))
-    neighbors = integrator.search.allocate_ensemble(states.position)
-    if shard:
-        states, neighbors, params = shard_members((states, neighbors, params))
-    states = integrator.initialize(states, neighbors, params)
+    scene = scene.replace(contact={"restitution": 1.0})
+    integrator, states, neighbors, params = prepare_ensemble(scene, strength, temperature, shard=shard)
     per_record = scene.integration.record_every
     records_per_block = scene.integration.records_per_block
     if block_time is not None:
@@ -113,6 +102,27 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
     return SweepResult(strength, temperature, replica, collected, equilibration_time, states, np.stack(snapshots))
 
 
+def prepare_ensemble(scene, strength, temperature, *, shard=False):
+    """Integrator, initial states, neighbour lists and parameters of one member per strength.
+
+    Member k has strength ``strength[k]`` (k of eq 2.1), initial temperature ``temperature[k]``
+    (velocities of the seed ``seed + k`` rescaled, so momentum stays zero and T_g exact) and the
+    scene's contact law. The forces of the initial positions are filled in.
+    """
+    strength = np.asarray(strength, float)
+    scene = scene.replace(ensemble={"members": int(strength.size)})
+    boundary = Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
+    states = runner.initial_states(scene, boundary)
+    scale = jnp.sqrt(jnp.asarray(temperature, float) / scene.particles.temperature)
+    states = states.set(velocity=states.velocity * jnp.broadcast_to(scale, strength.shape)[:, None, None])
+    _, integrator = runner.build(scene, states.position)
+    params = Parameters(contact=runner.parameters(scene).contact, strength=jnp.asarray(strength))
+    neighbors = integrator.search.allocate_ensemble(states.position)
+    if shard:
+        states, neighbors, params = shard_members((states, neighbors, params))
+    return integrator, integrator.initialize(states, neighbors, params), neighbors, params
+
+
 @dataclass
 class CollisionRatio:
     """Measured f_E/f0_E per member with its Poisson error, against x = E/(m T_g)."""
@@ -141,4 +151,4 @@ def collision_ratio(scene, result):
                           frequency / enskog / np.sqrt(np.maximum(counted, 1)), counted)
 
 
-__all__ = ["CollisionRatio", "SweepResult", "collision_ratio", "equilibrium_sweep", "sweep_members"]
+__all__ = ["CollisionRatio", "SweepResult", "collision_ratio", "equilibrium_sweep", "prepare_ensemble", "sweep_members"]

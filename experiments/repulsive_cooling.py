@@ -1,0 +1,242 @@
+"""Cooling of a repulsive granular gas: thesis Figs 4.7-4.9 and the Arrhenius plot of Fig 4.11.
+
+One vmapped ensemble, one member per repulsion strength (the thesis's c_b, scaled to our initial
+temperature so that the order parameter x = E_b/(m T_g) starts where the thesis's does), nu =
+0.076, r = 0.85, periodic box, minimum-image direct sum (the thesis's reference method).
+Elastic equilibration without long-range forces (thesis ch 4, footnote 4), then dissipation and
+repulsion switch on. Measured: E_kin(t), f_E(t) from collision counts in windows, the dissipation
+rate I(t) from the mechanical energy lost per window, ln(I/I0) against x and its slope alpha (eq
+4.21). Predictions: the energy ODE (eq 4.18) with the two-particle factor exp(-x), with the
+thesis's eq 4.25/4.26 fit and with the Debye-Hueckel screened barrier (no fitted parameter).
+
+    python -m experiments.repulsive_cooling [--quick] [--out experiments/out/repulsive_cooling]
+
+Quick mode: N = 216, f0_E(0) t_c = 0.03 (a hotter start than the thesis's 0.012 so that three Haff
+times fit in ~1e5 steps). Full mode: N = 1000 at the thesis's m T_g(0) = 1e-10 J.
+"""
+
+import argparse
+import json
+import pathlib
+import time
+
+import h5py
+import jax.numpy as jnp
+import numpy as np
+
+import granjax
+from granjax import fitting, sweep, theory
+from granjax.simulation import Parameters, simulate
+
+THESIS_STRENGTHS = (0.0, 2e7, 2e8, 2e9)  # c_b of Figs 4.7-4.9
+THESIS_MT0 = 1e-10  # J
+
+
+def setup(quick):
+    number = 216 if quick else 1000
+    scene = granjax.Scene().replace(
+        particles={"number": number, "volume_fraction": 0.076, "seed": 11},
+        contact={"restitution": 0.85, "contact_time": 1e-3},
+        long_range={"method": "direct", "strength": -1e-30},
+        integration={"record_every": 500, "records_per_block": 20})
+    p = scene.particles
+    unit = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, 1.0, p.volume_fraction))
+    temperature = (0.03 / 1e-3 / unit) ** 2 if quick else THESIS_MT0 / p.mass
+    scene = scene.replace(particles={"temperature": temperature})
+    # the thesis's x(0) = c_b G m^2/(2a) / (m T_g(0)) at m T_g(0) = 1e-10 J, kept at our T_g(0)
+    x0 = np.array([c * granjax.forces.GRAVITATIONAL_CONSTANT * p.mass**2 / (2 * p.radius) / THESIS_MT0
+                   for c in THESIS_STRENGTHS])
+    strength = -2.0 * p.radius * x0 * temperature / p.mass
+    return scene, x0, strength
+
+
+def simulate_cooling(scene, strength, haff_times):
+    p = scene.particles
+    elastic = scene.replace(contact={"restitution": 1.0})
+    zeros = np.zeros_like(strength)
+    integrator, states, neighbors, params = sweep.prepare_ensemble(elastic, zeros, p.temperature)
+    f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, p.temperature, p.volume_fraction))
+    every = scene.integration.record_every
+    equilibration = max(1, round(3.0 / f0 / integrator.time_step / every))  # ~3 collisions per particle
+    states, neighbors, _ = simulate(integrator, states, neighbors, params, records=equilibration, record_every=every,
+                                    records_per_block=scene.integration.records_per_block)
+    states = states.set(time=jnp.zeros_like(states.time), step=jnp.zeros_like(states.step),
+                        collisions=jnp.zeros_like(states.collisions))
+    contact = granjax.runner.parameters(scene.replace(ensemble={"members": strength.size})).contact
+    params = Parameters(contact=contact, strength=jnp.asarray(strength))
+    states = integrator.initialize(states, neighbors, params)
+    tau = float(theory.haff_time_scale(f0, scene.contact.restitution))
+    records = round(haff_times * tau / integrator.time_step / every)
+    start = granjax.Records.from_states(states)
+    _, _, rec = simulate(integrator, states, neighbors, params, records=records, record_every=every,
+                         records_per_block=scene.integration.records_per_block)
+    return start.concatenate(rec), f0, tau
+
+
+def windows(records, member, count):
+    """Window edges holding equal numbers of collisions (so each has the same Poisson error)."""
+    c = records["collisions"][member]
+    targets = np.linspace(0, c[-1], count + 1)
+    edges = np.unique(np.searchsorted(c, targets).clip(0, len(c) - 1))
+    return edges
+
+
+def analyse(scene, records, x0, strength, f0, count=12):
+    p = scene.particles
+    n = p.number / p.box_side**3
+    r = scene.contact.restitution
+    energy_b = np.asarray(theory.contact_energy(strength, p.mass, p.radius))
+    t = records.time
+    out = []
+    for member in range(strength.size):
+        temperature = records["temperature"][member]
+        mechanical = (records["kinetic_energy"][member] + records["potential_energy"][member]
+                      + records["elastic_energy"][member])
+        edges = windows(records, member, count)
+        a, b = edges[:-1], edges[1:]
+        duration = t[b] - t[a]
+        counted = records["collisions"][member][b] - records["collisions"][member][a]
+        mean_t = np.array([temperature[i:j + 1].mean() for i, j in zip(a, b)])
+        frequency = 2.0 * counted / (p.number * duration)
+        enskog = np.asarray(theory.enskog_frequency(n, p.radius, mean_t, p.volume_fraction))
+        rate = (mechanical[b] - mechanical[a]) / duration
+        haff_rate = np.asarray(theory.dissipation_rate(enskog, p.number, r, p.mass, mean_t))
+        x = energy_b[member] / (p.mass * mean_t)
+        out.append({"x": x, "frequency_ratio": frequency / enskog, "dissipation_ratio": rate / haff_rate,
+                    "collisions": counted, "mean_temperature": mean_t, "window_time": 0.5 * (t[a] + t[b])})
+    predictions = {}
+    kw = dict(mass=p.mass, radius=p.radius, volume_fraction=p.volume_fraction, number=p.number)
+    delta, epsilon = theory.barrier_fit_parameters(p.volume_fraction)
+    models = {
+        "two-particle exp(-x)": theory.repulsive_correction,
+        "thesis eq 4.25/4.26": lambda x: theory.quadratic_barrier_correction(x, delta, epsilon),
+        "Debye-Hueckel screened": lambda x: theory.screened_correction(x, p.volume_fraction),
+        "Haff": None,
+    }
+    t0 = records["temperature"][:, 0]
+    for member in range(strength.size):
+        for name, correction in models.items():
+            curve = theory.cooling_curve(t, float(t0[member]), r, contact_energy=float(energy_b[member]),
+                                         correction=correction, **kw)
+            predictions[(member, name)] = np.asarray(curve.kinetic_energy)
+    return out, predictions
+
+
+def run(out, quick=False):
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    scene, x0, strength = setup(quick)
+    start = time.perf_counter()
+    records, f0, tau = simulate_cooling(scene, strength, 3.0 if quick else 10.0)
+    wall = time.perf_counter() - start
+    measured, predictions = analyse(scene, records, x0, strength, f0)
+    numbers = summarise(scene, records, x0, measured, predictions, wall, quick, out)
+    write_h5(out / "repulsive_cooling.h5", scene, records, x0, strength, measured, predictions)
+    plot(out / "repulsive_cooling.png", scene, records, x0, measured, predictions)
+    (out / "repulsive_cooling.json").write_text(json.dumps(numbers, indent=2))
+    return numbers
+
+
+def summarise(scene, records, x0, measured, predictions, wall, quick, out):
+    p = scene.particles
+    rows, numbers = [], {"members": []}
+    # Arrhenius slope over the members with a barrier, windows with x <= 10 (enough collisions)
+    xs, ys, es = [], [], []
+    for member, m in enumerate(measured):
+        final = records["kinetic_energy"][member, -1]
+        ratios = {name: final / predictions[(member, name)][-1] for name in
+                  ("Haff", "two-particle exp(-x)", "thesis eq 4.25/4.26", "Debye-Hueckel screened")}
+        keep = (m["x"] > 0) & (m["x"] <= 10) & (m["dissipation_ratio"] > 0)
+        # sigma(ln I) ~ sqrt(2/C): Poisson count, times sqrt(2) for the spread of the energy lost per collision
+        xs += list(m["x"][keep]); ys += list(np.log(m["dissipation_ratio"][keep]))
+        es += list(np.sqrt(2.0 / m["collisions"][keep]))
+        numbers["members"].append({"x0": float(x0[member]), "x_end": float(m["x"][-1]),
+                                   "collisions": float(m["collisions"].sum()),
+                                   "final_energy_over_prediction": {k: float(v) for k, v in ratios.items()}})
+        rows.append(f"| {x0[member]:.4g} | {m['x'][-1]:.3g} | {m['collisions'].sum():.0f} | "
+                    + " | ".join(f"{v:.3f}" for v in ratios.values()) + " |")
+    alpha, alpha_error = fitting.arrhenius_slope(xs, ys, es) if xs else (np.nan, np.nan)
+    numbers.update({"alpha": alpha, "alpha_error": alpha_error, "wall_seconds": wall, "quick": quick,
+                    "steps": int(records.step[-1]), "number": p.number})
+    thesis = theory.THESIS_TABLE_4_2[0.076]
+    lines = [
+        "# Repulsive cooling (thesis Figs 4.7-4.9, 4.11)", "",
+        f"Mode: {'quick' if quick else 'full'}; N = {p.number}, nu = {p.volume_fraction}, r = {scene.contact.restitution}, "
+        f"periodic, minimum-image direct sum, dt = t_c/50, {int(records.step[-1])} steps, {wall:.0f} s wall on this machine. "
+        "Strengths chosen so that x(0) = E_b/(m T_g(0)) equals the thesis's for c_b = 0, 2e7, 2e8, 2e9 at m T_g(0) = 1e-10 J.",
+        "", "Final kinetic energy over each prediction of the energy ODE (eq 4.18):", "",
+        "| x(0) | x(end) | collisions | / Haff | / exp(-x) | / eq 4.25+4.26 (thesis fit) | / Debye-Hueckel |",
+        "|---|---|---|---|---|---|---|", *rows, "",
+        f"Arrhenius slope (Fig 4.11, eq 4.21; windows with x <= 10, weights from sigma(ln I) = sqrt(2/C)): "
+        f"alpha = {alpha:.3f} +- {alpha_error:.3f}. Thesis at nu = 0.076: alpha = {thesis['alpha_1']} (Fit 1, "
+        f"Arrhenius), {thesis['alpha_3']} (Fit 3), Table 4.1 fit B {float(theory.arrhenius_alpha(0.076, 'B')):.3f}, "
+        f"fit A {float(theory.arrhenius_alpha(0.076, 'A')):.3f}.", "",
+        "Reading: a ratio below 1 means the gas lost more energy than that prediction; the two-particle barrier "
+        "exp(-x) overestimates the repulsion because many-body screening lowers the effective barrier (eq 4.19). "
+        "The quick mode is small (N = 216) and hot (f0 t_c = 0.03); its alpha has the statistical error quoted and "
+        "a finite-size bias we have not measured.",
+    ]
+    (out / "repulsive_cooling.md").write_text("\n".join(lines) + "\n")
+    return numbers
+
+
+def write_h5(path, scene, records, x0, strength, measured, predictions):
+    tmp = path.with_suffix(".h5.tmp")
+    with h5py.File(tmp, "w") as f:
+        f.attrs["scene"] = json.dumps(scene.to_dict())
+        f["time"] = records.time
+        for name in ("kinetic_energy", "temperature", "collisions", "potential_energy"):
+            f[f"records/{name}"] = records[name]
+        f["x0"], f["strength"] = x0, strength
+        for member, m in enumerate(measured):
+            for key, value in m.items():
+                f[f"windows/member{member}/{key}"] = value
+        for (member, name), value in predictions.items():
+            f[f"predictions/member{member}/{name.replace('/', '+')}"] = value
+    tmp.replace(path)
+
+
+def plot(path, scene, records, x0, measured, predictions):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    p = scene.particles
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    t = records.time
+    for member, m in enumerate(measured):
+        color = f"C{member}"
+        axes[0].loglog(t[1:], records["kinetic_energy"][member, 1:] / p.number, "o", ms=2, color=color,
+                       label=f"x(0) = {x0[member]:.3g}")
+        for name, style in (("two-particle exp(-x)", "--"), ("Debye-Hueckel screened", "-"),
+                            ("thesis eq 4.25/4.26", ":")):
+            axes[0].loglog(t[1:], predictions[(member, name)][1:] / p.number, style, color=color, lw=1)
+        axes[1].loglog(p.mass * m["mean_temperature"], m["frequency_ratio"] * np.asarray(theory.enskog_frequency(
+            p.number / p.box_side**3, p.radius, m["mean_temperature"], p.volume_fraction)), "o", color=color)
+        if x0[member] > 0:
+            axes[2].plot(m["x"], np.log(np.clip(m["dissipation_ratio"], 1e-12, None)), "o", color=color)
+    xx = np.linspace(0, 10, 50)
+    axes[2].plot(xx, -xx, "k--", label="exp(-x)")
+    axes[2].plot(xx, np.log(np.asarray(theory.screened_correction(xx, p.volume_fraction))), "k-", label="Debye-Hueckel")
+    axes[2].plot(xx, -float(theory.arrhenius_alpha(p.volume_fraction, "B")) * xx, "k:", label="thesis alpha (fit B)")
+    axes[0].set(xlabel="t [s]", ylabel="E_kin/N [J]", title="energy (dashed exp(-x), solid DH, dotted eq 4.25)")
+    axes[1].set(xlabel="m T_g [J]", ylabel="f_E [1/s]", title="collision frequency (Fig 4.7)")
+    axes[2].set(xlabel="x = E_b/(m T_g)", ylabel="ln(I/I0)", title="Arrhenius plot (Fig 4.11)", xlim=(0, 10), ylim=(-10, 0.5))
+    axes[0].legend(fontsize=7)
+    axes[2].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--out", default="experiments/out/repulsive_cooling")
+    args = parser.parse_args(argv)
+    print(json.dumps(run(args.out, args.quick), indent=2))
+
+
+if __name__ == "__main__":
+    main()
