@@ -57,8 +57,9 @@ def test_h5md_layout(tmp_path):
         assert f["particles/all/position/step"][-1] == records.step[-1]
 
 
-WITH_HLC = SMALL.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels": 1},
-                         integration={"duration": 0.03, "record_every": 25})
+# near_field="cells": the resume logic is what is tested, and this variant steps 5x faster at N = 200
+WITH_HLC = SMALL.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels": 1, "near_field": "cells"},
+                         integration={"duration": 0.015, "record_every": 25})
 
 
 @pytest.mark.parametrize("scene", [SMALL, WITH_HLC], ids=["contacts", "contacts+hlc"])
