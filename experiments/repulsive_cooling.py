@@ -148,7 +148,8 @@ def summarise(scene, records, x0, measured, predictions, wall, quick, out):
                   ("Haff", "two-particle exp(-x)", "thesis eq 4.25/4.26", "Debye-Hueckel screened")}
         keep = (m["x"] > 0) & (m["x"] <= 10) & (m["dissipation_ratio"] > 0)
         # sigma(ln I) ~ sqrt(2/C): Poisson count, times sqrt(2) for the spread of the energy lost per collision
-        xs += list(m["x"][keep]); ys += list(np.log(m["dissipation_ratio"][keep]))
+        xs += list(m["x"][keep])
+        ys += list(np.log(m["dissipation_ratio"][keep]))
         es += list(np.sqrt(2.0 / m["collisions"][keep]))
         numbers["members"].append({"x0": float(x0[member]), "x_end": float(m["x"][-1]),
                                    "collisions": float(m["collisions"].sum()),
