@@ -36,6 +36,8 @@ def dilute_sweep():
     return scene, sweep.collision_ratio(scene, result)
 
 
+# both users of the expensive fixture run on one xdist worker (--dist loadgroup)
+@pytest.mark.xdist_group("dilute_sweep")
 def test_collision_ratio_follows_the_screened_barrier(dilute_sweep):
     """f_E/f0_E against two-particle theory (A.18) and the Debye-Hueckel screened barrier.
 
@@ -55,3 +57,45 @@ def test_collision_ratio_follows_the_screened_barrier(dilute_sweep):
     assert two_particle > 3.0 * relative[2], (measured.ratio, np.exp(-x))
     alpha = -np.log(measured.ratio[2]) / x[2]
     assert 0.66 - 2.5 * relative[2] / x[2] < alpha < 0.77 + 2.5 * relative[2] / x[2], alpha
+
+
+def _metropolis_contact_ratio(nu, x, number, sweeps, seed=1):
+    """g(2a)/g0(2a) from a Metropolis chain of hard spheres with the 1/r barrier x (thermal energy 1)."""
+    import jax
+    import jax.numpy as jnp
+
+    from granjax import initial, montecarlo, observables
+    from granjax.boundary import Boundary
+
+    radius = 5e-4
+    side = (number * 4 / 3 * np.pi * radius**3 / nu) ** (1 / 3)
+    start = initial.random_gas(jax.random.PRNGKey(seed), jnp.full((number,), radius), Boundary("periodic", (side,) * 3))
+    chain = jax.jit(lambda key, x0: montecarlo.metropolis(
+        key, x0, side, radius, strength=-2 * radius * x, charge=jnp.ones(number), thermal_energy=1.0,
+        sweeps=sweeps, record_every=10, step=radius))
+    snapshots, acceptance = chain(jax.random.PRNGKey(seed + 1), start)
+    assert 0.3 < float(acceptance) < 1.0
+    kept = snapshots[snapshots.shape[0] // 5:]  # the first fifth relaxes the random start
+    return float(observables.contact_value(kept, side, radius)) / float(theory.g0_contact(nu))
+
+
+def test_metropolis_hard_spheres_give_g0():
+    """Hard spheres at nu = 0.076 (N = 500, 2000 sweeps): g(2a) within 3 % of eq 4.8's 1.219."""
+    assert abs(_metropolis_contact_ratio(0.076, 0.0, 500, 2000) - 1.0) < 0.03
+
+
+@pytest.mark.xdist_group("dilute_sweep")
+def test_metropolis_agrees_with_molecular_dynamics(dilute_sweep):
+    """The same nu = 0.010 gas at the x the MD sweep reached: MC g(2a)/g0 against MD f/f0 (eq 4.23).
+
+    Errors: MD the Poisson count; MC ~4.5 % (about 2000 pairs in the fit range over 320 snapshots,
+    intercept error ~2/sqrt(pairs)). Tolerance 3 combined standard errors; the two-particle value
+    exp(-x) lies far outside it.
+    """
+    _, measured = dilute_sweep
+    x = float(measured.order_parameter[2])
+    mc = _metropolis_contact_ratio(0.010, x, 216, 4000)
+    md, md_error = measured.ratio[2], measured.error[2]
+    tolerance = 3.0 * np.hypot(md_error, 0.045 * mc)
+    assert abs(mc - md) < tolerance, (mc, md, tolerance)
+    assert mc - np.exp(-x) > tolerance
