@@ -12,7 +12,6 @@ Quick: N = 216, x in {0, 1, 2, 3, 4.5}, one replica, 4 blocks of 5000 steps, f0_
 Full: N = 1000, x up to 8, four replicas, 8 blocks (hours on this machine).
 """
 
-import argparse
 import json
 import pathlib
 import time
@@ -21,6 +20,7 @@ import h5py
 import numpy as np
 
 import granjax
+from experiments.common import main_for, save_figure
 from granjax import fitting, sweep, theory
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
@@ -131,17 +131,11 @@ def plot(path, data):
         ax.semilogy(xx, theory.quadratic_barrier_correction(xx, delta, epsilon), ":", color=f"C{i}", lw=1)
     ax.set(xlabel="x = E_b/(m T_g(inf))", ylabel="f_E/f0_E", title="solid: Debye-Hueckel; dotted: thesis eq 4.25/4.26")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--out", default="experiments/out/barrier_sweep")
-    args = parser.parse_args(argv)
-    print(json.dumps(run(args.out, args.quick), indent=2, default=float))
+    main_for(__doc__, "barrier_sweep", run, argv)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ Quick mode: N = 216, f0_E(0) t_c = 0.03 (a hotter start than the thesis's 0.012 
 times fit in ~1e5 steps). Full mode: N = 1000 at the thesis's m T_g(0) = 1e-10 J.
 """
 
-import argparse
 import json
 import pathlib
 import time
@@ -25,6 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
+from experiments.common import main_for, save_figure
 from granjax import fitting, sweep, theory
 from granjax.simulation import Parameters, simulate
 
@@ -226,17 +226,11 @@ def plot(path, scene, records, x0, measured, predictions):
     axes[2].set(xlabel="x = E_b/(m T_g)", ylabel="ln(I/I0)", title="Arrhenius plot (Fig 4.11)", xlim=(0, 10), ylim=(-10, 0.5))
     axes[0].legend(fontsize=7)
     axes[2].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--out", default="experiments/out/repulsive_cooling")
-    args = parser.parse_args(argv)
-    print(json.dumps(run(args.out, args.quick), indent=2))
+    main_for(__doc__, "repulsive_cooling", run, argv)
 
 
 if __name__ == "__main__":
