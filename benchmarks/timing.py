@@ -20,7 +20,8 @@ def median_time(fn, repeats):
 def scene_step_time(scene, steps, repeats):
     """Median seconds per step of a scene's jitted block of ``steps`` steps, and its initial positions.
 
-    Raises if a neighbour list overflowed while timing (the timing would be of a wrong run).
+    A neighbour list that overflows while timing is grown (as a run would) and the timing redone,
+    so the figure is always that of a correct run.
     """
     import granjax
     from granjax import runner, simulation
@@ -32,7 +33,8 @@ def scene_step_time(scene, steps, repeats):
     params = runner.parameters(scene)
     states = integrator.initialize(states, neighbors, params)
     block = simulation._block_fn(integrator, steps, 1)
-    seconds, out = median_time(lambda: block(states, neighbors, params), repeats)
-    if integrator.search.overflowed(out[1]):
-        raise RuntimeError("neighbour list overflowed during the benchmark")
-    return seconds / steps, states.position[0]
+    while True:
+        seconds, out = median_time(lambda: block(states, neighbors, params), repeats)
+        if not integrator.search.overflowed(out[1]):
+            return seconds / steps, states.position[0]
+        neighbors = simulation.grow(integrator.search, out[0].position, neighbors)
