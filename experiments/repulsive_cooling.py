@@ -32,10 +32,11 @@ THESIS_STRENGTHS = (0.0, 2e7, 2e8, 2e9)  # c_b of Figs 4.7-4.9
 THESIS_MT0 = 1e-10  # J
 
 
-def setup(quick):
+def setup(quick, volume_fraction=0.076, strengths=THESIS_STRENGTHS):
+    """Scene, x(0) per member and k per member for the thesis's c_b values at ``volume_fraction``."""
     number = 216 if quick else 1000
     scene = granjax.Scene().replace(
-        particles={"number": number, "volume_fraction": 0.076, "seed": 11},
+        particles={"number": number, "volume_fraction": volume_fraction, "seed": 11},
         contact={"restitution": 0.85, "contact_time": 1e-3},
         long_range={"method": "direct", "strength": -1e-30},
         integration={"record_every": 500, "records_per_block": 20})
@@ -45,7 +46,7 @@ def setup(quick):
     scene = scene.replace(particles={"temperature": temperature})
     # the thesis's x(0) = c_b G m^2/(2a) / (m T_g(0)) at m T_g(0) = 1e-10 J, kept at our T_g(0)
     x0 = np.array([c * granjax.forces.GRAVITATIONAL_CONSTANT * p.mass**2 / (2 * p.radius) / THESIS_MT0
-                   for c in THESIS_STRENGTHS])
+                   for c in strengths])
     strength = -2.0 * p.radius * x0 * temperature / p.mass
     return scene, x0, strength
 
