@@ -11,6 +11,7 @@ from granjax.neighbors import ContactSearch
 from granjax.observables import granular_temperature, momentum
 
 RANDOM_CLOSE_PACKING = 0.64
+ALL_PAIRS_BELOW = 1024
 
 
 def box_side(number, radius, volume_fraction):
@@ -45,8 +46,22 @@ def random_gas(key, radius, boundary, *, max_sweeps=2000):
     def draw(key):
         return low + jax.random.uniform(key, (n, 3), dtype=float) * (high - low)
 
+    return without_overlaps(key, draw, radius, boundary, max_sweeps=max_sweeps)
+
+
+def without_overlaps(key, draw, radius, boundary, *, max_sweeps=2000, partner=None):
+    """Positions from ``draw(key) -> [N, 3]``, conditioned on no two spheres overlapping.
+
+    Sweep after sweep, one sphere of every overlapping pair takes its position from a fresh draw
+    (see :func:`random_gas`); raises RuntimeError if overlaps remain after ``max_sweeps``.
+    ``partner`` [N] (indices) ties spheres whose draws are made together: one is redrawn with
+    the other, so a symmetry that ``draw`` builds in survives.
+    Up to ``ALL_PAIRS_BELOW`` spheres every pair is checked: cheaper than a cell grid over a box
+    that is mostly empty, as a ring's is.
+    """
+    n = radius.shape[0]
     diameter = 2.0 * float(jnp.max(radius))
-    search = ContactSearch(boundary, cutoff=diameter, skin=0.25 * diameter)
+    search = ContactSearch(boundary, cutoff=diameter, skin=0.25 * diameter, brute_force=n < ALL_PAIRS_BELOW)
     displacement = jax.vmap(boundary.displacement_fn())
 
     @jax.jit
@@ -58,6 +73,8 @@ def random_gas(key, radius, boundary, *, max_sweeps=2000):
         distance = jnp.linalg.norm(displacement(position[i], position[j]), axis=1)
         overlapping = valid & (distance < radius[i] + radius[j])
         redraw = jax.ops.segment_max(overlapping.astype(jnp.int32), jnp.maximum(i, j), n) > 0
+        if partner is not None:
+            redraw = redraw | redraw[partner]
         return jnp.where(redraw[:, None], draw(key), position), neighbors, jnp.sum(overlapping)
 
     key, first = jax.random.split(key)
@@ -73,8 +90,9 @@ def random_gas(key, radius, boundary, *, max_sweeps=2000):
             return position
         position = candidate
     raise RuntimeError(
-        f"random_gas: overlaps remain after {max_sweeps} sweeps at volume_fraction = {nu:.3f}; "
-        "use placement 'cubic' or 'hcp' for dense packings"
+        f"overlaps remain after {max_sweeps} sweeps of redrawing at volume fraction "
+        f"{volume_fraction(radius, boundary):.3f} of the box; use placement 'cubic' or 'hcp' for dense packings, "
+        "or a wider ring"
     )
 
 
@@ -149,12 +167,71 @@ def placement(kind, key, radius, boundary):
     raise ValueError(f"placement = {kind!r} is not allowed; choose one of ['cubic', 'hcp', 'random']")
 
 
+def keplerian_ring(key, radius, central, boundary, *, ring_radius, width, thickness, dispersion,
+                   profile=None):
+    """A thin ring on circular Kepler orbits (eq 5.1) around ``central``: (positions, velocities) [N, 3].
+
+    Radii R are drawn from the optical-depth profile tau(R) (eq 5.5: the probability of R is
+    ~ R tau(R)): a Gaussian of standard deviation ``width`` about ``ring_radius`` by default, or
+    ``profile = (R_grid, tau_grid)`` tabulated data. Azimuths are uniform, heights z Gaussian
+    with standard deviation ``thickness`` about the body's plane; overlaps are redrawn. Each
+    particle gets the Kepler velocity sqrt(G M_c / R) along the azimuth plus an isotropic
+    Gaussian ``dispersion`` [m/s] per component. Particles are drawn in mirror pairs, (R, phi, z)
+    and (R, phi + pi, -z), so that the ring's centre of mass sits on the body (the thesis's
+    advice of ch. 7) without translating the ring, which for N ~ (R_0/width)^2 would move every
+    particle off its circle by as much as the ring is wide; for odd N the one unpaired particle
+    leaves an offset of R_0/N. The total momentum of the drawn orbits is ~v_K/sqrt(N) x mass
+    and is left as drawn: the fixed body does not conserve it.
+    """
+    require_in_range("ring_radius", ring_radius, central.radius, low_open=True)
+    require_in_range("width", width, 0.0, low_open=True)
+    require_in_range("thickness", thickness, 0.0)
+    require_in_range("dispersion", dispersion, 0.0)
+    radius = jnp.asarray(radius, dtype=float)
+    n = radius.shape[0]
+    if profile is None:
+        grid = np.linspace(max(central.radius, ring_radius - 6.0 * width), ring_radius + 6.0 * width, 4001)
+        tau = np.exp(-0.5 * ((grid - ring_radius) / width) ** 2)
+    else:
+        grid, tau = (np.asarray(x, dtype=float) for x in profile)
+        require_in_range("profile radii", grid, central.radius, low_open=True)
+        require_in_range("profile optical depth", tau, 0.0)
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (grid[1:] * tau[1:] + grid[:-1] * tau[:-1]) * np.diff(grid))])
+    cdf = jnp.asarray(cdf / cdf[-1])
+    grid = jnp.asarray(grid)
+    centre = jnp.asarray(central.centre)
+    mirrored, drawn = n // 2, n - n // 2
+    partner = np.arange(n)
+    partner[:mirrored], partner[drawn:] = np.arange(drawn, n), np.arange(mirrored)
+
+    def draw(key):
+        radial, azimuthal, vertical = jax.random.split(key, 3)
+        distance = jnp.interp(jax.random.uniform(radial, (drawn,)), cdf, grid)
+        angle = jax.random.uniform(azimuthal, (drawn,), maxval=2.0 * jnp.pi)
+        height = thickness * jax.random.normal(vertical, (drawn,))
+        offset = jnp.stack([distance * jnp.cos(angle), distance * jnp.sin(angle), height], axis=1)
+        return centre + jnp.concatenate([offset, -offset[:mirrored]])
+
+    position_key, velocity_key = jax.random.split(key)
+    position = without_overlaps(position_key, draw, radius, boundary, partner=jnp.asarray(partner))
+    offset = position - centre
+    planar = jnp.linalg.norm(offset[:, :2], axis=1)
+    azimuth = jnp.stack([-offset[:, 1], offset[:, 0], jnp.zeros(n)], axis=1) / planar[:, None]
+    velocity = jnp.sqrt(central.gravitational_parameter / planar)[:, None] * azimuth
+    velocity = velocity + dispersion * jax.random.normal(velocity_key, (n, 3))
+    if not bool(np.all(boundary.contains(np.asarray(position)))):
+        raise ValueError("keplerian_ring: the ring does not fit the box; enlarge the box or narrow the ring")
+    return position, velocity
+
+
 __all__ = [
     "box_side",
+    "keplerian_ring",
     "cubic_lattice",
     "hcp_lattice",
     "maxwellian_velocities",
     "placement",
     "random_gas",
     "volume_fraction",
+    "without_overlaps",
 ]

@@ -56,6 +56,7 @@ class VelocityVerlet:
             collisions=state.collisions + result.onsets,
             elastic_energy=result.elastic_energy,
             potential_energy=result.potential_energy,
+            external_energy=result.external_energy,
             overflow=state.overflow | result.overflow,
         )
 
@@ -65,7 +66,8 @@ class VelocityVerlet:
         def one(state, nbrs, p):
             result = self.force_fn(state, nbrs, p, jnp.zeros_like(state.position), self.time_step)
             return state.set(force=result.force, elastic_energy=result.elastic_energy,
-                             potential_energy=result.potential_energy, overflow=state.overflow | result.overflow)
+                             potential_energy=result.potential_energy, external_energy=result.external_energy,
+                             overflow=state.overflow | result.overflow)
 
         return jax.vmap(one)(states, neighbors, params)
 

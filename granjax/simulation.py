@@ -41,6 +41,7 @@ class ForceResult(NamedTuple):
     onsets: jax.Array
     elastic_energy: jax.Array
     potential_energy: jax.Array
+    external_energy: jax.Array
     overflow: jax.Array
 
 
@@ -83,24 +84,31 @@ class LongRange:
 
 @dataclass(frozen=True)
 class ForceModel:
-    """Total force on one member: contacts plus an optional long-range term.
+    """Total force on one member: contacts, an optional long-range term and an optional central body.
 
-    ``ForceModel(boundary, long_range)(state, neighbors, params, moved, dt) -> ForceResult``.
+    ``ForceModel(boundary, long_range, central)(state, neighbors, params, moved, dt) -> ForceResult``;
+    ``central`` is a :class:`granjax.forces.central.CentralBody` (its contacts use the same law).
     """
 
     boundary: object
     long_range: LongRange | None = None
+    central: object = None
 
     def __call__(self, state, neighbors, params, moved, time_step):
         contact = contact_forces(
             params.contact, self.boundary.displacement_fn(), state.position, state.velocity, state.mass,
             state.radius, neighbors.idx, moved, time_step,
         )
-        if self.long_range is None:
-            zero = jnp.zeros((), float)
-            return ForceResult(contact.force, contact.onsets, contact.elastic_energy, zero, jnp.zeros((), bool))
-        force, energy, overflow = self.long_range(state.position, state.charge, params.strength)
-        return ForceResult(contact.force + force, contact.onsets, contact.elastic_energy, energy, overflow)
+        force, elastic = contact.force, contact.elastic_energy
+        zero = jnp.zeros((), float)
+        potential, external, overflow = zero, zero, jnp.zeros((), bool)
+        if self.long_range is not None:
+            long_range, potential, overflow = self.long_range(state.position, state.charge, params.strength)
+            force = force + long_range
+        if self.central is not None:
+            body = self.central(params.contact, state.position, state.velocity, state.mass, state.radius, time_step)
+            force, external, elastic = force + body.force, body.potential_energy, elastic + body.elastic_energy
+        return ForceResult(force, contact.onsets, elastic, potential, external, overflow)
 
     def grown(self):
         return self if self.long_range is None else dataclasses_std.replace(self, long_range=self.long_range.grown())
@@ -113,6 +121,7 @@ OBSERVABLES = {
     "momentum": "kg m s^-1",
     "elastic_energy": "J",
     "potential_energy": "J",
+    "external_energy": "J",
 }
 
 
@@ -125,6 +134,7 @@ def observe(state):
         "momentum": observables.momentum(state.velocity, state.mass),
         "elastic_energy": state.elastic_energy,
         "potential_energy": state.potential_energy,
+        "external_energy": state.external_energy,
     }
 
 
@@ -177,6 +187,46 @@ def _block_fn(integrator, record_every, records):
     return block
 
 
+class EnergyRunaway(RuntimeError):
+    """Raised by :class:`EnergyWatchdog` when a run gains energy it cannot have (Fig 5.4)."""
+
+
+@dataclass(frozen=True)
+class EnergyWatchdog:
+    """Stops a run whose total energy rises above its running minimum (thesis Fig 5.4).
+
+    Contacts only dissipate and the long-range and central forces are conservative, so the total
+    energy E_kin + E_pot + E_ext + elastic can only fall, up to the integrator's bounded O(dt^2)
+    wobble. An under-resolved close encounter instead *creates* energy. The watchdog looks at
+    every record of a block before it is accepted (and written) and raises
+    :class:`EnergyRunaway` when the total has risen by more than ``max_gain`` times the initial
+    kinetic energy above the lowest value seen so far.
+    """
+
+    max_gain: float = 0.01
+
+    @staticmethod
+    def total(values):
+        """Total energy [J] from recorded values (arrays [M, T])."""
+        return values["kinetic_energy"] + values["potential_energy"] + values["external_energy"] + values["elastic_energy"]
+
+    def check(self, floor, scale, records):
+        """New running minimum [M]; raises if a record of ``records`` exceeds ``floor + max_gain scale``."""
+        total = self.total(records.values)
+        running = np.minimum.accumulate(np.concatenate([floor[:, None], total], axis=1), axis=1)[:, :-1]
+        gain = (total - running) / scale[:, None]
+        if np.any(gain > self.max_gain):
+            member, index = np.unravel_index(int(np.argmax(gain > self.max_gain)), gain.shape)
+            raise EnergyRunaway(
+                f"energy watchdog: the total energy of member {member} rose by {gain[member, index]:.3g} x its initial "
+                f"kinetic energy (allowed {self.max_gain:g}) by step {int(records.step[index])} "
+                f"(t = {records.time[index]:.6g} s): an encounter is under-resolved and the run would only produce "
+                "garbage from here on; nothing of this block was kept. Check granjax.advise_time_step with the "
+                "central body and self-gravity (eq 5.9, thesis Fig 5.4)"
+            )
+        return np.minimum(floor, np.min(total, axis=1))
+
+
 @dataclass
 class Progress:
     """Callbacks a driver passes to :func:`simulate` (all optional)."""
@@ -185,17 +235,22 @@ class Progress:
     bar: object | None = field(default=None, repr=False)
 
 
-def simulate(integrator, states, neighbors, params, *, records, record_every, records_per_block, progress=None):
+def simulate(integrator, states, neighbors, params, *, records, record_every, records_per_block, progress=None,
+             watchdog=None):
     """Run ``records * record_every`` steps of an ensemble; returns (states, neighbors, Records).
 
     ``progress.on_block(states, neighbors, block_records, integrator)`` is called after each accepted block
     (the place to write output and checkpoints). A block whose neighbour lists or long-range
-    cells overflowed is redone with larger capacities.
+    cells overflowed is redone with larger capacities. An :class:`EnergyWatchdog` checks every
+    block before it is accepted.
     """
     progress = progress or Progress()
     while bool(jnp.any(states.overflow)):  # the forces we start from were computed without room
         integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())
         states = integrator.initialize(states.set(overflow=jnp.zeros_like(states.overflow)), neighbors, params)
+    if watchdog is not None:
+        start = Records.from_states(states).values
+        floor, scale = watchdog.total(start)[:, 0], start["kinetic_energy"][:, 0]
     collected = None
     done = 0
     while done < records:
@@ -208,12 +263,14 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
         if bool(jnp.any(new_states.overflow)):
             integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())
             continue
-        check_finite(new_states)
-        states, neighbors = new_states, new_neighbors
         block_records = Records(
             np.asarray(time), np.asarray(step),
             {k: np.swapaxes(np.asarray(v), 0, 1) for k, v in values.items()}, int(states.position.shape[1]),
         )
+        if watchdog is not None:
+            floor = watchdog.check(floor, scale, block_records)
+        check_finite(new_states)
+        states, neighbors = new_states, new_neighbors
         collected = block_records if collected is None else collected.concatenate(block_records)
         done += count
         if progress.on_block is not None:

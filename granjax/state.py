@@ -21,8 +21,9 @@ class ParticleState:
       time: simulated time since the start of production [s].
       step: number of production steps taken.
       collisions: cumulative number of contact onsets C(t) (eq 4.13).
-      elastic_energy: spring energy stored in current overlaps [J].
+      elastic_energy: spring energy stored in current overlaps (with the central body too) [J].
       potential_energy: long-range potential energy 1/2 sum_ij phi_ij [J].
+      external_energy: potential energy in the central body's field, -G M_c sum_i m_i/r_ic [J].
       overflow: True once a fixed-capacity structure of the force computation (HLC cells) ran
         out of room; the driver then grows it and redoes the block.
     """
@@ -38,6 +39,7 @@ class ParticleState:
     collisions: jax.Array
     elastic_energy: jax.Array
     potential_energy: jax.Array
+    external_energy: jax.Array
     overflow: jax.Array
 
     @classmethod
@@ -67,5 +69,6 @@ class ParticleState:
             collisions=jnp.zeros((), jnp.int64),
             elastic_energy=jnp.zeros((), float),
             potential_energy=jnp.zeros((), float),
+            external_energy=jnp.zeros((), float),
             overflow=jnp.zeros((), bool),
         )

@@ -1,0 +1,229 @@
+"""Ring scenes (thesis ch. 5): particles on Kepler orbits around a fixed central body, walls, flat HLC.
+
+:class:`RingScene` holds what fixes a ring run; :func:`prepare_ring` turns it into an integrator,
+initial states and parameters for :func:`granjax.simulation.simulate`, and :func:`run_ring` runs it
+with the energy watchdog on, keeping position snapshots. The thesis values (:func:`thesis_ring`)
+are those of SPEC section 5; the ones the thesis does not state are derived there and below.
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from granjax._validation import require_choice, require_in_range
+from granjax.boundary import Boundary
+from granjax.contact import SpringDashpot
+from granjax.forces import strength_from_thesis
+from granjax.forces.central import CentralBody
+from granjax.forces.hlc import HLC
+from granjax.initial import keplerian_ring
+from granjax.integrator import VelocityVerlet
+from granjax.neighbors import ContactSearch
+from granjax.simulation import (
+    EnergyWatchdog,
+    ForceModel,
+    LongRange,
+    Parameters,
+    Progress,
+    simulate,
+)
+from granjax.state import ParticleState
+from granjax.timestep import advise_time_step
+
+THESIS_MASS = 5.899e-16            # m [kg]
+THESIS_DIAMETER = 7.86e-4          # 2a [m]
+THESIS_SPRING = 4.55e-17           # contact spring k [N/m]
+THESIS_TIME_STEP = 0.08            # dt [s]
+# Derived (SPEC section 5): eq 5.9 with z = 100 gives the thesis's 0.11 s and 6.06 s for contact
+# with bodies of radius 0.001 and 0.02 only for G M_c = 1.14e-10 m^3/s^2; Fig 5.1 centres the
+# ring at R_0 ~ 0.09 m; the initial optical depth is ~0.3 (Fig 5.13).
+THESIS_CENTRAL_PARAMETER = 1.14e-10
+THESIS_RING_RADIUS = 0.09
+
+
+@dataclass(frozen=True)
+class RingScene:
+    """A ring run. Lengths in m, times in s, masses in kg.
+
+    Attributes:
+      number: N ring particles (thesis 4728).
+      particle_radius, particle_mass: a, m.
+      central_parameter: G M_c [m^3/s^2]; central_radius: a_c.
+      ring_radius: R_0, where tau peaks; optical_depth: the peak tau_0 of the Gaussian profile,
+        which with N fixes its width (N pi a^2 = tau_0 2 pi R_0 sqrt(2 pi) w).
+      thickness: standard deviation of the heights; dispersion: random velocity per component
+        [m/s], ``None`` for Omega(R_0) * thickness (a vertically settled ring).
+      box_side, box_height: the walled box (the body at its centre).
+      restitution, contact_time: the contact law; time_step: dt.
+      self_gravity: the thesis's c_e (k = -c_e G; 0 off, c_e < 0 attracts).
+      long_range: "none", "direct" (all pairs) or "hlc" (flat, 3^H x 3^H x 1 cells, walls).
+      levels, order: HLC H and multipole order.
+      contact_search: "cells" (jax-md cell list over the whole box; a rebuild costs ~60 ms for
+        the thesis box on 2 CPU cores, mostly for empty cells) or "all_pairs" (N(N-1)/2 pairs:
+        cheaper up to a few hundred particles).
+      seed: PRNG seed of the initial state.
+    """
+
+    number: int = 4728
+    particle_radius: float = 0.5 * THESIS_DIAMETER
+    particle_mass: float = THESIS_MASS
+    central_parameter: float = THESIS_CENTRAL_PARAMETER
+    central_radius: float = 0.02
+    ring_radius: float = THESIS_RING_RADIUS
+    optical_depth: float = 0.3
+    thickness: float = 2.0 * THESIS_DIAMETER
+    dispersion: float | None = None
+    box_side: float = 0.27
+    box_height: float = 0.012
+    restitution: float = 0.9
+    contact_time: float = math.pi * math.sqrt(0.5 * THESIS_MASS / THESIS_SPRING)
+    time_step: float = THESIS_TIME_STEP
+    self_gravity: float = 0.0
+    long_range: str = "none"
+    levels: int = 4
+    order: str = "m+q"
+    contact_search: str = "cells"
+    seed: int = 0
+
+    def __post_init__(self):
+        require_in_range("ring.number", self.number, 1)
+        for name in ("particle_radius", "particle_mass", "ring_radius", "optical_depth", "box_side",
+                     "box_height", "contact_time", "time_step"):
+            require_in_range(f"ring.{name}", getattr(self, name), 0.0, low_open=True)
+        require_in_range("ring.central_parameter", self.central_parameter, 0.0)
+        require_in_range("ring.central_radius", self.central_radius, 0.0, 0.5 * self.ring_radius)
+        require_in_range("ring.restitution", self.restitution, 0.0, 1.0, low_open=True)
+        require_in_range("ring.self_gravity", self.self_gravity, high=0.0)
+        require_choice("ring.long_range", self.long_range, {"none", "direct", "hlc"})
+        require_choice("ring.order", self.order, {"m", "m+q", "exact"})
+        require_choice("ring.contact_search", self.contact_search, {"cells", "all_pairs"})
+        require_in_range("ring.levels", self.levels, 1, 6)
+        outer = self.ring_radius + 6.0 * self.width
+        require_in_range("ring.box_side", self.box_side, 2.0 * outer)
+
+    @property
+    def width(self):
+        """Standard deviation w of the Gaussian tau(R) [m] from N and tau_0."""
+        return self.number * self.particle_radius**2 / (2.0 * self.optical_depth * self.ring_radius * math.sqrt(2.0 * math.pi))
+
+    @property
+    def central(self):
+        centre = (0.5 * self.box_side, 0.5 * self.box_side, 0.5 * self.box_height)
+        return CentralBody(self.central_parameter, self.central_radius, centre)
+
+    @property
+    def kepler_period(self):
+        """T_Kep at R_0 [s]."""
+        return float(self.central.kepler_period(self.ring_radius))
+
+    @property
+    def strength(self):
+        """k of eq 2.1 for the self-gravity [m^3 kg^-1 s^-2]."""
+        return strength_from_thesis(self.self_gravity)
+
+    @property
+    def law(self):
+        return SpringDashpot.from_restitution(self.restitution, self.contact_time)
+
+    def advise(self):
+        """Check the time step against contacts, self-gravity and the central body (eq 5.9)."""
+        return advise_time_step(
+            self.contact_time, self.time_step, min_steps_per_contact=50, particle_mass=self.particle_mass,
+            radius=self.particle_radius, strength=self.strength, central=self.central,
+            natural_frequency=float(self.law.natural_frequency), start_distance=self.ring_radius,
+        )
+
+    def replace(self, **changes):
+        return dataclasses.replace(self, **changes)
+
+
+def thesis_ring(**changes):
+    """The ring of thesis ch. 5 (N = 4728, r = 0.9, walls, H = 4), with any field changed."""
+    return RingScene(**changes)
+
+
+class RingRun(NamedTuple):
+    """What :func:`prepare_ring` builds: pass it to :func:`run_ring` or take it apart for simulate."""
+
+    scene: RingScene
+    integrator: VelocityVerlet
+    states: ParticleState
+    neighbors: object
+    params: Parameters
+
+
+def prepare_ring(scene, *, members=1, check_time_step=True, extra=None):
+    """Integrator, initial states (``members`` seeds) and parameters of a ring scene.
+
+    ``check_time_step=False`` skips :meth:`RingScene.advise` (to reproduce the failure of Fig 5.4
+    on purpose); ``extra`` = (positions [K, 3], velocities [K, 3]) adds K particles to the ring.
+    """
+    if check_time_step:
+        scene.advise()
+    box = (scene.box_side, scene.box_side, scene.box_height)
+    boundary = Boundary("walls", box)
+    central = scene.central
+    radius = jnp.full((scene.number,), scene.particle_radius)
+    states = []
+    for member in range(members):
+        position, velocity = keplerian_ring(
+            jax.random.PRNGKey(scene.seed + member), radius, central, boundary, ring_radius=scene.ring_radius,
+            width=scene.width, thickness=scene.thickness,
+            dispersion=scene.dispersion if scene.dispersion is not None else
+            2.0 * math.pi / scene.kepler_period * scene.thickness,
+        )
+        if extra is not None:
+            position = jnp.concatenate([position, jnp.asarray(extra[0], float)])
+            velocity = jnp.concatenate([velocity, jnp.asarray(extra[1], float)])
+        n = position.shape[0]
+        states.append(ParticleState.create(position, velocity, scene.particle_radius * jnp.ones(n),
+                                           scene.particle_mass * jnp.ones(n)))
+    states = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *states)
+    diameter = 2.0 * scene.particle_radius
+    search = ContactSearch(boundary, cutoff=diameter, skin=diameter, brute_force=scene.contact_search == "all_pairs")
+    forces = ForceModel(boundary, _long_range(scene, box, states.position), central)
+    integrator = VelocityVerlet(boundary, search, forces, scene.time_step)
+    params = Parameters(contact=scene.law, strength=jnp.asarray(scene.strength))
+    params = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (members,) + jnp.shape(x)), params)
+    neighbors = search.allocate_ensemble(states.position)
+    states = integrator.initialize(states, neighbors, params)
+    return RingRun(scene, integrator, states, neighbors, params)
+
+
+def _long_range(scene, box, positions):
+    if scene.long_range == "none" or scene.self_gravity == 0.0:
+        return None
+    if scene.long_range == "direct":
+        return LongRange("direct", images="open", box=box)
+    structure = HLC(box, scene.levels, False, capacity=1, order=scene.order, flat=True)
+    occupancy = max(int(structure.cell_table(x)[1]) for x in positions)
+    return LongRange("hlc", structure=dataclasses.replace(structure, capacity=max(2, int(1.5 * occupancy) + 1)))
+
+
+def run_ring(run, duration, *, record_every=100, snapshots=10, watchdog=EnergyWatchdog(), progress=None):
+    """Run a prepared ring for ``duration`` [s]; returns (Records, snapshots, final RingRun).
+
+    ``snapshots`` evenly spaced (time, positions [M, N, 3], velocities [M, N, 3]) are kept, the
+    first at t = 0. The watchdog (None to switch it off) stops a run that gains energy.
+    """
+    steps = max(1, round(duration / run.integrator.time_step))
+    records = max(snapshots, steps // record_every)
+    records -= records % snapshots
+    kept = [(float(run.states.time[0]), np.asarray(run.states.position), np.asarray(run.states.velocity))]
+
+    def keep(states, neighbors, block, integrator):
+        kept.append((float(states.time[0]), np.asarray(states.position), np.asarray(states.velocity)))
+
+    states, neighbors, recorded = simulate(
+        run.integrator, run.states, run.neighbors, run.params, records=records, record_every=record_every,
+        records_per_block=records // snapshots, progress=Progress(on_block=keep, bar=progress), watchdog=watchdog,
+    )
+    return recorded, kept, run._replace(states=states, neighbors=neighbors)
+
+
+__all__ = ["RingRun", "RingScene", "prepare_ring", "run_ring", "thesis_ring"]

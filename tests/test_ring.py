@@ -1,0 +1,156 @@
+"""Rings around a central body (thesis ch. 5): orbits, advisor, watchdog, set-up and observables."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from granjax import rings
+from granjax.boundary import Boundary
+from granjax.contact import SpringDashpot
+from granjax.forces.central import CentralBody
+from granjax.initial import keplerian_ring
+from granjax.integrator import VelocityVerlet
+from granjax.neighbors import ContactSearch
+from granjax.simulation import EnergyRunaway, ForceModel, Parameters, simulate
+from granjax.state import ParticleState
+from granjax.timestep import advise_time_step, central_closest_approach, encounter_time
+
+THESIS = rings.thesis_ring()
+
+
+def one_orbiter(central, distance, time_step, speed_factor=1.0):
+    """A single particle on a circular (or, with speed_factor != 1, eccentric) orbit in the body's plane."""
+    box = (2.0 * central.centre[0],) * 2 + (2.0 * central.centre[2],)
+    boundary = Boundary("walls", box)
+    position = jnp.asarray(central.centre)[None] + jnp.array([[distance, 0.0, 0.0]])
+    velocity = jnp.array([[0.0, speed_factor * float(central.kepler_speed(distance)), 0.0]])
+    state = ParticleState.create(position, velocity, 1e-4, 1e-15)
+    search = ContactSearch(boundary, cutoff=2e-4, skin=1e-4, brute_force=True)
+    integrator = VelocityVerlet(boundary, search, ForceModel(boundary, None, central), time_step)
+    states = jax.tree_util.tree_map(lambda x: x[None], state)
+    neighbors = search.allocate_ensemble(states.position)
+    params = Parameters(SpringDashpot.from_restitution(jnp.ones(1), jnp.ones(1)), jnp.zeros(1))
+    return integrator, integrator.initialize(states, neighbors, params), neighbors, params
+
+
+def test_circular_orbit_keeps_keplers_period_and_its_energy():
+    """100 orbits at R_0 around the thesis body, 4000 steps per orbit (velocity Verlet's phase
+    error for a circular orbit is (Omega dt)^2/24 ~ 1e-7 per unit phase, its energy error is a
+    bounded O((Omega dt)^2) wobble)."""
+    central = THESIS.central
+    period = float(central.kepler_period(THESIS.ring_radius))
+    steps_per_orbit = 4000
+    integrator, states, neighbors, params = one_orbiter(central, THESIS.ring_radius, period / steps_per_orbit)
+    states, _, records = simulate(integrator, states, neighbors, params, records=100 * 40, record_every=100,
+                                  records_per_block=4000)
+    # the phase advances by 2 pi per period: fit it against time over the 100 orbits
+    angles = []
+    energy = records["kinetic_energy"][0] + records["external_energy"][0]
+    # positions are not recorded; the phase follows from the momentum direction of the circular orbit
+    momentum = records["momentum"][0]
+    angles = np.unwrap(np.arctan2(momentum[:, 1], momentum[:, 0]))
+    omega = np.polyfit(records.time, angles, 1)[0]
+    assert abs(2.0 * np.pi / omega / period - 1.0) < 1e-6
+    scale = abs(energy[0])
+    assert np.max(np.abs(energy - energy[0])) / scale < 1e-7
+    # no secular drift: the last ten orbits wobble about the same energy as the first ten
+    assert abs(np.mean(energy[-400:]) - np.mean(energy[:400])) / scale < 1e-9
+
+
+def test_encounter_time_reproduces_the_thesis_time_steps():
+    """Eq 5.9 with z = 100: 0.11 s and 6.06 s for contact with bodies of radius 0.001 and 0.02
+    (sec 5.2.2), from G M_c = 1.14e-10 (the value those two numbers imply)."""
+    a = THESIS.particle_radius
+    for central_radius, expected in [(0.001, 0.11), (0.02, 6.06)]:
+        dt = encounter_time(THESIS.central_parameter, 1.0, a + central_radius) / 100
+        assert dt == pytest.approx(expected, rel=0.02)
+
+
+def test_advisor_refuses_the_fig_5_4_scene_and_accepts_the_thesis_ring():
+    small = THESIS.replace(central_radius=0.001, self_gravity=-2e8)
+    law = small.law
+    assert central_closest_approach(small.central, float(law.natural_frequency), small.particle_radius,
+                                    small.ring_radius) == 0.0
+    with pytest.raises(ValueError, match="Fig 5.4"):
+        small.advise()
+    assert THESIS.replace(self_gravity=-2e8).advise() == pytest.approx(0.08)
+    with pytest.raises(ValueError, match="time_step = 0.2"):
+        advise_time_step(1.0, 0.2, particle_mass=1e-15, radius=1e-4, strength=1e-5)
+
+
+def test_watchdog_stops_the_plunge_of_fig_5_4_and_lets_the_large_body_run():
+    """A particle dropped from R_0/3 with 5 % of the circular speed falls onto the body. With
+    a_c = 0.001 the soft contact cannot hold it, it reaches the point mass and the energy jumps:
+    the watchdog stops the run. With a_c = 0.02 it bounces and the run goes on."""
+    def plunge(central_radius):
+        scene = THESIS.replace(number=30, optical_depth=0.01, central_radius=central_radius, self_gravity=-2e8,
+                               long_range="direct", contact_search="all_pairs")
+        centre = np.asarray(scene.central.centre)
+        drop = scene.ring_radius / 3.0
+        start = centre + np.array([0.0, -drop, 0.0])
+        speed = 0.05 * float(scene.central.kepler_speed(drop))
+        run = rings.prepare_ring(scene, check_time_step=False, extra=(start[None], np.array([[speed, 0.0, 0.0]])))
+        fall = 0.5 * np.pi * np.sqrt(drop**3 / (2.0 * scene.central_parameter))
+        return rings.run_ring(run, 1.3 * fall, record_every=50, snapshots=10)
+
+    with pytest.raises(EnergyRunaway, match="eq 5.9"):
+        plunge(0.001)
+    records, snapshots, _ = plunge(0.02)
+    distance = np.linalg.norm(snapshots[-1][1][0, -1] - np.asarray(THESIS.central.centre))
+    assert distance > 0.02  # it bounced off the surface
+
+
+def test_ring_observables_on_constructed_rings():
+    central = CentralBody(1.0, 0.1, (2.5, 2.5, 0.5))
+    boundary = Boundary("walls", (5.0, 5.0, 1.0))
+    n = 1000
+    radius = jnp.full(n, 0.01)
+    width, sigma = 0.05, 0.01
+    position, velocity = keplerian_ring(jax.random.PRNGKey(0), radius, central, boundary, ring_radius=2.0,
+                                        width=width, thickness=0.05, dispersion=0.0)
+    # a cold ring: no dispersion about the Kepler flow, but eq 5.2 sees the shear across its width,
+    # T ~ Var(v_K(R))/3 with dv_K/dR = -v_K/(2R)
+    assert rings.kepler_dispersion(position, velocity, central) < 1e-20
+    shear = (0.5 * float(central.kepler_speed(2.0)) / 2.0 * width) ** 2 / 3.0
+    assert rings.ring_temperature(velocity) == pytest.approx(shear, rel=0.1)
+    # tau integrates to the particles' cross-section; the moments are the profile's
+    edges = np.linspace(1.5, 2.5, 201)
+    tau = rings.optical_depth(position, 0.01, central, edges)
+    area = np.pi * np.diff(edges**2)
+    assert np.sum(tau * area) == pytest.approx(n * np.pi * 1e-4, rel=1e-12)
+    mu1, _, variance = rings.radial_moments(position, central)
+    # sampled from R tau(R): mean R_0 + w^2/R_0, variance w^2 (1 - w^2/R_0^2) to first order; 1000 draws
+    assert mu1 == pytest.approx(2.0 + width**2 / 2.0, abs=3 * width / np.sqrt(n))
+    assert variance == pytest.approx(width**2, rel=3 * np.sqrt(2.0 / n))
+    # a warm ring: the dispersion about the Kepler flow is the one put in
+    warm_position, warm = keplerian_ring(jax.random.PRNGKey(1), radius, central, boundary, ring_radius=2.0,
+                                         width=width, thickness=0.05, dispersion=sigma)
+    assert rings.kepler_dispersion(warm_position, warm, central) == pytest.approx(sigma**2, rel=3 * np.sqrt(2.0 / (3 * n)))
+    v_phi, counts = rings.azimuthal_velocity(position, velocity, central, edges)
+    filled = counts > 0
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    np.testing.assert_allclose(v_phi[filled], central.kepler_speed(centres[filled]), rtol=0.02)
+
+
+def test_non_gravitating_ring_keeps_the_virial_ratio():
+    """-E_kin/E_pot of one Kepler orbit lies in 0.5 -+ e/2 (vis-viva: 1 - r/2a), so the ring's ratio
+    stays within half the largest eccentricity; averaged over an orbit it is 0.5 (eq 5.4) up to
+    the energy the collisions remove. 100 particles, softened contacts (t_c = 160 s) for speed."""
+    scene = THESIS.replace(number=100, optical_depth=0.03, contact_time=160.0, time_step=1.6, contact_search="all_pairs")
+    run = rings.prepare_ring(scene)
+    offset = np.asarray(run.states.position[0]) - np.asarray(scene.central.centre)
+    velocity = np.asarray(run.states.velocity[0])
+    r = np.linalg.norm(offset, axis=1)
+    semi_major = 1.0 / (2.0 / r - np.sum(velocity**2, 1) / scene.central_parameter)
+    h = np.cross(offset, velocity)
+    eccentricity = np.sqrt(1.0 - np.sum(h**2, 1) / (scene.central_parameter * semi_major))
+    records, _, _ = rings.run_ring(run, scene.kepler_period, record_every=100, snapshots=2)
+    ratio = -records["kinetic_energy"][0] / records["external_energy"][0]
+    assert np.all(np.abs(ratio - 0.5) <= 0.5 * eccentricity.max())
+    dissipated = 1.0 - (records["kinetic_energy"][0, -1] + records["external_energy"][0, -1]) / (
+        records["kinetic_energy"][0, 0] + records["external_energy"][0, 0])
+    average = rings.virial_ratio(records["kinetic_energy"][0], records["external_energy"][0])
+    # each orbit averages to 0.5 over its own period; over the common window T_Kep(R_0) it misses by at most
+    # (e/2) |T_i - T|/T, and |T_i - T|/T = 1.5 |R_i - R_0|/R_0 < 0.1 across this ring
+    assert abs(average - 0.5) < 0.5 * eccentricity.max() * 0.1 + abs(dissipated)
