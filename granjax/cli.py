@@ -1,4 +1,5 @@
-"""Command line: ``granjax run SCENE.toml [-o OUT.h5] [--resume]`` and ``granjax demo [-o OUT.h5]``."""
+"""Command line: ``granjax run SCENE.toml [-o OUT.h5] [--resume]``, ``granjax demo [-o OUT.h5]`` and
+``granjax ring RING.toml [-o OUT.h5]`` (a ring around a central body, thesis ch. 5)."""
 
 import argparse
 import sys
@@ -20,7 +21,13 @@ def main(argv=None):
     demo_parser.add_argument("-o", "--output", default="demo.h5", help="H5MD output file (default: demo.h5)")
     demo_parser.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
     demo_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ring_parser = commands.add_parser("ring", help="run a ring scene ([ring] and [run] tables)")
+    ring_parser.add_argument("scene", help="path of the TOML ring scene")
+    ring_parser.add_argument("-o", "--output", help="H5MD output file (default: SCENE.h5)")
+    ring_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    if args.command == "ring":
+        return _ring(args)
 
     try:
         if args.command == "run":
@@ -35,6 +42,28 @@ def main(argv=None):
         print(f"granjax: error: {error}", file=sys.stderr)
         return 2
     print(summary(scene, records))
+    print(f"wall time {time.perf_counter() - start:.1f} s; output {output}")
+    return 0
+
+
+def _ring(args):
+    from tqdm.auto import tqdm
+
+    from granjax.rings import load_ring, prepare_ring, ring_summary, run_ring
+    from granjax.simulation import EnergyRunaway
+
+    output = args.output or args.scene.removesuffix(".toml") + ".h5"
+    start = time.perf_counter()
+    try:
+        scene, settings = load_ring(args.scene)
+        duration = settings["orbits"] * scene.kepler_period
+        with tqdm(total=round(duration / scene.time_step), unit="step", disable=args.no_progress) as bar:
+            records, snapshots, _ = run_ring(prepare_ring(scene), duration, record_every=settings["record_every"],
+                                             snapshots=settings["snapshots"], progress=bar, output=output)
+    except (ValueError, FileNotFoundError, FloatingPointError, EnergyRunaway) as error:
+        print(f"granjax: error: {error}", file=sys.stderr)
+        return 2
+    print(ring_summary(scene, records, snapshots))
     print(f"wall time {time.perf_counter() - start:.1f} s; output {output}")
     return 0
 

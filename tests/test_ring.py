@@ -154,3 +154,46 @@ def test_non_gravitating_ring_keeps_the_virial_ratio():
     # each orbit averages to 0.5 over its own period; over the common window T_Kep(R_0) it misses by at most
     # (e/2) |T_i - T|/T, and |T_i - T|/T = 1.5 |R_i - R_0|/R_0 < 0.1 across this ring
     assert abs(average - 0.5) < 0.5 * eccentricity.max() * 0.1 + abs(dissipated)
+
+
+def test_moonlets_and_a_tabulated_profile():
+    a = 0.01
+    line = np.array([[2.0 * a * k, 0.0, 0.0] for k in range(5)])  # five touching grains
+    triangle = np.array([[1.0, 1.0, 0.0], [1.0 + 2 * a, 1.0, 0.0], [1.0 + a, 1.0 + np.sqrt(3) * a, 0.0]])
+    loners = np.array([[0.5, 0.5, 0.5], [0.7, 0.2, 0.1]])
+    assert rings.moonlets(np.concatenate([line, triangle, loners]) + 2.0, a).tolist() == [5, 3]
+    central = CentralBody(1.0, 0.1, (2.5, 2.5, 0.5))
+    boundary = Boundary("walls", (5.0, 5.0, 1.0))
+    grid = np.linspace(1.5, 2.5, 101)
+    top_hat = np.where(np.abs(grid - 2.0) < 0.2, 1.0, 0.0)
+    position, _ = keplerian_ring(jax.random.PRNGKey(4), jnp.full(500, 1e-3), central, boundary, ring_radius=2.0,
+                                 width=0.1, thickness=0.0, dispersion=0.0, profile=(grid, top_hat))
+    distance = np.hypot(*(np.asarray(position)[:, :2] - 2.5).T)
+    assert distance.min() > 1.8 - 0.01 and distance.max() < 2.2 + 0.01  # the grid's linear interpolation
+    # equal areas hold equal counts for a flat tau: the median R splits the annulus area in two; its
+    # standard error is 1/(2 f sqrt(n)) = 0.013 for the 250 independent (mirrored) draws, f = 2R/(2.2^2 - 1.8^2)
+    assert np.median(distance) == pytest.approx(np.sqrt((1.8**2 + 2.2**2) / 2), abs=4 * 0.013)
+    # mirror pairs put the centre of mass on the body
+    np.testing.assert_allclose(np.mean(np.asarray(position), axis=0), central.centre, atol=1e-12)
+
+
+def test_ring_cli_writes_h5md_and_rejects_bad_keys(tmp_path):
+    import h5py
+
+    from granjax import cli
+
+    scene = tmp_path / "ring.toml"
+    scene.write_text('[ring]\nnumber = 40\noptical_depth = 0.02\ncontact_time = 80.0\ntime_step = 0.8\n'
+                     'contact_search = "all_pairs"\n[run]\norbits = 0.02\nrecord_every = 20\nsnapshots = 2\n')
+    assert cli.main(["ring", str(scene), "--no-progress"]) == 0
+    with h5py.File(tmp_path / "ring.h5", "r") as f:
+        energy = f["observables/external_energy/value"][:]
+        assert f["particles/all/position/value"].shape == (3, 40, 3)  # t = 0 and two snapshots
+        assert f["parameters/ring"].attrs["number"] == 40
+    # 0.02 T_Kep = 397 steps -> 19 records of 20 steps, rounded down to a multiple of the 2 snapshots, plus t = 0
+    assert len(energy) == 1 + 18 and np.all(energy < 0)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[ring]\nnumbr = 40\n")
+    assert cli.main(["ring", str(bad)]) == 2
+    bad.write_text("[ring]\ncentral_radius = 0.001\nself_gravity = -2e8\n")
+    assert cli.main(["ring", str(bad)]) == 2  # the advisor refuses the Fig 5.4 scene

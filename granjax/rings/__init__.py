@@ -10,7 +10,15 @@ from granjax.rings.observables import (
     ring_temperature,
     virial_ratio,
 )
-from granjax.rings.setup import RingRun, RingScene, prepare_ring, run_ring, thesis_ring
+from granjax.rings.setup import (
+    RingRun,
+    RingScene,
+    load_ring,
+    prepare_ring,
+    ring_summary,
+    run_ring,
+    thesis_ring,
+)
 
 __all__ = [
     "RingRun",
@@ -18,10 +26,12 @@ __all__ = [
     "azimuthal_velocity",
     "cylindrical",
     "kepler_dispersion",
+    "load_ring",
     "moonlets",
     "optical_depth",
     "prepare_ring",
     "radial_moments",
+    "ring_summary",
     "ring_temperature",
     "run_ring",
     "thesis_ring",

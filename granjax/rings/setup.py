@@ -141,6 +141,27 @@ class RingScene:
     def replace(self, **changes):
         return dataclasses.replace(self, **changes)
 
+    def to_dict(self):
+        """The scene as TOML-like sections (what the H5MD writer stores under /parameters)."""
+        ring = {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
+        return {"ring": ring}
+
+    @classmethod
+    def from_dict(cls, data):
+        """Scene from a ``[ring]`` table; unknown keys and wrong types raise ValueError naming them."""
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        for key, value in data.items():
+            if key not in fields:
+                raise ValueError(f"unknown key ring.{key} = {value!r}; allowed keys in [ring]: {sorted(fields)}")
+            default = fields[key].default
+            numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if (isinstance(default, bool) and not isinstance(value, bool)) or (
+                    isinstance(default, str) and not isinstance(value, str)) or (
+                    (default is None or isinstance(default, float)) and not numeric) or (
+                    isinstance(default, int) and not isinstance(default, bool) and not isinstance(value, int)):
+                raise ValueError(f"ring.{key} = {value!r} has the wrong type; expected {type(default).__name__}")
+        return cls(**data)
+
 
 def thesis_ring(**changes):
     """The ring of thesis ch. 5 (N = 4728, r = 0.9, walls, H = 4), with any field changed."""
@@ -205,19 +226,36 @@ def _long_range(scene, box, positions):
     return LongRange("hlc", structure=dataclasses.replace(structure, capacity=max(2, int(1.5 * occupancy) + 1)))
 
 
-def run_ring(run, duration, *, record_every=100, snapshots=10, watchdog=EnergyWatchdog(), progress=None):
+def run_ring(run, duration, *, record_every=100, snapshots=10, watchdog=EnergyWatchdog(), progress=None,
+             output=None):
     """Run a prepared ring for ``duration`` [s]; returns (Records, snapshots, final RingRun).
 
     ``snapshots`` evenly spaced (time, positions [M, N, 3], velocities [M, N, 3]) are kept, the
-    first at t = 0. The watchdog (None to switch it off) stops a run that gains energy.
+    first at t = 0. The watchdog (None to switch it off) stops a run that gains energy. With an
+    ``output`` path every block (records and its snapshot) is appended to an H5MD file as soon as
+    it is accepted, so a killed or stopped run leaves a readable file up to its last good block.
     """
     steps = max(1, round(duration / run.integrator.time_step))
     records = max(snapshots, steps // record_every)
     records -= records % snapshots
     kept = [(float(run.states.time[0]), np.asarray(run.states.position), np.asarray(run.states.velocity))]
+    writer = None
+    if output is not None:
+        from granjax import __version__
+        from granjax.io.h5md import H5MDWriter
+        from granjax.simulation import Records
+
+        members, number = run.states.position.shape[:2]
+        writer = H5MDWriter(output, scene=run.scene, boundary=run.integrator.boundary, members=members,
+                            number=number, version=__version__)
+        writer.append_records(Records.from_states(run.states))
+        writer.append_snapshot(int(run.states.step[0]), *kept[0])
 
     def keep(states, neighbors, block, integrator):
         kept.append((float(states.time[0]), np.asarray(states.position), np.asarray(states.velocity)))
+        if writer is not None:
+            writer.append_records(block)
+            writer.append_snapshot(int(states.step[0]), *kept[-1])
 
     states, neighbors, recorded = simulate(
         run.integrator, run.states, run.neighbors, run.params, records=records, record_every=record_every,
@@ -226,4 +264,48 @@ def run_ring(run, duration, *, record_every=100, snapshots=10, watchdog=EnergyWa
     return recorded, kept, run._replace(states=states, neighbors=neighbors)
 
 
-__all__ = ["RingRun", "RingScene", "prepare_ring", "run_ring", "thesis_ring"]
+def load_ring(path):
+    """(RingScene, run settings) from a TOML file with a ``[ring]`` table and an optional ``[run]`` table
+    (``orbits`` = duration in Kepler periods at R_0, default 1; ``record_every`` steps, default 100;
+    ``snapshots``, default 10)."""
+    import tomllib
+
+    with open(path, "rb") as handle:
+        data = tomllib.load(handle)
+    unknown = set(data) - {"ring", "run"}
+    if unknown:
+        raise ValueError(f"unknown section {sorted(unknown)[0]!r} in a ring scene; allowed sections: ['ring', 'run']")
+    settings = {"orbits": 1.0, "record_every": 100, "snapshots": 10}
+    for key, value in data.get("run", {}).items():
+        if key not in settings:
+            raise ValueError(f"unknown key run.{key} = {value!r}; allowed keys in [run]: {sorted(settings)}")
+        settings[key] = value
+    require_in_range("run.orbits", settings["orbits"], 0.0, low_open=True)
+    require_in_range("run.record_every", settings["record_every"], 1)
+    require_in_range("run.snapshots", settings["snapshots"], 1)
+    return RingScene.from_dict(data.get("ring", {})), settings
+
+
+def ring_summary(scene, records, snapshots):
+    """Short human-readable summary of a ring run: energy, virial ratio, temperatures, width."""
+    from granjax.rings import observables
+
+    central = scene.central
+    (_, p0, v0), (_, p1, v1) = snapshots[0], snapshots[-1]
+    total = records["kinetic_energy"][0] + records["external_energy"][0] + records["potential_energy"][0]
+    potential = records["external_energy"][0] + records["potential_energy"][0]
+    return "\n".join([
+        f"ring: N = {scene.number}, R_0 = {scene.ring_radius:g} m, r = {scene.restitution}, c_e = {scene.self_gravity:g} "
+        f"({scene.long_range}), {int(records.step[-1])} steps of {scene.time_step:g} s = "
+        f"{records.time[-1] / scene.kepler_period:.3g} T_Kep; collisions {int(records['collisions'][0, -1])}",
+        f"E_tot(t)/E_tot(0) = {total[-1] / total[0]:.6f}; virial ratio -<E_kin>/<E_pot> = "
+        f"{float(observables.virial_ratio(records['kinetic_energy'][0], potential)):.4f} (eq 5.4: 0.5)",
+        f"T_g (eq 5.2): {observables.ring_temperature(v0[0]):.3e} -> {observables.ring_temperature(v1[0]):.3e}; "
+        f"dispersion about Kepler flow: {observables.kepler_dispersion(p0[0], v0[0], central):.3e} -> "
+        f"{observables.kepler_dispersion(p1[0], v1[0], central):.3e} m^2/s^2",
+        f"radial variance: {observables.radial_moments(p0[0], central)[2]:.3e} -> "
+        f"{observables.radial_moments(p1[0], central)[2]:.3e} m^2",
+    ])
+
+
+__all__ = ["RingRun", "RingScene", "load_ring", "prepare_ring", "ring_summary", "run_ring", "thesis_ring"]
