@@ -118,3 +118,38 @@ def contact_value(positions, box, radius, *, bin_width=0.05, fit_range=(1.0, 1.4
     centres, g = pair_distribution(positions, box, edges)
     slope, intercept = jnp.polyfit(centres / diameter, g, 1)
     return slope * low + intercept
+
+
+def smooth_contact_value(positions, box, radius, *, width=0.1):
+    """A differentiable stand-in for g(2a): g(r) averaged over the contact shell with a smooth bump.
+
+    The kernel ``K(r) = exp(-1/(1 - u^2))``, ``u = (r - 2a(1 + width))/(2a width)``, lives on
+    2a < r < 2a(1 + 2 width) and vanishes smoothly at both ends, so the estimate is infinitely
+    differentiable in the positions (pairs entering contact or overlapping do not make it jump)
+    and jax.grad passes through it and a simulation (``d g/d k``, tests/test_gradients.py). It
+    estimates the kernel-weighted mean of g over the shell, i.e. g a little beyond contact:
+    below g(2a) of :func:`contact_value` where g falls with r.
+
+    Args:
+      positions: [N, 3] periodic configuration; box: edge(s) [m]; radius: a [m]; width: shell
+        half-width in diameters.
+    """
+    positions = jnp.asarray(positions, dtype=float)
+    number = positions.shape[0]
+    box = jnp.broadcast_to(jnp.asarray(box, dtype=float), (3,))
+    diameter = 2.0 * radius
+    centre, half = diameter * (1.0 + width), diameter * width
+
+    def bump(r):
+        u = (r - centre) / half
+        inside = jnp.abs(u) < 1.0
+        return jnp.where(inside, jnp.exp(-1.0 / (1.0 - jnp.where(inside, u, 0.0) ** 2)), 0.0)
+
+    i, j = jnp.triu_indices(number, k=1)
+    d = positions[i] - positions[j]
+    d = d - box * jnp.round(d / box)
+    r = jnp.sqrt(jnp.sum(d**2, axis=-1))
+    shell = jnp.linspace(centre - half, centre + half, 2001)
+    weight = jnp.trapezoid(bump(shell) * 4.0 * jnp.pi * shell**2, shell)
+    ideal = 0.5 * number * (number - 1) * weight / jnp.prod(box)
+    return jnp.sum(bump(r)) / ideal
