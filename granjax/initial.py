@@ -174,7 +174,8 @@ def keplerian_ring(key, radius, central, boundary, *, ring_radius, width, thickn
     Radii R are drawn from the optical-depth profile tau(R) (eq 5.5: the probability of R is
     ~ R tau(R)): a Gaussian of standard deviation ``width`` about ``ring_radius`` by default, or
     ``profile = (R_grid, tau_grid)`` tabulated data. Azimuths are uniform, heights z Gaussian
-    with standard deviation ``thickness`` about the body's plane; overlaps are redrawn. Each
+    with standard deviation ``thickness`` about the body's plane, cut at 3 standard deviations
+    (so that a thin box holds them); overlaps are redrawn. Each
     particle gets the Kepler velocity sqrt(G M_c / R) along the azimuth plus an isotropic
     Gaussian ``dispersion`` [m/s] per component. Particles are drawn in mirror pairs, (R, phi, z)
     and (R, phi + pi, -z), so that the ring's centre of mass sits on the body (the thesis's
@@ -208,7 +209,7 @@ def keplerian_ring(key, radius, central, boundary, *, ring_radius, width, thickn
         radial, azimuthal, vertical = jax.random.split(key, 3)
         distance = jnp.interp(jax.random.uniform(radial, (drawn,)), cdf, grid)
         angle = jax.random.uniform(azimuthal, (drawn,), maxval=2.0 * jnp.pi)
-        height = thickness * jax.random.normal(vertical, (drawn,))
+        height = thickness * jax.random.truncated_normal(vertical, -3.0, 3.0, (drawn,))
         offset = jnp.stack([distance * jnp.cos(angle), distance * jnp.sin(angle), height], axis=1)
         return centre + jnp.concatenate([offset, -offset[:mirrored]])
 

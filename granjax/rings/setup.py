@@ -41,7 +41,10 @@ THESIS_SPRING = 4.55e-17           # contact spring k [N/m]
 THESIS_TIME_STEP = 0.08            # dt [s]
 # Derived (SPEC section 5): eq 5.9 with z = 100 gives the thesis's 0.11 s and 6.06 s for contact
 # with bodies of radius 0.001 and 0.02 only for G M_c = 1.14e-10 m^3/s^2; Fig 5.1 centres the
-# ring at R_0 ~ 0.09 m; the initial optical depth is ~0.3 (Fig 5.13).
+# ring at R_0 ~ 0.09 m; the initial optical depth is ~0.3 (Fig 5.13). Not stated at all, our
+# choices: a box 0.27 m wide (the Gaussian ring to 6 widths) and 4 mm high, so that the H = 4
+# cells (3.3 x 3.3 x 4 mm) are about cubic, as the flat HLC's expansions need (see
+# RingScene.__post_init__); heights with a standard deviation of half a diameter.
 THESIS_CENTRAL_PARAMETER = 1.14e-10
 THESIS_RING_RADIUS = 0.09
 
@@ -76,10 +79,10 @@ class RingScene:
     central_radius: float = 0.02
     ring_radius: float = THESIS_RING_RADIUS
     optical_depth: float = 0.3
-    thickness: float = 2.0 * THESIS_DIAMETER
+    thickness: float = 0.5 * THESIS_DIAMETER
     dispersion: float | None = None
     box_side: float = 0.27
-    box_height: float = 0.012
+    box_height: float = 0.004
     restitution: float = 0.9
     contact_time: float = math.pi * math.sqrt(0.5 * THESIS_MASS / THESIS_SPRING)
     time_step: float = THESIS_TIME_STEP
@@ -105,6 +108,14 @@ class RingScene:
         require_in_range("ring.levels", self.levels, 1, 6)
         outer = self.ring_radius + 6.0 * self.width
         require_in_range("ring.box_side", self.box_side, 2.0 * outer)
+        require_in_range("ring.box_height", self.box_height, 2.0 * (3.0 * self.thickness + self.particle_radius))
+        cell = self.box_side / 3**self.levels
+        if self.long_range == "hlc" and self.box_height > 1.5 * cell:
+            # a block much taller than wide is no multipole source for its lateral neighbours: at
+            # height/width = 3.6 we measured 10-51 % RMS force error for m+q (0.5 % at 1.2)
+            raise ValueError(
+                f"ring.box_height = {self.box_height:g} m is too tall for flat HLC cells {cell:.3g} m wide "
+                f"(levels = {self.levels}); allowed: box_height <= {1.5 * cell:.3g} m or fewer levels")
 
     @property
     def width(self):
