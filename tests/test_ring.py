@@ -197,3 +197,19 @@ def test_ring_cli_writes_h5md_and_rejects_bad_keys(tmp_path):
     assert cli.main(["ring", str(bad)]) == 2
     bad.write_text("[ring]\ncentral_radius = 0.001\nself_gravity = -2e8\n")
     assert cli.main(["ring", str(bad)]) == 2  # the advisor refuses the Fig 5.4 scene
+
+
+def test_equilibration_phase_restarts_the_clock_and_warns_on_tall_flat_cells():
+    scene = THESIS.replace(number=30, optical_depth=0.01, contact_time=80.0, time_step=0.8,
+                           contact_search="all_pairs", equilibration=400 * 0.8)
+    run = rings.prepare_ring(scene)
+    fresh = rings.prepare_ring(scene.replace(equilibration=0.0))
+    assert int(run.states.step[0]) == 0 and float(run.states.time[0]) == 0.0
+    assert not np.allclose(run.states.position, fresh.states.position)  # it did move the ring
+    # elastic and without self-gravity, the phase keeps the orbital energy (Verlet's wobble only)
+    energy = lambda r: float(r.states.external_energy[0] + 0.5 * np.sum(scene.particle_mass * r.states.velocity[0] ** 2))
+    assert energy(run) == pytest.approx(energy(fresh), rel=1e-6)
+    from granjax.forces.hlc import HLC
+
+    with pytest.warns(UserWarning, match="taller than wide"):
+        HLC((0.27, 0.27, 0.012), 4, False, capacity=1, flat=True)

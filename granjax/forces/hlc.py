@@ -28,6 +28,7 @@ particle's cell exactly once (``tests/test_hlc.py`` checks the tables).
 """
 
 import math
+import warnings
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
@@ -89,6 +90,15 @@ class HLC:
             object.__setattr__(self, "background", bool(self.periodic))
         if self.background and not self.periodic:
             raise ValueError("background = True needs periodic = True (a neutralising background fills a periodic box)")
+        width = min(self.box[:2]) / 3**self.levels
+        if self.flat and self.order != "exact" and self.box[2] > 1.5 * width:
+            # measured in a ring: cells 3.6x taller than wide made m+q worse than m (10.7 % against
+            # 7.9 % RMS, 51 % with the inner cut-off sphere); about cubic cells give 2.3 %
+            warnings.warn(
+                f"flat HLC cells are {self.box[2] / width:.2g}x taller than wide (box height {self.box[2]:g} m, cell "
+                f"width {width:.3g} m): a tall block is no convergent multipole source for its lateral neighbours "
+                "and the far field loses its accuracy; use a box no taller than ~1.5 cell widths or fewer levels",
+                stacklevel=2)
 
     # geometry ---------------------------------------------------------------------------
     @property

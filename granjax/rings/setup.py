@@ -66,6 +66,8 @@ class RingScene:
       self_gravity: the thesis's c_e (k = -c_e G; 0 off, c_e < 0 attracts).
       long_range: "none", "direct" (all pairs) or "hlc" (flat, 3^H x 3^H x 1 cells, walls).
       levels, order: HLC H and multipole order.
+      equilibration: seconds of elastic evolution without self-gravity before the run (thesis
+        ch. 7: start from a settled ring); time, step and collision count restart at zero after.
       contact_search: "cells" (jax-md cell list over the whole box; a rebuild costs ~60 ms for
         the thesis box on 2 CPU cores, mostly for empty cells) or "all_pairs" (N(N-1)/2 pairs:
         cheaper up to a few hundred particles).
@@ -90,6 +92,7 @@ class RingScene:
     long_range: str = "none"
     levels: int = 4
     order: str = "m+q"
+    equilibration: float = 0.0
     contact_search: str = "cells"
     seed: int = 0
 
@@ -106,6 +109,7 @@ class RingScene:
         require_choice("ring.order", self.order, {"m", "m+q", "exact"})
         require_choice("ring.contact_search", self.contact_search, {"cells", "all_pairs"})
         require_in_range("ring.levels", self.levels, 1, 6)
+        require_in_range("ring.equilibration", self.equilibration, 0.0)
         outer = self.ring_radius + 6.0 * self.width
         require_in_range("ring.box_side", self.box_side, 2.0 * outer)
         require_in_range("ring.box_height", self.box_height, 2.0 * (3.0 * self.thickness + self.particle_radius))
@@ -223,6 +227,15 @@ def prepare_ring(scene, *, members=1, check_time_step=True, extra=None):
     params = Parameters(contact=scene.law, strength=jnp.asarray(scene.strength))
     params = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (members,) + jnp.shape(x)), params)
     neighbors = search.allocate_ensemble(states.position)
+    if scene.equilibration > 0.0:
+        elastic = params.set(contact=SpringDashpot.from_restitution(jnp.ones(members), scene.contact_time),
+                             strength=jnp.zeros(members))
+        steps = max(1, round(scene.equilibration / scene.time_step))
+        states, neighbors, _ = simulate(integrator, integrator.initialize(states, neighbors, elastic), neighbors,
+                                        elastic, records=1, record_every=steps, records_per_block=1,
+                                        watchdog=EnergyWatchdog())
+        zero = jnp.zeros_like(states.time)
+        states = states.set(time=zero, step=jnp.zeros_like(states.step), collisions=jnp.zeros_like(states.collisions))
     states = integrator.initialize(states, neighbors, params)
     return RingRun(scene, integrator, states, neighbors, params)
 
