@@ -19,6 +19,7 @@ from granjax import initial
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
 from granjax.forces.hlc import HLC, choose_levels
+from granjax.forces.p3m import for_run
 from granjax.integrator import VelocityVerlet
 from granjax.io.checkpoint import load_checkpoint, save_checkpoint
 from granjax.io.h5md import H5MDWriter, read_observable
@@ -61,6 +62,11 @@ def long_range_term(scene, boundary, positions=None):
         return LongRange("direct", images=lr.images if periodic else "open", box=boundary.box)
     if lr.method == "pme":
         return LongRange("pme", box=boundary.box)
+    if lr.method == "p3m":
+        if positions is None:
+            raise ValueError("long_range.method = 'p3m' chooses its mesh from the initial positions: pass them")
+        charges = np.full(scene.particles.number, scene.particles.mass)
+        return LongRange("p3m", structure=for_run(positions, charges, box=boundary.box, tolerance=lr.tolerance))
     levels = lr.levels or choose_levels(scene.particles.number)
     while levels > 1 and min(boundary.box) / 3**levels < 2.0 * scene.particles.radius:
         levels -= 1  # automatic choice: never cells narrower than a particle

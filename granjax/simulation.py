@@ -51,11 +51,12 @@ class LongRange:
 
     Attributes:
       method: "direct" (exact pair sum, ``images`` as in :func:`granjax.forces.direct`),
-        "pme" (the neutralised periodic sum, :func:`granjax.forces.pme`) or "hlc"
-        (``structure``, a :class:`granjax.forces.hlc.HLC`).
+        "pme" (the neutralised periodic sum, :func:`granjax.forces.pme`), "hlc"
+        (``structure``, a :class:`granjax.forces.hlc.HLC`) or "p3m" (``structure``, a
+        :class:`granjax.forces.p3m.P3M`, the accuracy-controlled method).
       images: direct-sum images ("open", "minimum_image", "sphere", "shifted").
       box: box edges for periodic direct sums [m].
-      structure: the HLC structure (its capacity grows on overflow).
+      structure: the HLC or P3M structure (its cell capacity grows on overflow).
     """
 
     method: str
@@ -75,8 +76,8 @@ class LongRange:
         return force, 0.5 * jnp.sum(potentials), overflow
 
     def grown(self):
-        """The same method with twice the HLC cell capacity."""
-        if self.method != "hlc":
+        """The same method with twice the HLC or P3M cell capacity."""
+        if self.structure is None:
             return self
         structure = dataclasses_std.replace(self.structure, capacity=2 * self.structure.capacity)
         return dataclasses_std.replace(self, structure=structure)

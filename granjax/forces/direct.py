@@ -169,3 +169,25 @@ def direct_energy(positions, charges, strength, *, box=None, periodic=False, ima
     images = images or ("minimum_image" if periodic else "open")
     require_choice("images", images, set(IMAGES) - {"cell_image"})
     return 0.5 * jnp.sum(pair_sum(positions, charges, strength, box=box, images=images, exponent=exponent)[1])
+
+
+def direct_on(targets, positions, charges, strength, *, exponent=1.0, tile=16):
+    """Open-boundary direct forces [M, 3] on the particles ``targets`` [M] from all others.
+
+    O(M N): the exact reference for a sample of targets where the full sum is too slow (the
+    accuracy check of :func:`granjax.forces.p3m.for_tolerance`, benchmarks at N = 1e5).
+    """
+    positions = jnp.asarray(positions, dtype=float)
+    charges = jnp.asarray(charges, dtype=float)
+    targets = jnp.asarray(targets)
+    m = targets.shape[0]
+    padded = -(-m // tile) * tile
+    index = jnp.concatenate([targets, jnp.full((padded - m,), targets[0])]).reshape(-1, tile)
+    valid = jnp.ones(positions.shape[0], bool)
+
+    def chunk(ti):
+        d = [positions[ti, a][:, None] - positions[None, :, a] for a in range(3)]
+        g, _ = _pair_terms(d, charges[ti][:, None], charges[None, :], strength, exponent, valid[None, :], "open", None)
+        return jnp.stack(_sum_rows((g * d[0], g * d[1], g * d[2])), axis=1)
+
+    return jax.lax.map(chunk, index).reshape(-1, 3)[:m]

@@ -37,6 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from granjax._validation import require_choice, require_finite, require_in_range
+from granjax.forces.cells import cell_table
 from granjax.forces.kernel import inverse_power
 
 ORDERS = ("m", "m+q", "exact")
@@ -222,18 +223,7 @@ class HLC:
     # cell table ----------------------------------------------------------------------------
     def cell_table(self, positions):
         """[cells, capacity] particle indices per cell (N pads) and the largest occupancy."""
-        n = positions.shape[0]
-        ids = self._flat_id(self.cell_of(positions))
-        order = jnp.argsort(ids, stable=True)
-        sorted_ids = ids[order]
-        count = jnp.bincount(ids, length=int(np.prod(self.cells)))
-        start = jnp.cumsum(count) - count
-        slot = jnp.arange(n) - start[sorted_ids]
-        table = jnp.full((int(np.prod(self.cells)), self.capacity), n, dtype=jnp.int32)
-        table = table.at[sorted_ids, jnp.minimum(slot, self.capacity - 1)].set(
-            jnp.where(slot < self.capacity, order, n).astype(jnp.int32), mode="drop"
-        )
-        return table, jnp.max(count)
+        return cell_table(self._flat_id(self.cell_of(positions)), int(np.prod(self.cells)), self.capacity)
 
     def _neighbour_cells(self, cell, relative):
         """Flat ids [.., K] of cells at ``relative`` [K, 3] offsets, their image shifts [.., K, 3], validity."""
@@ -391,11 +381,21 @@ def hlc(positions, charges, strength, *, box, periodic, levels=None, order="m+q"
     """Long-range forces [N, 3] by the HLC method (see the module doc for every option).
 
     ``levels`` defaults to the smallest H with <= 10 particles per cell (the thesis keeps ~10).
-    Positions must lie in [0, box). ``tolerance`` (an accuracy-controlled far field) is not
-    implemented yet and raises.
+    Positions must lie in [0, box). With ``tolerance`` (on the relative RMS force error) the
+    accuracy-controlled method is used instead: P3M (:func:`granjax.forces.p3m.p3m`, open and
+    wall-bounded boxes, s = 1), which chooses its own parameters and checks them against the
+    direct sum; ``levels`` and ``order`` are then ignored.
     """
     if tolerance is not None:
-        raise NotImplementedError("hlc(tolerance=...): the accuracy-controlled far field is not implemented yet")
+        if periodic:
+            raise ValueError("hlc(tolerance=...) with periodic = True: the accuracy-controlled method covers open and "
+                             "wall-bounded boxes; for the true periodic sum use granjax.forces.pme")
+        if exponent != 1.0:
+            raise ValueError(f"hlc(tolerance=...): exponent = {exponent!r} is not allowed; the accuracy-controlled "
+                             "method is for s = 1")
+        from granjax.forces.p3m import p3m
+
+        return p3m(positions, charges, strength, box=box, tolerance=tolerance)
     require_finite("positions", positions)
     require_finite("charges", charges)
     positions = np.asarray(positions, dtype=float)

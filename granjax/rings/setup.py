@@ -21,6 +21,7 @@ from granjax.contact import SpringDashpot
 from granjax.forces import strength_from_thesis
 from granjax.forces.central import CentralBody
 from granjax.forces.hlc import HLC
+from granjax.forces.p3m import REACHABLE, for_run
 from granjax.initial import keplerian_ring
 from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
@@ -64,7 +65,8 @@ class RingScene:
       box_side, box_height: the walled box (the body at its centre).
       restitution, contact_time: the contact law; time_step: dt.
       self_gravity: the thesis's c_e (k = -c_e G; 0 off, c_e < 0 attracts).
-      long_range: "none", "direct" (all pairs) or "hlc" (flat, 3^H x 3^H x 1 cells, walls).
+      long_range: "none", "direct" (all pairs), "hlc" (flat, 3^H x 3^H x 1 cells, walls) or
+        "p3m" (the accuracy-controlled mesh method, relative RMS force error ``tolerance``).
       levels, order: HLC H and multipole order.
       equilibration: seconds of elastic evolution without self-gravity before the run (thesis
         ch. 7: start from a settled ring); time, step and collision count restart at zero after.
@@ -92,6 +94,7 @@ class RingScene:
     long_range: str = "none"
     levels: int = 4
     order: str = "m+q"
+    tolerance: float = 1e-3
     equilibration: float = 0.0
     contact_search: str = "cells"
     seed: int = 0
@@ -105,7 +108,8 @@ class RingScene:
         require_in_range("ring.central_radius", self.central_radius, 0.0, 0.5 * self.ring_radius)
         require_in_range("ring.restitution", self.restitution, 0.0, 1.0, low_open=True)
         require_in_range("ring.self_gravity", self.self_gravity, high=0.0)
-        require_choice("ring.long_range", self.long_range, {"none", "direct", "hlc"})
+        require_choice("ring.long_range", self.long_range, {"none", "direct", "hlc", "p3m"})
+        require_in_range("ring.tolerance", self.tolerance, REACHABLE, 1.0)
         require_choice("ring.order", self.order, {"m", "m+q", "exact"})
         require_choice("ring.contact_search", self.contact_search, {"cells", "all_pairs"})
         require_in_range("ring.levels", self.levels, 1, 6)
@@ -245,6 +249,9 @@ def _long_range(scene, box, positions):
         return None
     if scene.long_range == "direct":
         return LongRange("direct", images="open", box=box)
+    if scene.long_range == "p3m":
+        charges = np.full(scene.number, scene.particle_mass)
+        return LongRange("p3m", structure=for_run(positions, charges, box=box, tolerance=scene.tolerance))
     structure = HLC(box, scene.levels, False, capacity=1, order=scene.order, flat=True)
     occupancy = max(int(structure.cell_table(x)[1]) for x in positions)
     return LongRange("hlc", structure=dataclasses.replace(structure, capacity=max(2, int(1.5 * occupancy) + 1)))
