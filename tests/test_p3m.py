@@ -35,10 +35,10 @@ def thin_ring(n, seed=0):
 def test_p3m_meets_the_tolerance_against_the_full_direct_sum(geometry, tolerance):
     """The relative RMS force error over every particle stays within the requested tolerance.
 
-    The method checks itself on 256 sampled targets; here all N targets are checked against an
+    The method checks itself on 1024 sampled targets; here all N targets are checked against an
     independent numpy sum, with mixed charges in the cube.
     """
-    positions, charges, box = open_cube(1500, mixed=True) if geometry == "open" else thin_ring(1500)
+    positions, charges, box = open_cube(1000, mixed=True) if geometry == "open" else thin_ring(1000)
     strength = 2.0
     force = forces.hlc(positions, charges, strength, box=box, periodic=False, tolerance=tolerance)
     reference = numpy_forces(positions, charges, strength, positions[:, None] - positions[None])

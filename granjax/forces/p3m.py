@@ -19,8 +19,8 @@ Errors come from cutting the short part at r_c (the pair force left out decays l
 ``exp(-(r_c/2r_s)^2)``) and from the mesh (aliasing and the anisotropy of the TSC cloud), set
 by r_s/h. Both depend only on ``a = r_s/h`` and ``kappa = r_c/r_s``; the spacing h then only
 trades mesh work (FFTs of ~(2L/h)^3 points) against pair work (~27 n r_c^3 pairs per particle).
-:func:`for_tolerance` chooses a and kappa from a measured error table, h from a cost model, and
-checks the result against the direct sum on a sample of targets. Exponent s = 1 only.
+:func:`for_tolerance` chooses a and kappa from a measured error table and h from a cost model,
+and checks each candidate against the direct sum on a sample of targets. Exponent s = 1 only.
 """
 
 import dataclasses
@@ -267,12 +267,13 @@ def _occupancy(structure, positions):
     return int(np.bincount(np.ravel_multi_index(cell.T, structure.cells)).max())
 
 
-def cheapest(positions, box, split_ratio, cutoff_ratio):
-    """The P3M structure with ``a = split_ratio``, ``kappa = cutoff_ratio`` and the spacing h that
-    minimises the modelled time: pair work ``27 N capacity`` against mesh work ``prod(fft_shape)``."""
+def candidates(positions, box, split_ratio, cutoff_ratio):
+    """P3M structures with ``a = split_ratio`` and ``kappa = cutoff_ratio`` for a range of spacings h,
+    as (modelled seconds, structure) from cheap to dear: pair work ``27 N capacity`` against mesh
+    work ``prod(fft_shape)``, each with the capacity these positions need."""
     positions = np.asarray(positions, dtype=float)
     n = len(positions)
-    best = None
+    found = []
     for divisions in np.unique(np.geomspace(4, 1024, 40).astype(int)):
         h = max(box) / divisions
         trial = P3M(tuple(box), h, split_ratio * h, cutoff_ratio * split_ratio * h, capacity=1)
@@ -280,46 +281,58 @@ def cheapest(positions, box, split_ratio, cutoff_ratio):
         if points > _MAX_MESH_POINTS:
             break
         capacity = _occupancy(trial, positions)
-        cost = _PAIR_SECONDS * 27 * n * capacity + _MESH_SECONDS * points
-        if best is None or cost < best[0]:
-            best = (cost, trial, capacity)
-    _, trial, capacity = best
-    return P3M(trial.box, trial.spacing, trial.split, trial.cutoff, capacity=capacity)
+        found.append((_PAIR_SECONDS * 27 * n * capacity + _MESH_SECONDS * points,
+                      dataclasses.replace(trial, capacity=capacity)))
+    return sorted(found, key=lambda c: c[0])
 
 
-def sampled_error(structure, positions, charges, strength, samples=256, seed=0):
-    """Relative RMS force error of ``structure`` against the open direct sum on ``samples`` random targets."""
+def cheapest(positions, box, split_ratio, cutoff_ratio):
+    """The structure of :func:`candidates` with the smallest modelled time."""
+    return candidates(positions, box, split_ratio, cutoff_ratio)[0][1]
+
+
+def sampled_error(structure, positions, charges, strength, samples=1024, seed=0):
+    """Relative RMS force error of ``structure``: the RMS error against the open direct sum on
+    ``samples`` random targets over the RMS of its own forces on all targets.
+
+    The denominator uses every particle because the RMS force is dominated by the few particles
+    with a close partner (exact in P3M's short range): a sample that misses them overstated the
+    error 2.8x in a ring of 1e4 particles (2.5e-3 against 9.1e-4 over all targets).
+    """
     from granjax.forces.direct import direct_on
 
     n = len(positions)
     targets = np.sort(np.random.default_rng(seed).choice(n, min(samples, n), replace=False))
-    force = np.asarray(compiled(structure)(jnp.asarray(positions), jnp.asarray(charges), strength)[0])[targets]
+    force = np.asarray(compiled(structure)(jnp.asarray(positions), jnp.asarray(charges), strength)[0])
     exact = np.asarray(direct_on(jnp.asarray(targets), positions, charges, strength))
-    return float(np.sqrt(np.sum((force - exact) ** 2) / np.sum(exact**2)))
+    return float(np.sqrt(np.mean(np.sum((force[targets] - exact) ** 2, axis=1)) / np.mean(np.sum(force**2, axis=1))))
 
 
-def for_tolerance(positions, charges, strength, *, box, tolerance):
-    """(structure, measured error): the cheapest P3M meeting ``tolerance`` on the RMS force error.
+def for_tolerance(positions, charges, strength, *, box, tolerance, checks=8):
+    """(structure, measured error): the cheapest P3M found to meet ``tolerance`` on the RMS force error.
 
-    Settings are tried from cheap to accurate, starting at the first whose tabulated error
-    (:data:`SETTINGS`) is within the tolerance; each is checked against the direct sum on 256
-    random targets and accepted when the sampled error is at most 0.7 of the tolerance (the
-    margin covers the sampling scatter of the RMS, ~10 % for 256 targets, and configurations
-    less favourable than the one checked as particles move).
+    Candidates are the three cheapest spacings of every setting (:data:`SETTINGS`) from the
+    first whose tabulated error is within the tolerance on, tried in order of modelled time;
+    each is checked against the direct sum on 1024 random targets and accepted when the
+    sampled error is at most 0.7 of the tolerance (the margin covers the sampling scatter of
+    the RMS and configurations less favourable than the one checked as particles move). Trying
+    other spacings and not only finer settings matters in thin boxes: in a ring 1 mm thick the
+    normal force error was 2.4e-3 at h = 0.8 mm and 4e-4 at h = 1.1 mm or 0.6 mm.
     """
     require_in_range("tolerance", tolerance, REACHABLE, 1.0)
     box = tuple(float(x) for x in np.broadcast_to(np.asarray(box, float), (3,)))
     first = next((k for k, (_, _, error) in enumerate(SETTINGS) if error <= tolerance), len(SETTINGS) - 1)
-    measured = []
-    for split_ratio, cutoff_ratio, _ in SETTINGS[first:]:
-        structure = cheapest(positions, box, split_ratio, cutoff_ratio)
+    pool = sorted((c for a, kappa, _ in SETTINGS[first:] for c in candidates(positions, box, a, kappa)[:3]),
+                  key=lambda c: c[0])
+    best = None
+    for _, structure in pool[:checks]:
         error = sampled_error(structure, positions, charges, strength)
-        measured.append(error)
         if error <= 0.7 * tolerance:
             return structure, error
-    raise ValueError(f"tolerance = {tolerance:g} cannot be reached by P3M on this configuration: the most accurate "
-                     f"setting gave a relative RMS force error of {measured[-1]:.2g} (needs <= {0.7 * tolerance:g}); "
-                     f"allowed: tolerances above ~{measured[-1] / 0.7:.2g}")
+        best = error if best is None else min(best, error)
+    raise ValueError(f"tolerance = {tolerance:g} cannot be reached by P3M on this configuration: the best of {checks} "
+                     f"candidates gave a relative RMS force error of {best:.2g} (needs <= {0.7 * tolerance:g}); "
+                     f"allowed: tolerances above ~{best / 0.7:.2g}")
 
 
 def for_run(positions, charges, *, box, tolerance, headroom=1.5):
