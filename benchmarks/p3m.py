@@ -4,7 +4,8 @@ For a homogeneous open cube (walls, nu = 0.076) and a thin ring (flat walled box
 the direct sum's time per force evaluation; P3M's at tolerances 1e-2 and 1e-3 (the parameters
 it chose, the time to choose them, its time per evaluation and its ratio to the direct sum
 timed in the same process), its relative RMS and 99th-percentile force error against the
-direct sum (all targets up to ``--full-up-to``, 512 sampled targets above), the net force over
+direct sum (all targets up to ``--full-up-to``, 2048 sampled targets above; the scale is the
+RMS force over all particles either way), the net force over
 the RMS force (P3M is not pairwise antisymmetric) and the fitted exponent of time against N.
 
     python -m benchmarks.p3m [--sizes 1000 10000 100000] [--repeats 3]
@@ -29,9 +30,12 @@ from granjax.forces.p3m import compiled, for_tolerance
 TOLERANCES = (1e-2, 1e-3)
 
 
-def errors(force, reference):
-    diff = np.linalg.norm(np.asarray(force) - reference, axis=1)
-    scale = np.sqrt(np.mean(np.sum(reference**2, axis=1)))
+def errors(force, targets, reference):
+    """Relative RMS and 99th-percentile force error on ``targets``, over the RMS force of all particles
+    (a sample's own RMS force is dominated by the few particles it happens to catch with a close
+    partner; see :func:`granjax.forces.p3m.sampled_error`)."""
+    diff = np.linalg.norm(force[targets] - reference, axis=1)
+    scale = np.sqrt(np.mean(np.sum(force**2, axis=1)))
     return float(np.sqrt(np.mean(diff**2)) / scale), float(np.percentile(diff, 99) / scale)
 
 
@@ -56,7 +60,7 @@ def main(argv=None):
             if number <= args.full_up_to:
                 targets, reference = np.arange(number), np.asarray(direct_force)
             else:
-                targets = np.sort(np.random.default_rng(1).choice(number, 512, replace=False))
+                targets = np.sort(np.random.default_rng(1).choice(number, 2048, replace=False))
                 reference = np.asarray(direct_on(jnp.asarray(targets), positions, charges, 1.0))
             rows.append({"config": kind, "N": number, "method": "direct", "seconds": direct_time, "ratio_to_direct": 1.0})
             print(json.dumps(rows[-1]), flush=True)
@@ -68,7 +72,7 @@ def main(argv=None):
                 fn = compiled(structure)
                 seconds, result = median_time(lambda: fn(positions, charges, 1.0), args.repeats)
                 force = np.asarray(result[0])
-                rms, p99 = errors(force[targets], reference)
+                rms, p99 = errors(force, targets, reference)
                 row = {"config": kind, "N": number, "method": "p3m", "tolerance": tolerance, "seconds": seconds,
                        "ratio_to_direct": seconds / direct_time, "rms_error": rms, "p99_error": p99,
                        "sampled_error_at_setup": sampled, "setup_seconds": setup,
