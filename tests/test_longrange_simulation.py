@@ -100,7 +100,7 @@ def test_hlc_capacity_grows_and_the_run_matches_a_roomy_one():
     neighbors = integrator.search.allocate_ensemble(states.position)
     params = runner.parameters(scene)
     results = []
-    for capacity in (4, 100):
+    for capacity in (4, 32):  # 32 holds the fullest of the 27 cells (mean 5.6 particles)
         structure = dataclasses.replace(integrator.force_fn.long_range.structure, capacity=capacity)
         model = ForceModel(boundary, LongRange("hlc", structure=structure))
         tight = dataclasses.replace(integrator, force_fn=model)

@@ -214,24 +214,17 @@ class P3M:
         px, py, pz = self.fft_shape
         flat = (index[:, 0, :, None, None] * py + index[:, 1, None, :, None]) * pz + index[:, 2, None, None, :]
         wx, wy, wz = weight[:, 0, :, None, None], weight[:, 1, None, :, None], weight[:, 2, None, None, :]
-        cloud = wx * wy * wz  # [N, 3, 3, 3]
-        density = jax.ops.segment_sum((charges[:, None, None, None] * cloud).ravel(), flat.ravel(), px * py * pz)
-        potential_grid = jnp.fft.irfftn(jnp.fft.rfftn(density.reshape(self.fft_shape)) * self.kernel, s=self.fft_shape)
-        local = potential_grid.ravel()[flat]
-        field = jnp.stack([
-            jnp.sum(slope[:, 0, :, None, None] * wy * wz * local, axis=(1, 2, 3)),
-            jnp.sum(wx * slope[:, 1, None, :, None] * wz * local, axis=(1, 2, 3)),
-            jnp.sum(wx * wy * slope[:, 2, None, None, :] * local, axis=(1, 2, 3)),
-        ], axis=1)
-        # a particle's own cloud acts on it through the mesh (a position-dependent self-force and
-        # self-energy, ~0.3 % of 1/r_s^2 at r_s = h: as large as the pair force at 8 r_s); removed exactly
-        cloud = cloud.reshape(-1, 27)
+        cloud = (wx * wy * wz).reshape(-1, 27)
         gradients = jnp.stack([(slope[:, 0, :, None, None] * wy * wz).reshape(-1, 27),
                                (wx * slope[:, 1, None, :, None] * wz).reshape(-1, 27),
-                               (wx * wy * slope[:, 2, None, None, :]).reshape(-1, 27)], axis=1)
-        own = cloud @ jnp.asarray(self.self_kernel)  # [N, 27]
-        field = field - charges[:, None] * jnp.einsum("nak,nk->na", gradients, own)
-        interpolated = jnp.sum(cloud * local.reshape(-1, 27), axis=1) - charges * jnp.sum(cloud * own, axis=1)
+                               (wx * wy * slope[:, 2, None, None, :]).reshape(-1, 27)], axis=1)  # [N, 3, 27]
+        density = jax.ops.segment_sum((charges[:, None] * cloud).ravel(), flat.ravel(), px * py * pz)
+        potential_grid = jnp.fft.irfftn(jnp.fft.rfftn(density.reshape(self.fft_shape)) * self.kernel, s=self.fft_shape)
+        # a particle's own cloud acts on it through the mesh (a position-dependent self-force and
+        # self-energy, ~0.3 % of 1/r_s^2 at r_s = h: as large as the pair force at 8 r_s); removed exactly
+        others = potential_grid.ravel()[flat.reshape(-1, 27)] - charges[:, None] * (cloud @ jnp.asarray(self.self_kernel))
+        field = jnp.einsum("nak,nk->na", gradients, others)
+        interpolated = jnp.sum(cloud * others, axis=1)
         return strength * charges[:, None] * field, -strength * charges * interpolated
 
     def __call__(self, positions, charges, strength):
@@ -345,7 +338,7 @@ def for_run(positions, charges, *, box, tolerance, headroom=1.5):
     return dataclasses.replace(structure, capacity=max(2, int(headroom * occupancy) + 1))
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=8)  # each holds its mesh kernel (134 MB for the N = 1e5 ring): keep few
 def compiled(structure):
     """The jitted evaluation ``(positions, charges, strength) -> (forces, potentials, overflow)``."""
     return jax.jit(structure.__call__)
