@@ -12,9 +12,10 @@ the temperature of N particles, sqrt(2/(3N)) relative, for two consecutive recor
 
     python -m experiments.method_cooling [--quick] [--out experiments/out/method_cooling]
 
-Quick mode: N = 216, HLC H = 1, one Haff time; this shows the pipeline, not the thesis's
-parting, which sets in once m T_g < E_b (x > 1), reached only at c_b = 2e8 after several Haff
-times. Full mode: N = 4913 and H = 2 (the thesis's sizes), 8 Haff times (days on this machine).
+Quick mode: N = 216, HLC H = 1 with the 27-cell near field, 0.2 Haff times; this shows the
+pipeline, not the thesis's parting, which sets in once m T_g < E_b (x > 1), reached only at
+c_b = 2e8 after several Haff times. Full mode: N = 4913, H = 2 and the inner cut-off sphere (the
+thesis's choices), 8 Haff times (days on this machine).
 """
 
 import json
@@ -32,11 +33,11 @@ THESIS_STRENGTHS = (2e7, 2e8, -2e7)  # c_b, c_b, c_e of Figs 3.11 and 3.12
 DENSITIES = (0.010, 0.152)
 
 
-def methods(levels):
+def methods(levels, near_field):
     return {
         "N^2 shifted": {"method": "direct", "images": "shifted"},
-        "HLC m": {"method": "hlc", "levels": levels, "order": "m"},
-        "HLC m+q": {"method": "hlc", "levels": levels, "order": "m+q"},
+        "HLC m": {"method": "hlc", "levels": levels, "order": "m", "near_field": near_field},
+        "HLC m+q": {"method": "hlc", "levels": levels, "order": "m+q", "near_field": near_field},
         "PME": {"method": "pme"},
     }
 
@@ -52,15 +53,17 @@ def parting(reference, other, number):
 def run(out, quick=False):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    number, levels, haff_times = (216, 1, 1.0) if quick else (4913, 2, 8.0)
-    curves, numbers = {}, {"quick": quick, "number": number, "levels": levels, "haff_times": haff_times, "runs": []}
+    # quick: the 27-cell near field, 5x cheaper than the inner cut-off sphere at N = 216 and H = 1
+    number, levels, near_field, haff_times = (216, 1, "cells", 0.2) if quick else (4913, 2, "sphere", 8.0)
+    curves, numbers = {}, {"quick": quick, "number": number, "levels": levels, "near_field": near_field,
+                           "haff_times": haff_times, "runs": []}
     start = time.perf_counter()
     for nu in DENSITIES:
         scene, x0, strength = setup(quick, volume_fraction=nu, strengths=THESIS_STRENGTHS)
         scene = scene.replace(particles={"number": number})
         p = scene.particles
         energy = np.abs(np.asarray(theory.contact_energy(strength, p.mass, p.radius)))
-        for name, long_range in methods(levels).items():
+        for name, long_range in methods(levels, near_field).items():
             began = time.perf_counter()
             records, _, tau = simulate_cooling(scene.replace(long_range=long_range), strength, haff_times)
             curves[(nu, name)] = (records.time, p.mass * records["temperature"] / energy[:, None])
@@ -136,7 +139,8 @@ def summarise(path, numbers):
         + " |" for r in numbers["comparison"])
     text = f"""# Long-range methods in a cooling gas (thesis Figs 3.11, 3.12)
 
-Mode: {'quick' if numbers['quick'] else 'full'}; N = {numbers['number']}, HLC H = {numbers['levels']}, r = 0.85,
+Mode: {'quick' if numbers['quick'] else 'full'}; N = {numbers['number']}, HLC H = {numbers['levels']} (near field
+"{numbers['near_field']}"), r = 0.85,
 {numbers['haff_times']} Haff times, {numbers['wall_seconds']:.0f} s wall on this machine.
 
 | nu | method | steps | seconds |
@@ -152,8 +156,8 @@ of T_g, two records in a row):
 
 Thesis: HLC follows N^2 while m T_g >~ E_b and then cools more slowly for repulsion (a weaker
 effective potential) and clusters earlier for attraction (a stronger one); m+q is slightly
-closer to N^2 than m. The quick mode stays at m T_g > E for c = 2e7 and reaches only x ~ 0.3-0.6
-for c_b = 2e8, so it cannot show that parting; its ratios measure how far the methods differ in
+closer to N^2 than m. The quick mode stays at m T_g > E for c = 2e7 and c_b = 2e8 alike (x(0) =
+0.015 and 0.15, growing ~1.4x in 0.2 Haff times), so it cannot show that parting; its ratios measure how far the methods differ in
 the hot regime (statistically: different force errors decorrelate the trajectories, so ratios
 within ~sqrt(2/(3N)) = {np.sqrt(2 / (3 * numbers['number'])):.3f} are agreement). PME is the true
 periodic sum; N^2 with the shifted cut-off and HLC both leave out or alter the images beyond
