@@ -162,6 +162,8 @@ the hot regime (statistically: different force errors decorrelate the trajectori
 within ~sqrt(2/(3N)) = {np.sqrt(2 / (3 * numbers['number'])):.3f} are agreement). PME is the true
 periodic sum; N^2 with the shifted cut-off and HLC both leave out or alter the images beyond
 r_oco, and their difference from PME is that of the periodic sums (README: 4-8 % RMS force).
+With H = 1 and the 27-cell near field (the quick mode) a periodic HLC has no far field left,
+so "HLC m" and "HLC m+q" are the same sum there and agree to the last digit.
 """
     path.write_text(text)
 
