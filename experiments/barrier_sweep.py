@@ -1,15 +1,19 @@
-"""Effective barriers from elastic sweeps: thesis Tables 4.2 (Fits 3, 4), eq 4.26, Figs 4.12-4.13.
+"""Effective barriers from elastic sweeps: Tables 4.2 (Fits 3, 4) and 4.3, eq 4.26, Figs 4.12, 4.13, 4.24.
 
-For each density one vmapped elastic ensemble over repulsion strengths (order parameter x =
-E_b/(m T_g) chosen at the initial temperature, measured at equilibrium) and replicas; the
-collision-rate route of eq 4.23 gives f_E/f0_E per member with its Poisson error; optax fits give
-alpha (eq 4.21), delta and epsilon (eq 4.25) per density and the six parameters of eq 4.26 over
-all densities, set beside the thesis's numbers and the parameter-free Debye-Hueckel barrier.
+For each density one vmapped elastic ensemble over interaction strengths, repulsive and
+attractive (order parameter x = E/(m T_g) chosen at the initial temperature, measured at
+equilibrium), and independent replicas; the collision-rate route of eq 4.23 gives f_E/f0_E per
+member with its Poisson error. optax fits, on the replicas combined, give alpha (eq 4.21), its
+linear-regime value alpha_b (x <= 1) and delta, epsilon (eq 4.25) per density, alpha_e of the
+attractive eq 4.31 (x <= 0.15, homogeneous), and the six parameters of eq 4.26 over all
+densities; each error is given twice, from the Hessian and from a bootstrap over the replicas.
+All beside the thesis's numbers and the parameter-free Debye-Hueckel barrier.
 
     python -m experiments.barrier_sweep [--quick] [--out experiments/out/barrier_sweep]
 
-Quick: N = 216, x in {0, 1, 2, 3, 4.5}, one replica, 4 blocks of 5000 steps, f0_E t_c = 0.015.
-Full: N = 1000, x up to 8, four replicas, 8 blocks (hours on this machine).
+Quick: N = 216, x in {0, 0.5, 1, 2, 3, 4.5} repulsive and {0.05, 0.1, 0.15} attractive, two
+replicas, 3 production blocks of 5000 steps, f0_E t_c = 0.015.
+Full: N = 1000, x up to 8 and 0.15, four replicas, 8 blocks (hours on this machine).
 """
 
 import json
@@ -24,10 +28,19 @@ from experiments.common import main_for, save_figure
 from granjax import fitting, sweep, theory
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
+BOOTSTRAP = 200
+
+
+def design(quick):
+    """(N, replicas, production blocks, signed x: > 0 repulsive, < 0 attractive)."""
+    if quick:
+        return 216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15])
+    return 1000, 4, 8, np.array([0.0, 0.5, 1, 2, 3, 4, 5, 6.5, 8, -0.03, -0.06, -0.09, -0.12, -0.15])
 
 
 def measure(nu, quick):
-    number = 216 if quick else 1000
+    """The sweep at one density: (scene, per-replica ratios [R, P], signed design x [P], seconds)."""
+    number, replicas, blocks, signed = design(quick)
     scene = granjax.Scene().replace(
         particles={"number": number, "volume_fraction": nu, "seed": 21},
         contact={"contact_time": 1e-3}, long_range={"method": "direct", "strength": -1e-30},
@@ -37,38 +50,61 @@ def measure(nu, quick):
     # the same contact-time-to-flight ratio at every density keeps the overlaps comparable
     temperature = (0.015 / 1e-3 / unit) ** 2
     scene = scene.replace(particles={"temperature": temperature})
-    x = np.array([0.0, 1.0, 2.0, 3.0, 4.5] if quick else [0.0, 0.5, 1, 2, 3, 4, 5, 6.5, 8])
     start = time.perf_counter()
-    result = sweep.equilibrium_sweep(scene, -2.0 * p.radius * x * temperature / p.mass,
-                                     replicas=1 if quick else 4, production_blocks=4 if quick else 8)
+    # k = -2 a x m T_g / c^2 with c = m: k < 0 repels (x > 0), k > 0 attracts (x < 0)
+    result = sweep.equilibrium_sweep(scene, -2.0 * p.radius * signed * temperature / p.mass,
+                                     replicas=replicas, production_blocks=blocks)
     ratio = sweep.collision_ratio(scene, result)
-    return scene, ratio, time.perf_counter() - start
+    shaped = {key: getattr(ratio, key).reshape(replicas, signed.size)  # members: replicas outermost
+              for key in ("order_parameter", "ratio", "error", "collisions")}
+    return scene, shaped, signed, time.perf_counter() - start
+
+
+def fits(shaped, signed):
+    """Per-density fits on the replicas combined, each with Hessian and bootstrap errors."""
+    x = shaped["order_parameter"].mean(axis=0)
+    ratio, error = shaped["ratio"], shaped["error"]
+    repulsive, attractive = signed > 0, signed < 0
+    linear_regime = repulsive & (signed <= 1.0)
+
+    def fit(fn, keep):
+        result = fn(x[keep], ratio[:, keep], error[:, keep], bootstrap=BOOTSTRAP)
+        return result, {name: {"value": value, "error": result.errors[name],
+                               "bootstrap_error": result.bootstrap_errors[name]}
+                        for name, value in result.parameters.items()}
+
+    linear, alpha = fit(fitting.fit_linear_barrier, repulsive)
+    _, alpha_b = fit(fitting.fit_linear_barrier, linear_regime)
+    quadratic, delta_epsilon = fit(fitting.fit_quadratic_barrier, repulsive)
+    attraction, alpha_e = fit(fitting.fit_attractive_linear, attractive)
+    combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(ratio, error))
+    return {"alpha": alpha["alpha"], "alpha_b": alpha_b["alpha"], "delta": delta_epsilon["delta"],
+            "epsilon": delta_epsilon["epsilon"], "alpha_e": alpha_e["alpha"],
+            "quality_linear": linear.quality(x[repulsive], combined[repulsive]).tolist(),
+            "quality_quadratic": quadratic.quality(x[repulsive], combined[repulsive]).tolist(),
+            "quality_attractive": attraction.quality(x[attractive], combined[attractive]).tolist()}
 
 
 def run(out, quick=False):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    data, numbers = {}, {"quick": quick, "densities": {}}
+    data, numbers = {}, {"quick": quick, "bootstrap_samples": BOOTSTRAP, "densities": {}}
     for nu in DENSITIES:
-        scene, ratio, wall = measure(nu, quick)
-        data[nu] = ratio
-        keep = ratio.order_parameter > 0
-        x, y, e = ratio.order_parameter[keep], ratio.ratio[keep], ratio.error[keep]
-        linear = fitting.fit_linear_barrier(x, y, e)
-        quadratic = fitting.fit_quadratic_barrier(x, y, e)
+        scene, shaped, signed, wall = measure(nu, quick)
+        data[nu] = (shaped, signed)
+        combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(shaped["ratio"], shaped["error"]))
+        x = shaped["order_parameter"].mean(axis=0)
+        screened = np.where(signed >= 0, theory.screened_correction(x, nu), np.nan)
         numbers["densities"][str(nu)] = {
-            "x": ratio.order_parameter.tolist(), "ratio": ratio.ratio.tolist(), "error": ratio.error.tolist(),
-            "collisions": ratio.collisions.tolist(), "wall_seconds": wall,
-            "alpha": linear.parameters["alpha"], "alpha_error": linear.errors["alpha"],
-            "delta": quadratic.parameters["delta"], "delta_error": quadratic.errors["delta"],
-            "epsilon": quadratic.parameters["epsilon"], "epsilon_error": quadratic.errors["epsilon"],
-            "screened_ratio": np.asarray(theory.screened_correction(ratio.order_parameter, nu)).tolist(),
-            "quality_linear": linear.quality(x, y).tolist(), "quality_quadratic": quadratic.quality(x, y).tolist(),
-        }
-    xs = np.concatenate([data[nu].order_parameter[data[nu].order_parameter > 0] for nu in DENSITIES])
-    nus = np.concatenate([np.full(int(np.sum(data[nu].order_parameter > 0)), nu) for nu in DENSITIES])
-    ys = np.concatenate([data[nu].ratio[data[nu].order_parameter > 0] for nu in DENSITIES])
-    es = np.concatenate([data[nu].error[data[nu].order_parameter > 0] for nu in DENSITIES])
+            "signed_x_design": signed.tolist(), "x": x.tolist(), "ratio": combined.tolist(),
+            "error": combined_error.tolist(), "replica_ratios": shaped["ratio"].tolist(),
+            "collisions": shaped["collisions"].tolist(), "wall_seconds": wall,
+            "screened_ratio": screened.tolist(), **fits(shaped, signed)}
+    # eq 4.26: every repulsive point of every density, replicas combined
+    points = [(np.asarray(numbers["densities"][str(nu)][key])[data[nu][1] > 0] for key in ("x", "ratio", "error"))
+              for nu in DENSITIES]
+    xs, ys, es = (np.concatenate(column) for column in zip(*points))
+    nus = np.concatenate([np.full(int(np.sum(data[nu][1] > 0)), nu) for nu in DENSITIES])
     try:
         global_fit = fitting.fit_barrier_densities(xs, nus, ys, es)
         numbers["eq_4_26"] = {"parameters": global_fit.parameters, "errors": global_fit.errors,
@@ -79,28 +115,46 @@ def run(out, quick=False):
     return numbers
 
 
+def _pm(entry, digits=3):
+    return (f"{entry['value']:.{digits}f} +- {entry['error']:.{digits}f} "
+            f"(bs {entry['bootstrap_error']:.{digits}f})")
+
+
 def write(out, numbers, data):
     tmp = out / "barrier_sweep.h5.tmp"
     with h5py.File(tmp, "w") as f:
-        for nu, ratio in data.items():
+        f.attrs["quick"] = numbers["quick"]
+        for nu, (shaped, signed) in data.items():
             g = f.create_group(f"nu_{nu}")
-            for key in ("order_parameter", "ratio", "error", "collisions"):
-                g[key] = getattr(ratio, key)
+            g["signed_x_design"] = signed
+            for key, value in shaped.items():
+                g[key] = value  # [replica, point]
     tmp.replace(out / "barrier_sweep.h5")
     (out / "barrier_sweep.json").write_text(json.dumps(numbers, indent=2))
-    lines = ["# Effective barriers from elastic sweeps (Table 4.2, eq 4.26, Figs 4.12-4.13)", "",
-             f"Mode: {'quick' if numbers['quick'] else 'full'}; minimum-image direct sum, collision-rate route of "
-             "eq 4.23 (f_E/f0_E, Poisson errors).", "",
+    mode = "quick" if numbers["quick"] else "full"
+    lines = ["# Effective barriers from elastic sweeps (Tables 4.2, 4.3, eq 4.26, Figs 4.12, 4.13, 4.24)", "",
+             f"Mode: {mode}; minimum-image direct sum, collision-rate route of eq 4.23 (f_E/f0_E, Poisson errors), "
+             f"replicas combined by inverse-variance weighting. Errors: Hessian +- and, in brackets, the standard "
+             f"deviation over {numbers['bootstrap_samples']} bootstrap resamples of the replicas (bs).", "",
+             "## Repulsion (Table 4.2)", "",
              "| nu | alpha (4.21) | thesis Fit 3 / Fit 1 | delta (4.25) | thesis delta | epsilon | thesis epsilon | "
              "max abs(ln(data/DH))/sigma |", "|---|---|---|---|---|---|---|---|"]
     for nu in DENSITIES:
         d = numbers["densities"][str(nu)]
         t = theory.THESIS_TABLE_4_2[nu]
-        ratio = np.array(d["ratio"])
-        pulls = np.abs(np.log(ratio / np.array(d["screened_ratio"]))) / (np.array(d["error"]) / ratio)
-        lines.append(f"| {nu} | {d['alpha']:.3f} +- {d['alpha_error']:.3f} | {t['alpha_3']} / {t['alpha_1']} | "
-                     f"{d['delta']:.3f} +- {d['delta_error']:.3f} | {t['delta']} | {d['epsilon']:.4f} +- "
-                     f"{d['epsilon_error']:.4f} | {t['epsilon']} | {pulls.max():.2f} |")
+        keep = np.asarray(d["signed_x_design"]) >= 0
+        ratio = np.asarray(d["ratio"])[keep]
+        pulls = np.abs(np.log(ratio / np.asarray(d["screened_ratio"])[keep])) / (np.asarray(d["error"])[keep] / ratio)
+        lines.append(f"| {nu} | {_pm(d['alpha'])} | {t['alpha_3']} / {t['alpha_1']} | {_pm(d['delta'])} | "
+                     f"{t['delta']} | {_pm(d['epsilon'], 4)} | {t['epsilon']} | {pulls.max():.2f} |")
+    lines += ["", "## Linear regime, repulsion and attraction (Table 4.3)", "",
+              "| nu | alpha_b (4.21, x <= 1) | thesis alpha_b | alpha_e (4.31, x <= 0.15) | thesis alpha_e |",
+              "|---|---|---|---|---|"]
+    for nu in DENSITIES:
+        d = numbers["densities"][str(nu)]
+        t = theory.THESIS_TABLE_4_3[nu]
+        lines.append(f"| {nu} | {_pm(d['alpha_b'])} | {t['alpha_b'] if t['alpha_b'] is not None else '-'} | "
+                     f"{_pm(d['alpha_e'])} | {t['alpha_e'] if t['alpha_e'] is not None else '-'} |")
     g = numbers["eq_4_26"]
     lines += ["", "Eq 4.26 over all densities: " + (
         ", ".join(f"{k} = {v:.3f} +- {g['errors'][k]:.3f} (thesis {theory.THESIS_BARRIER_FIT[k]})"
@@ -109,28 +163,46 @@ def write(out, numbers, data):
         "", "DH: the Debye-Hueckel barrier exp(-x/(1 + 2 sqrt(6 nu x))), no fitted parameter; the last column is the "
         "largest deviation from it in standard errors.", "",
         "Where we differ from the thesis: our x range is narrower (quick mode x <= 4.5; the thesis goes to 25), so "
-        "epsilon, which acts at large x, is weakly determined; our temperatures are hotter relative to the contact "
-        "time (f0 t_c = 0.015) and N smaller."]
+        "epsilon, which acts at large x, is weakly determined and the six-parameter eq 4.26 fit is degenerate; our "
+        "temperatures are hotter relative to the contact time (f0 t_c = 0.015) and N smaller. The attractive signal "
+        "at x <= 0.15 is at most alpha_e x ~ 10 %, against ~3 % Poisson errors per point in quick mode: alpha_e is "
+        "determined to a few tenths only."]
     (out / "barrier_sweep.md").write_text("\n".join(lines) + "\n")
-    plot(out / "barrier_sweep.png", data)
+    plot(out / "barrier_sweep.png", numbers)
 
 
-def plot(path, data):
+def plot(path, numbers):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    xx = np.linspace(0, max(float(r.order_parameter.max()) for r in data.values()), 100)
-    ax.semilogy(xx, np.exp(-xx), "k-", label="exp(-x), nu -> 0")
-    for i, (nu, r) in enumerate(data.items()):
-        ax.errorbar(r.order_parameter, r.ratio, r.error, fmt="o", color=f"C{i}", label=f"nu = {nu}")
-        ax.semilogy(xx, theory.screened_correction(xx, nu), "-", color=f"C{i}", lw=1)
+    fig, (rep, att, quality) = plt.subplots(1, 3, figsize=(16, 4.5))
+    top = max(max(d["x"]) for d in numbers["densities"].values())
+    xx, small = np.linspace(0, top, 100), np.linspace(0, 0.16, 50)
+    rep.semilogy(xx, np.exp(-xx), "k-", label="exp(-x), nu -> 0")
+    att.plot(small, 2 - np.exp(-small), "k-", label="2 - exp(-x), nu -> 0")
+    for i, nu in enumerate(DENSITIES):
+        d = numbers["densities"][str(nu)]
+        signed = np.asarray(d["signed_x_design"])
+        x, ratio, error = (np.asarray(d[k]) for k in ("x", "ratio", "error"))
+        keep, pull = signed >= 0, signed < 0
+        rep.errorbar(x[keep], ratio[keep], error[keep], fmt="o", color=f"C{i}", label=f"nu = {nu}")
+        rep.semilogy(xx, theory.screened_correction(xx, nu), "-", color=f"C{i}", lw=1)
         delta, epsilon = theory.barrier_fit_parameters(nu)
-        ax.semilogy(xx, theory.quadratic_barrier_correction(xx, delta, epsilon), ":", color=f"C{i}", lw=1)
-    ax.set(xlabel="x = E_b/(m T_g(inf))", ylabel="f_E/f0_E", title="solid: Debye-Hueckel; dotted: thesis eq 4.25/4.26")
-    ax.legend(fontsize=8)
+        rep.semilogy(xx, theory.quadratic_barrier_correction(xx, delta, epsilon), ":", color=f"C{i}", lw=1)
+        att.errorbar(np.r_[x[signed == 0], x[pull]], np.r_[ratio[signed == 0], ratio[pull]],
+                     np.r_[error[signed == 0], error[pull]], fmt="s", color=f"C{i}", label=f"nu = {nu}")
+        att.plot(small, theory.attractive_linear_correction(small, d["alpha_e"]["value"]), "--", color=f"C{i}", lw=1)
+        quality.plot(x[keep & (signed > 0)], d["quality_quadratic"], "o-", color=f"C{i}", label=f"repulsive nu = {nu}")
+        quality.plot(x[pull] * 20, d["quality_attractive"], "s--", color=f"C{i}", alpha=0.6)
+    rep.set(xlabel="x = E_b/(m T_g(inf))", ylabel="f_E/f0_E", title="repulsion; solid: DH, dotted: thesis eq 4.26")
+    att.set(xlabel="x = E_e/(m T_g(inf))", ylabel="f_E/f0_E", title="attraction (Fig 4.24); dashed: our eq 4.31 fits")
+    quality.axhline(1, color="k", lw=0.8)
+    quality.set(xlabel="x (repulsive, circles); 20 x (attractive, squares)", ylabel="q = data / fit",
+                title="fit quality (Figs 4.13, 4.24 right)")
+    for ax in (rep, att, quality):
+        ax.legend(fontsize=7)
     save_figure(fig, path)
 
 

@@ -5,6 +5,7 @@ import argparse
 import sys
 import time
 
+from granjax import compilation_cache
 from granjax.runner import run, summary
 from granjax.scene import demo_scene, load_scene
 
@@ -26,6 +27,7 @@ def main(argv=None):
     ring_parser.add_argument("-o", "--output", help="H5MD output file (default: SCENE.h5)")
     ring_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    compilation_cache.enable()
     if args.command == "ring":
         return _ring(args)
 

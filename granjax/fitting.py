@@ -5,7 +5,7 @@ parameter x (and the volume fraction nu for the global eq 4.26 fit). The fits mi
 ``chi^2 = sum ((ln y - ln model)/(err/y))^2`` (the models are exponentials, their logs are
 smooth, and relative errors are what the Poisson counts give) with optax's L-BFGS; parameter
 uncertainties come from the inverse Hessian of chi^2/2 at the optimum, scaled by the reduced
-chi^2 when it exceeds one. The quality factor q = data/model is that of Figs 4.12, 4.13, 4.24.
+chi^2 when it exceeds one, and, for data from independent replicas, from a bootstrap over them. The quality factor q = data/model is that of Figs 4.12, 4.13, 4.24.
 """
 
 from dataclasses import dataclass
@@ -24,80 +24,103 @@ class Fit:
     """A finished fit: best parameters, their one-sigma errors and the fit statistics."""
 
     parameters: dict
-    errors: dict
+    errors: dict  #: from the inverse Hessian of chi^2/2 (scaled by chi^2/dof when it exceeds one)
     chi2: float
     dof: int
     model: Callable  #: model(parameters, x) -> prediction, for quality factors and plots
+    bootstrap_errors: dict | None = None  #: standard deviations over replica resamples, if asked for
 
     def quality(self, x, ratio):
         """q = measured ratio / fitted model (Figs 4.12, 4.13, 4.24)."""
         return np.asarray(ratio) / np.asarray(self.model(self.parameters, x))
 
 
-def fit_model(model, initial, x, ratio, error, *, iterations=500):
+def combine_replicas(ratio, error):
+    """Inverse-variance mean over the replica axis (first) of ratios [R, P]: (ratio [P], error [P])."""
+    weight = 1.0 / jnp.asarray(error, float) ** 2
+    return jnp.sum(weight * ratio, axis=0) / jnp.sum(weight, axis=0), 1.0 / jnp.sqrt(jnp.sum(weight, axis=0))
+
+
+def fit_model(model, initial, x, ratio, error, *, iterations=500, bootstrap=0, seed=0):
     """Least-squares fit of ``model(parameters, x)`` to ratios in log space with optax L-BFGS.
 
     Args:
       model: ``model(parameters: dict, x) -> prediction`` (positive), jax-traceable.
       initial: dict of starting values (floats).
       x: the abscissa pytree the model takes (e.g. an array or an ``(x, nu)`` tuple).
-      ratio, error: [P] measured ratios and their standard errors.
+      ratio, error: [P] measured ratios and their standard errors, or [R, P] per independent
+        replica (fitted combined by :func:`combine_replicas`).
+      bootstrap: with [R, P] data, the number of replica resamples (R drawn with replacement,
+        combined, refitted, all in one vmapped optimisation) whose parameter spread is returned
+        as ``bootstrap_errors``: it sees replica-to-replica scatter the stated errors miss.
     """
-    log_ratio = jnp.log(jnp.asarray(ratio, float))
-    weight = jnp.asarray(ratio, float) / jnp.asarray(error, float)
+    replicas = (jnp.asarray(ratio, float), jnp.asarray(error, float))
+    ratio, error = combine_replicas(*replicas) if replicas[0].ndim == 2 else replicas
     names = sorted(initial)
     # optimise in units of the starting values so that every coordinate is O(1) (epsilon ~ 0.01
     # beside delta ~ 0.5 would otherwise make the first L-BFGS steps overshoot)
     scale = jnp.asarray([abs(float(initial[k])) or 1.0 for k in names])
 
-    def chi2(scaled):
+    def chi2(scaled, ratio, error):
         params = dict(zip(names, scaled * scale))
         # a trial step that drives the model to <= 0 (e.g. 1 + epsilon x^2 < 0) must look bad, not NaN
         prediction = jnp.log(jnp.maximum(model(params, x), jnp.finfo(float).tiny))
-        return jnp.sum(((log_ratio - prediction) * weight) ** 2)
+        return jnp.sum(((jnp.log(ratio) - prediction) * ratio / error) ** 2)
 
     optimizer = optax.lbfgs()
-    value_and_grad = optax.value_and_grad_from_state(chi2)
 
-    @jax.jit
-    def run(vector):
+    def solve(ratio, error):
+        objective = lambda vector: chi2(vector, ratio, error)
+        value_and_grad = optax.value_and_grad_from_state(objective)
+
         def step(carry, _):
             vector, state = carry
             value, grad = value_and_grad(vector, state=state)
-            updates, state = optimizer.update(grad, state, vector, value=value, grad=grad, value_fn=chi2)
+            updates, state = optimizer.update(grad, state, vector, value=value, grad=grad, value_fn=objective)
             return (optax.apply_updates(vector, updates), state), None
 
-        (vector, _), _ = jax.lax.scan(step, (vector, optimizer.init(vector)), None, length=iterations)
+        start = jnp.asarray([float(initial[k]) for k in names]) / scale
+        (vector, _), _ = jax.lax.scan(step, (start, optimizer.init(start)), None, length=iterations)
         return vector
 
-    best = run(jnp.asarray([float(initial[k]) for k in names]) / scale)
-    value = float(chi2(best))
-    dof = max(1, int(log_ratio.size) - len(names))
-    covariance = np.linalg.inv(0.5 * np.asarray(jax.hessian(chi2)(best))) * max(1.0, value / dof)
+    best = jax.jit(solve)(ratio, error)
+    value = float(chi2(best, ratio, error))
+    dof = max(1, int(ratio.size) - len(names))
+    covariance = np.linalg.inv(0.5 * np.asarray(jax.hessian(chi2)(best, ratio, error))) * max(1.0, value / dof)
     covariance = covariance * np.outer(scale, scale)
+    spread = None
+    if bootstrap:
+        if replicas[0].ndim != 2 or replicas[0].shape[0] < 2:
+            raise ValueError(f"fit_model: bootstrap = {bootstrap} needs ratios [R, P] from R >= 2 replicas, "
+                             f"got shape {tuple(replicas[0].shape)}")
+        count = replicas[0].shape[0]
+        picks = jax.random.randint(jax.random.PRNGKey(seed), (bootstrap, count), 0, count)
+        resampled = jax.vmap(lambda pick: combine_replicas(replicas[0][pick], replicas[1][pick]))(picks)
+        draws = np.asarray(jax.jit(jax.vmap(solve))(*resampled) * scale)
+        spread = {k: float(np.std(draws[:, i], ddof=1)) for i, k in enumerate(names)}
     best = best * scale
     return Fit({k: float(v) for k, v in zip(names, best)},
-               {k: float(np.sqrt(covariance[i, i])) for i, k in enumerate(names)}, value, dof, model)
+               {k: float(np.sqrt(covariance[i, i])) for i, k in enumerate(names)}, value, dof, model, spread)
 
 
-def fit_linear_barrier(x, ratio, error):
+def fit_linear_barrier(x, ratio, error, **options):
     """alpha of eq 4.21 (exp(-alpha x)) for one density."""
-    return fit_model(lambda p, x: theory.linear_barrier_correction(x, p["alpha"]), {"alpha": 0.5}, x, ratio, error)
+    return fit_model(lambda p, x: theory.linear_barrier_correction(x, p["alpha"]), {"alpha": 0.5}, x, ratio, error, **options)
 
 
-def fit_power_barrier(x, ratio, error):
+def fit_power_barrier(x, ratio, error, **options):
     """beta, gamma of eq 4.24 with alpha = 1, as the thesis fits it (Table 4.2, Fit 2)."""
     return fit_model(lambda p, x: theory.power_barrier_correction(x, 1.0, p["beta"], p["gamma"]),
-                     {"beta": 0.5, "gamma": 1.0}, x, ratio, error)
+                     {"beta": 0.5, "gamma": 1.0}, x, ratio, error, **options)
 
 
-def fit_quadratic_barrier(x, ratio, error):
+def fit_quadratic_barrier(x, ratio, error, **options):
     """delta, epsilon of eq 4.25 for one density (Table 4.2, Fit 4)."""
     return fit_model(lambda p, x: theory.quadratic_barrier_correction(x, p["delta"], p["epsilon"]),
-                     {"delta": 0.5, "epsilon": 0.01}, x, ratio, error)
+                     {"delta": 0.5, "epsilon": 0.01}, x, ratio, error, **options)
 
 
-def fit_barrier_densities(x, volume_fraction, ratio, error, initial=None):
+def fit_barrier_densities(x, volume_fraction, ratio, error, initial=None, **options):
     """The six parameters of eq 4.26 from all densities at once (eq 4.25 with delta(nu), epsilon(nu)).
 
     ``x``, ``volume_fraction``, ``ratio``, ``error`` are [P] arrays over every point of every
@@ -108,12 +131,14 @@ def fit_barrier_densities(x, volume_fraction, ratio, error, initial=None):
         return theory.quadratic_barrier_correction(x, *theory.barrier_fit_parameters(nu, p))
 
     start = theory.THESIS_BARRIER_FIT if initial is None else initial
-    return fit_model(model, start, (jnp.asarray(x, float), jnp.asarray(volume_fraction, float)), ratio, error)
+    return fit_model(model, start, (jnp.asarray(x, float), jnp.asarray(volume_fraction, float)), ratio, error,
+                     **options)
 
 
-def fit_attractive_linear(x, ratio, error):
+def fit_attractive_linear(x, ratio, error, **options):
     """alpha of eq 4.31 (1 + alpha x, attraction at small x; Table 4.3)."""
-    return fit_model(lambda p, x: theory.attractive_linear_correction(x, p["alpha"]), {"alpha": 0.5}, x, ratio, error)
+    return fit_model(lambda p, x: theory.attractive_linear_correction(x, p["alpha"]), {"alpha": 0.5}, x, ratio, error,
+                     **options)
 
 
 def arrhenius_slope(x, log_ratio, error=None):
@@ -132,5 +157,5 @@ def arrhenius_slope(x, log_ratio, error=None):
     return alpha, float(1.0 / np.sqrt(np.sum(w * x * x)))
 
 
-__all__ = ["Fit", "arrhenius_slope", "fit_attractive_linear", "fit_barrier_densities", "fit_linear_barrier",
+__all__ = ["Fit", "arrhenius_slope", "combine_replicas", "fit_attractive_linear", "fit_barrier_densities", "fit_linear_barrier",
            "fit_model", "fit_power_barrier", "fit_quadratic_barrier"]

@@ -1,6 +1,7 @@
 """optax fits recover known parameters from synthetic ratios (statistics stated per test)."""
 
 import numpy as np
+import pytest
 
 from granjax import fitting, theory
 
@@ -66,3 +67,25 @@ def test_arrhenius_slope():
     alpha_unweighted, sigma_unweighted = fitting.arrhenius_slope(x, y)
     assert abs(alpha_unweighted - 0.46) < 3.5 * sigma_unweighted
     np.testing.assert_allclose(sigma_unweighted, sigma, rtol=0.4)  # residual scatter ~ the stated error
+
+
+def test_bootstrap_over_replicas_matches_the_hessian_and_sees_extra_scatter():
+    """8 replicas of eq 4.25 data (4 % noise each). With only the stated noise, the bootstrap spread
+    of delta must agree with the Hessian error: for R = 8 replicas the bootstrap standard deviation
+    is itself uncertain by ~1/sqrt(2 R) = 25 % and biased low by sqrt((R-1)/R), so the bound is a
+    factor 1.6 either way (~2 sigma). With an 8 % offset per replica (on all its points) that the
+    stated errors leave out, the spread must grow beyond that factor: a common offset of
+    0.08/sqrt(8) in ln y outweighs 40 points of 0.04/sqrt(8) noise."""
+    x = np.linspace(0.5, 25.0, 40)
+    delta, epsilon = map(float, theory.barrier_fit_parameters(0.076))
+    replicas = [synthetic(lambda x: theory.quadratic_barrier_correction(x, delta, epsilon), x, 0.04, 100 + r)
+                for r in range(8)]
+    ratio, error = (np.stack(column) for column in zip(*replicas))
+    fit = fitting.fit_quadratic_barrier(x, ratio, error, bootstrap=200, seed=1)
+    within(fit, {"delta": delta, "epsilon": epsilon})
+    assert 1 / 1.6 < fit.bootstrap_errors["delta"] / fit.errors["delta"] < 1.6, (fit.bootstrap_errors, fit.errors)
+    offsets = 1.0 + 0.08 * np.random.default_rng(5).standard_normal((8, 1))
+    scattered = fitting.fit_quadratic_barrier(x, ratio * offsets, error * offsets, bootstrap=200, seed=1)
+    assert scattered.bootstrap_errors["delta"] > 1.6 * fit.bootstrap_errors["delta"]
+    with pytest.raises(ValueError, match="bootstrap"):
+        fitting.fit_linear_barrier(x, ratio[0], error[0], bootstrap=10)

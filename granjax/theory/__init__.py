@@ -10,6 +10,7 @@ from granjax.theory.corrections import (
     THESIS_ALPHA_FITS,
     THESIS_BARRIER_FIT,
     THESIS_TABLE_4_2,
+    THESIS_TABLE_4_3,
     arrhenius_alpha,
     attractive_correction,
     attractive_correction_erf,
@@ -43,7 +44,7 @@ from granjax.theory.kinetic import (
 )
 
 __all__ = [
-    "CoolingCurve", "cooling_curve", "THESIS_ALPHA_FITS", "THESIS_BARRIER_FIT", "THESIS_TABLE_4_2",
+    "CoolingCurve", "cooling_curve", "THESIS_ALPHA_FITS", "THESIS_BARRIER_FIT", "THESIS_TABLE_4_2", "THESIS_TABLE_4_3",
     "arrhenius_alpha", "attractive_correction", "attractive_correction_erf", "attractive_correction_taylor",
     "attractive_linear_correction", "barrier_fit_parameters", "contact_energy", "linear_barrier_correction",
     "order_parameter", "power_barrier_correction", "quadratic_barrier_correction", "repulsive_correction",

@@ -79,6 +79,14 @@ THESIS_TABLE_4_2 = {
     0.010: {"alpha_1": 0.77, "beta": 0.340, "gamma": 1.150, "alpha_3": 0.66, "delta": 0.736, "epsilon": 0.0514},
 }
 
+# Table 4.3: linear-regime slopes, repulsive alpha_b (eq 4.21 over x = 0..1) and attractive
+# alpha_e (eq 4.31 over x = 0..0.15); None where the thesis gives none (alpha_e(0.010) is "~1").
+THESIS_TABLE_4_3 = {
+    0.152: {"alpha_b": 0.21, "alpha_e": 0.32}, 0.114: {"alpha_b": None, "alpha_e": 0.45},
+    0.076: {"alpha_b": 0.35, "alpha_e": 0.75}, 0.038: {"alpha_b": 0.48, "alpha_e": None},
+    0.010: {"alpha_b": 0.74, "alpha_e": 1.0},
+}
+
 # Eq 4.26 as fitted in the thesis (Table 4.2, lower part).
 THESIS_BARRIER_FIT = {"a0": 1.00, "b0": 5.468, "c0": 0.628, "a1": 0.065, "b1": 9.002, "c1": 0.790}
 
