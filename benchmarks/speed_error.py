@@ -37,11 +37,11 @@ import numpy as np
 
 from benchmarks.longrange import configuration
 from benchmarks.timing import median_time
+from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels
 from granjax.forces.hlc import compiled as hlc_compiled
 from granjax.forces.p3m import compiled as p3m_compiled
 from granjax.forces.p3m import for_tolerance
-from granjax.forces.direct import pair_sum
 from granjax.forces.pme import pme_sum
 
 TOLERANCES = (1e-2, 1e-3)
