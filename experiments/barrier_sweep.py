@@ -4,7 +4,8 @@ For each density one vmapped elastic ensemble over interaction strengths, repuls
 attractive (order parameter x = E/(m T_g) chosen at the initial temperature, measured at
 equilibrium), and independent replicas; the collision-rate route of eq 4.23 gives f_E/f0_E per
 member with its Poisson error. optax fits, on the replicas combined, give alpha (eq 4.21), its
-linear-regime value alpha_b (x <= 1) and delta, epsilon (eq 4.25) per density, alpha_e of the
+linear-regime value alpha_b (x <= 1), beta, gamma (eq 4.24 with alpha = 1) and delta, epsilon
+(eq 4.25) per density, alpha_e of the
 attractive eq 4.31 (x <= 0.15, homogeneous), and the six parameters of eq 4.26 over all
 densities; each error is given twice, from the Hessian and from a bootstrap over the replicas.
 All beside the thesis's numbers and the parameter-free Debye-Hueckel barrier.
@@ -75,10 +76,12 @@ def fits(shaped, signed):
 
     linear, alpha = fit(fitting.fit_linear_barrier, repulsive)
     _, alpha_b = fit(fitting.fit_linear_barrier, linear_regime)
+    _, beta_gamma = fit(fitting.fit_power_barrier, repulsive)
     quadratic, delta_epsilon = fit(fitting.fit_quadratic_barrier, repulsive)
     attraction, alpha_e = fit(fitting.fit_attractive_linear, attractive)
     combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(ratio, error))
-    return {"alpha": alpha["alpha"], "alpha_b": alpha_b["alpha"], "delta": delta_epsilon["delta"],
+    return {"alpha": alpha["alpha"], "alpha_b": alpha_b["alpha"], "beta": beta_gamma["beta"],
+            "gamma": beta_gamma["gamma"], "delta": delta_epsilon["delta"],
             "epsilon": delta_epsilon["epsilon"], "alpha_e": alpha_e["alpha"],
             "quality_linear": linear.quality(x[repulsive], combined[repulsive]).tolist(),
             "quality_quadratic": quadratic.quality(x[repulsive], combined[repulsive]).tolist(),
@@ -137,15 +140,17 @@ def write(out, numbers, data):
              f"replicas combined by inverse-variance weighting. Errors: Hessian +- and, in brackets, the standard "
              f"deviation over {numbers['bootstrap_samples']} bootstrap resamples of the replicas (bs).", "",
              "## Repulsion (Table 4.2)", "",
-             "| nu | alpha (4.21) | thesis Fit 3 / Fit 1 | delta (4.25) | thesis delta | epsilon | thesis epsilon | "
-             "max abs(ln(data/DH))/sigma |", "|---|---|---|---|---|---|---|---|"]
+             "| nu | alpha (4.21) | thesis Fit 3 / Fit 1 | beta, gamma (4.24) | thesis Fit 2 | delta (4.25) | "
+             "thesis delta | epsilon | thesis epsilon | max abs(ln(data/DH))/sigma |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for nu in DENSITIES:
         d = numbers["densities"][str(nu)]
         t = theory.THESIS_TABLE_4_2[nu]
         keep = np.asarray(d["signed_x_design"]) >= 0
         ratio = np.asarray(d["ratio"])[keep]
         pulls = np.abs(np.log(ratio / np.asarray(d["screened_ratio"])[keep])) / (np.asarray(d["error"])[keep] / ratio)
-        lines.append(f"| {nu} | {_pm(d['alpha'])} | {t['alpha_3']} / {t['alpha_1']} | {_pm(d['delta'])} | "
+        lines.append(f"| {nu} | {_pm(d['alpha'])} | {t['alpha_3']} / {t['alpha_1']} | {_pm(d['beta'])}, "
+                     f"{_pm(d['gamma'])} | {t['beta']}, {t['gamma']} | {_pm(d['delta'])} | "
                      f"{t['delta']} | {_pm(d['epsilon'], 4)} | {t['epsilon']} | {pulls.max():.2f} |")
     lines += ["", "## Linear regime, repulsion and attraction (Table 4.3)", "",
               "| nu | alpha_b (4.21, x <= 1) | thesis alpha_b | alpha_e (4.31, x <= 0.15) | thesis alpha_e |",
@@ -166,7 +171,8 @@ def write(out, numbers, data):
         "epsilon, which acts at large x, is weakly determined and the six-parameter eq 4.26 fit is degenerate; our "
         "temperatures are hotter relative to the contact time (f0 t_c = 0.015) and N smaller. The attractive signal "
         "at x <= 0.15 is at most alpha_e x ~ 10 %, against ~3 % Poisson errors per point in quick mode: alpha_e is "
-        "determined to a few tenths only."]
+        "determined to a few tenths only. With the quick mode's two replicas a bootstrap has only three distinct "
+        "resamples and understates the error; there the Hessian error is the one to read."]
     (out / "barrier_sweep.md").write_text("\n".join(lines) + "\n")
     plot(out / "barrier_sweep.png", numbers)
 
@@ -177,7 +183,7 @@ def plot(path, numbers):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (rep, att, quality) = plt.subplots(1, 3, figsize=(16, 4.5))
+    fig, (rep, att, quality, both) = plt.subplots(1, 4, figsize=(21, 4.5))
     top = max(max(d["x"]) for d in numbers["densities"].values())
     xx, small = np.linspace(0, top, 100), np.linspace(0, 0.16, 50)
     rep.semilogy(xx, np.exp(-xx), "k-", label="exp(-x), nu -> 0")
@@ -196,12 +202,23 @@ def plot(path, numbers):
         att.plot(small, theory.attractive_linear_correction(small, d["alpha_e"]["value"]), "--", color=f"C{i}", lw=1)
         quality.plot(x[keep & (signed > 0)], d["quality_quadratic"], "o-", color=f"C{i}", label=f"repulsive nu = {nu}")
         quality.plot(x[pull] * 20, d["quality_attractive"], "s--", color=f"C{i}", alpha=0.6)
+        signed_x = np.where(signed < 0, -x, x)
+        order = np.argsort(signed_x)
+        both.errorbar(signed_x, ratio, error, fmt="o", ms=3, color=f"C{i}", label=f"nu = {nu}")
+        alpha_e, delta_eps = d["alpha_e"]["value"], (d["delta"]["value"], d["epsilon"]["value"])
+        fitted = np.where(signed_x[order] < 0, theory.attractive_linear_correction(-signed_x[order], alpha_e),
+                          theory.quadratic_barrier_correction(np.abs(signed_x[order]), *delta_eps))
+        both.plot(signed_x[order], fitted, "--", color=f"C{i}", lw=1)
     rep.set(xlabel="x = E_b/(m T_g(inf))", ylabel="f_E/f0_E", title="repulsion; solid: DH, dotted: thesis eq 4.26")
     att.set(xlabel="x = E_e/(m T_g(inf))", ylabel="f_E/f0_E", title="attraction (Fig 4.24); dashed: our eq 4.31 fits")
     quality.axhline(1, color="k", lw=0.8)
     quality.set(xlabel="x (repulsive, circles); 20 x (attractive, squares)", ylabel="q = data / fit",
                 title="fit quality (Figs 4.13, 4.24 right)")
-    for ax in (rep, att, quality):
+    ss = np.linspace(-0.3, top, 200)
+    both.semilogy(ss, np.where(ss < 0, 2 - np.exp(ss), np.exp(-np.abs(ss))), "k-", label="two particles")
+    both.set(xlabel="E/(m T_g(inf)): attraction < 0 < repulsion", ylabel="g(2a)/g0(2a) = f_E/f0_E",
+             title="Fig 4.26: our correction factors (dashed: our fits)")
+    for ax in (rep, att, quality, both):
         ax.legend(fontsize=7)
     save_figure(fig, path)
 

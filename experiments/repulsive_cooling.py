@@ -30,6 +30,19 @@ from granjax.simulation import Parameters, simulate
 
 THESIS_STRENGTHS = (0.0, 2e7, 2e8, 2e9)  # c_b of Figs 4.7-4.9
 THESIS_MT0 = 1e-10  # J
+OUR_BARRIERS = pathlib.Path(__file__).parent / "results" / "barrier_sweep" / "barrier_sweep.json"
+OUR_FIT = "our eq 4.25 fit (barrier_sweep)"
+
+
+def fitted_barrier(volume_fraction, path=OUR_BARRIERS):
+    """(delta, epsilon) of our own eq 4.25 fit at ``volume_fraction`` from the elastic sweeps of
+    ``experiments/barrier_sweep.py`` (its recorded results), or None where there is none."""
+    if not path.exists():
+        return None
+    entry = json.loads(path.read_text())["densities"].get(str(volume_fraction))
+    if entry is None or not isinstance(entry.get("delta"), dict):
+        return None
+    return entry["delta"]["value"], entry["epsilon"]["value"]
 
 
 def setup(quick, volume_fraction=0.076, strengths=THESIS_STRENGTHS):
@@ -114,6 +127,9 @@ def analyse(scene, records, x0, strength, f0, count=12):
         "Debye-Hueckel screened": lambda x: theory.screened_correction(x, p.volume_fraction),
         "Haff": None,
     }
+    ours = fitted_barrier(p.volume_fraction)
+    if ours is not None:  # the improved prediction of Fig 4.14 with parameters we fitted ourselves
+        models[OUR_FIT] = lambda x: theory.quadratic_barrier_correction(x, *ours)
     t0 = records["temperature"][:, 0]
     for member in range(strength.size):
         for name, correction in models.items():
@@ -141,12 +157,13 @@ def run(out, quick=False):
 def summarise(scene, records, x0, measured, predictions, wall, quick, out):
     p = scene.particles
     rows, numbers = [], {"members": []}
+    names = ["Haff", "two-particle exp(-x)", "thesis eq 4.25/4.26", "Debye-Hueckel screened"]
+    names += [name for name in (OUR_FIT,) if (0, name) in predictions]
     # Arrhenius slope over the members with a barrier, windows with x <= 10 (enough collisions)
     xs, ys, es = [], [], []
     for member, m in enumerate(measured):
         final = records["kinetic_energy"][member, -1]
-        ratios = {name: final / predictions[(member, name)][-1] for name in
-                  ("Haff", "two-particle exp(-x)", "thesis eq 4.25/4.26", "Debye-Hueckel screened")}
+        ratios = {name: final / predictions[(member, name)][-1] for name in names}
         keep = (m["x"] > 0) & (m["x"] <= 10) & (m["dissipation_ratio"] > 0)
         # sigma(ln I) ~ sqrt(2/C): Poisson count, times sqrt(2) for the spread of the energy lost per collision
         xs += list(m["x"][keep])
@@ -167,8 +184,12 @@ def summarise(scene, records, x0, measured, predictions, wall, quick, out):
         f"periodic, minimum-image direct sum, dt = t_c/50, {int(records.step[-1])} steps, {wall:.0f} s wall on this machine. "
         "Strengths chosen so that x(0) = E_b/(m T_g(0)) equals the thesis's for c_b = 0, 2e7, 2e8, 2e9 at m T_g(0) = 1e-10 J.",
         "", "Final kinetic energy over each prediction of the energy ODE (eq 4.18):", "",
-        "| x(0) | x(end) | collisions | / Haff | / exp(-x) | / eq 4.25+4.26 (thesis fit) | / Debye-Hueckel |",
-        "|---|---|---|---|---|---|---|", *rows, "",
+        "| x(0) | x(end) | collisions | / Haff | / exp(-x) | / eq 4.25+4.26 (thesis fit) | / Debye-Hueckel |"
+        + (" / eq 4.25, our fit |" if OUR_FIT in names else ""),
+        "|---|---|---|---|---|---|---|" + ("---|" if OUR_FIT in names else ""), *rows, "",
+        *([f"Our fit: delta, epsilon = {fitted_barrier(p.volume_fraction)} at nu = {p.volume_fraction}, from the "
+           "elastic sweeps of experiments/barrier_sweep.py (its recorded results); the improved prediction of "
+           "Fig 4.14 with parameters this code fitted itself.", ""] if OUR_FIT in names else []),
         f"Arrhenius slope (Fig 4.11, eq 4.21; windows with x <= 10, weights from sigma(ln I) = sqrt(2/C)): "
         f"alpha = {alpha:.3f} +- {alpha_error:.3f}. Thesis at nu = 0.076: alpha = {thesis['alpha_1']} (Fit 1, "
         f"Arrhenius), {thesis['alpha_3']} (Fit 3), Table 4.1 fit B {float(theory.arrhenius_alpha(0.076, 'B')):.3f}, "
@@ -212,8 +233,9 @@ def plot(path, scene, records, x0, measured, predictions):
         axes[0].loglog(t[1:], records["kinetic_energy"][member, 1:] / p.number, "o", ms=2, color=color,
                        label=f"x(0) = {x0[member]:.3g}")
         for name, style in (("two-particle exp(-x)", "--"), ("Debye-Hueckel screened", "-"),
-                            ("thesis eq 4.25/4.26", ":")):
-            axes[0].loglog(t[1:], predictions[(member, name)][1:] / p.number, style, color=color, lw=1)
+                            ("thesis eq 4.25/4.26", ":"), (OUR_FIT, "-.")):
+            if (member, name) in predictions:
+                axes[0].loglog(t[1:], predictions[(member, name)][1:] / p.number, style, color=color, lw=1)
         axes[1].loglog(p.mass * m["mean_temperature"], m["frequency_ratio"] * np.asarray(theory.enskog_frequency(
             p.number / p.box_side**3, p.radius, m["mean_temperature"], p.volume_fraction)), "o", color=color)
         if x0[member] > 0:
@@ -222,7 +244,7 @@ def plot(path, scene, records, x0, measured, predictions):
     axes[2].plot(xx, -xx, "k--", label="exp(-x)")
     axes[2].plot(xx, np.log(np.asarray(theory.screened_correction(xx, p.volume_fraction))), "k-", label="Debye-Hueckel")
     axes[2].plot(xx, -float(theory.arrhenius_alpha(p.volume_fraction, "B")) * xx, "k:", label="thesis alpha (fit B)")
-    axes[0].set(xlabel="t [s]", ylabel="E_kin/N [J]", title="energy (dashed exp(-x), solid DH, dotted eq 4.25)")
+    axes[0].set(xlabel="t [s]", ylabel="E_kin/N [J]", title="energy (dashed exp(-x), solid DH, dotted eq 4.25, dash-dot our fit)")
     axes[1].set(xlabel="m T_g [J]", ylabel="f_E [1/s]", title="collision frequency (Fig 4.7)")
     axes[2].set(xlabel="x = E_b/(m T_g)", ylabel="ln(I/I0)", title="Arrhenius plot (Fig 4.11)", xlim=(0, 10), ylim=(-10, 0.5))
     axes[0].legend(fontsize=7)
