@@ -12,17 +12,15 @@ each time also as a ratio to the direct sum timed in the same process.
     python -m benchmarks.longrange [--sizes 1000 10000] [--repeats 3]
 """
 
-import argparse
 import json
 import os
-import pathlib
 import platform
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from benchmarks.timing import median_time
+from benchmarks.timing import arguments, median_time
 from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels, compiled
 
@@ -51,13 +49,7 @@ def errors(force, reference):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000])
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--out", default="benchmarks/out")
-    args = parser.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args, out = arguments(__doc__, [1000, 10000], argv)
     rows = []
     for kind in ("periodic", "open", "ring"):
         for number in args.sizes:

@@ -11,10 +11,8 @@ the RMS force (P3M is not pairwise antisymmetric) and the fitted exponent of tim
     python -m benchmarks.p3m [--sizes 1000 10000 100000] [--repeats 3]
 """
 
-import argparse
 import json
 import os
-import pathlib
 import platform
 import time
 
@@ -23,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from benchmarks.longrange import configuration
-from benchmarks.timing import median_time
+from benchmarks.timing import arguments, median_time
 from granjax.forces.direct import direct_on, pair_sum
 from granjax.forces.p3m import compiled, for_tolerance
 
@@ -39,15 +37,16 @@ def errors(force, targets, reference):
     return float(np.sqrt(np.mean(diff**2)) / scale), float(np.percentile(diff, 99) / scale)
 
 
+def chosen(positions, charges, box, tolerance):
+    """(P3M structure, its sampled error, seconds the parameter search took) for ``tolerance``."""
+    start = time.perf_counter()
+    structure, sampled = for_tolerance(np.asarray(positions), np.asarray(charges), 1.0, box=box, tolerance=tolerance)
+    return structure, sampled, time.perf_counter() - start
+
+
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 3000, 10000, 30000, 100000])
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--full-up-to", type=int, default=10000, help="largest N whose error uses every target")
-    parser.add_argument("--out", default="benchmarks/out")
-    args = parser.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args, out = arguments(__doc__, [1000, 3000, 10000, 30000, 100000], argv, extra=lambda parser: parser.add_argument(
+        "--full-up-to", type=int, default=10000, help="largest N whose error uses every target"))
     rows = []
     for kind in ("open", "ring"):
         for number in args.sizes:
@@ -65,10 +64,7 @@ def main(argv=None):
             rows.append({"config": kind, "N": number, "method": "direct", "seconds": direct_time, "ratio_to_direct": 1.0})
             print(json.dumps(rows[-1]), flush=True)
             for tolerance in TOLERANCES:
-                start = time.perf_counter()
-                structure, sampled = for_tolerance(np.asarray(positions), np.asarray(charges), 1.0, box=box,
-                                                   tolerance=tolerance)
-                setup = time.perf_counter() - start
+                structure, sampled, setup = chosen(positions, charges, box, tolerance)
                 fn = compiled(structure)
                 seconds, result = median_time(lambda: fn(positions, charges, 1.0), args.repeats)
                 force = np.asarray(result[0])

@@ -24,10 +24,8 @@ reported per method. Writes ``speed_error.json`` and ``speed_error.png``.
     python -m benchmarks.speed_error [--sizes 1000 10000 100000] [--repeats 3]
 """
 
-import argparse
 import json
 import os
-import pathlib
 import platform
 import time
 
@@ -36,12 +34,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from benchmarks.longrange import configuration
-from benchmarks.timing import median_time
+from benchmarks.p3m import chosen
+from benchmarks.timing import arguments, median_time
 from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels
 from granjax.forces.hlc import compiled as hlc_compiled
 from granjax.forces.p3m import compiled as p3m_compiled
-from granjax.forces.p3m import for_tolerance
 from granjax.forces.pme import pme_sum
 
 TOLERANCES = (1e-2, 1e-3)
@@ -101,14 +99,8 @@ def _measure(fn, repeats):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
-    parser.add_argument("--configs", nargs="+", default=["periodic", "open", "ring"])
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--out", default="benchmarks/out")
-    args = parser.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args, out = arguments(__doc__, [1000, 10000, 100000], argv, extra=lambda parser: parser.add_argument(
+        "--configs", nargs="+", default=["periodic", "open", "ring"]))
     rows = []
 
     def record(row):
@@ -161,10 +153,7 @@ def main(argv=None):
             if periodic:
                 continue
             for tolerance in TOLERANCES:
-                start = time.perf_counter()
-                structure, _ = for_tolerance(np.asarray(positions), np.asarray(charges), 1.0, box=box,
-                                                        tolerance=tolerance)
-                setup = time.perf_counter() - start
+                structure, _, setup = chosen(positions, charges, box, tolerance)
                 fn = p3m_compiled(structure)
                 seconds, force = _measure(lambda: fn(positions, charges, 1.0), repeats)
                 add(f"p3m tol={tolerance:g}", seconds, force, reference, setup_seconds=setup)

@@ -1,9 +1,26 @@
 """Timing helper shared by the benchmarks: median wall time after a jit warm-up call."""
 
+import argparse
+import pathlib
 import statistics
 import time
 
 import jax
+
+
+def arguments(doc, sizes, argv=None, extra=None):
+    """Parse a size benchmark's command line (``--sizes``, ``--repeats``, ``--out``, plus ``extra(parser)``);
+    returns (args, output folder, created)."""
+    parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(sizes))
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--out", default="benchmarks/out")
+    if extra is not None:
+        extra(parser)
+    args = parser.parse_args(argv)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    return args, out
 
 
 def median_time(fn, repeats):

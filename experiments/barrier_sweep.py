@@ -14,7 +14,8 @@ All beside the thesis's numbers and the parameter-free Debye-Hueckel barrier.
 
 Quick: N = 216, x in {0, 0.5, 1, 2, 3, 4.5} repulsive and {0.05, 0.1, 0.15} attractive, two
 replicas, 3 production blocks of 5000 steps, f0_E t_c = 0.015.
-Full: N = 1000, x up to 8 and 0.15, four replicas, 8 blocks (hours on this machine).
+Full: N = 1000, x up to 25 and 0.15, four replicas, 8 blocks (hours on this machine); points where
+a replica counts fewer than 10 collisions are reported but not fitted.
 """
 
 import json
@@ -30,13 +31,15 @@ from granjax import fitting, sweep, theory
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
 BOOTSTRAP = 200
+MIN_COLLISIONS = 10
 
 
 def design(quick):
     """(N, replicas, production blocks, signed x: > 0 repulsive, < 0 attractive)."""
     if quick:
         return 216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15])
-    return 1000, 4, 8, np.array([0.0, 0.5, 1, 2, 3, 4, 5, 6.5, 8, -0.03, -0.06, -0.09, -0.12, -0.15])
+    return 1000, 4, 8, np.array([0.0, 0.5, 1, 2, 3, 4, 6, 8, 12, 16, 20, 25,
+                                 -0.03, -0.06, -0.09, -0.12, -0.15])
 
 
 def measure(nu, quick):
@@ -65,8 +68,12 @@ def fits(shaped, signed):
     """Per-density fits on the replicas combined, each with Hessian and bootstrap errors."""
     x = shaped["order_parameter"].mean(axis=0)
     ratio, error = shaped["ratio"], shaped["error"]
-    repulsive, attractive = signed > 0, signed < 0
+    # a point where some replica counted fewer than MIN_COLLISIONS has no usable Poisson error (at
+    # nu = 0.010 and x = 25 the factor is ~1e-8): it is reported, not fitted
+    measurable = (shaped["collisions"] >= MIN_COLLISIONS).all(axis=0)
+    repulsive, attractive = (signed > 0) & measurable, (signed < 0) & measurable
     linear_regime = repulsive & (signed <= 1.0)
+    combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(ratio, error))
 
     def fit(fn, keep):
         result = fn(x[keep], ratio[:, keep], error[:, keep], bootstrap=BOOTSTRAP)
@@ -79,13 +86,13 @@ def fits(shaped, signed):
     _, beta_gamma = fit(fitting.fit_power_barrier, repulsive)
     quadratic, delta_epsilon = fit(fitting.fit_quadratic_barrier, repulsive)
     attraction, alpha_e = fit(fitting.fit_attractive_linear, attractive)
-    combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(ratio, error))
     return {"alpha": alpha["alpha"], "alpha_b": alpha_b["alpha"], "beta": beta_gamma["beta"],
             "gamma": beta_gamma["gamma"], "delta": delta_epsilon["delta"],
             "epsilon": delta_epsilon["epsilon"], "alpha_e": alpha_e["alpha"],
             "quality_linear": linear.quality(x[repulsive], combined[repulsive]).tolist(),
             "quality_quadratic": quadratic.quality(x[repulsive], combined[repulsive]).tolist(),
-            "quality_attractive": attraction.quality(x[attractive], combined[attractive]).tolist()}
+            "quality_attractive": attraction.quality(x[attractive], combined[attractive]).tolist(),
+            "fitted": measurable.tolist()}
 
 
 def run(out, quick=False):
@@ -104,10 +111,11 @@ def run(out, quick=False):
             "collisions": shaped["collisions"].tolist(), "wall_seconds": wall,
             "screened_ratio": screened.tolist(), **fits(shaped, signed)}
     # eq 4.26: every repulsive point of every density, replicas combined
-    points = [(np.asarray(numbers["densities"][str(nu)][key])[data[nu][1] > 0] for key in ("x", "ratio", "error"))
+    used = {nu: (data[nu][1] > 0) & np.asarray(numbers["densities"][str(nu)]["fitted"]) for nu in DENSITIES}
+    points = [(np.asarray(numbers["densities"][str(nu)][key])[used[nu]] for key in ("x", "ratio", "error"))
               for nu in DENSITIES]
     xs, ys, es = (np.concatenate(column) for column in zip(*points))
-    nus = np.concatenate([np.full(int(np.sum(data[nu][1] > 0)), nu) for nu in DENSITIES])
+    nus = np.concatenate([np.full(int(np.sum(used[nu])), nu) for nu in DENSITIES])
     try:
         global_fit = fitting.fit_barrier_densities(xs, nus, ys, es)
         numbers["eq_4_26"] = {"parameters": global_fit.parameters, "errors": global_fit.errors,
@@ -146,7 +154,7 @@ def write(out, numbers, data):
     for nu in DENSITIES:
         d = numbers["densities"][str(nu)]
         t = theory.THESIS_TABLE_4_2[nu]
-        keep = np.asarray(d["signed_x_design"]) >= 0
+        keep = (np.asarray(d["signed_x_design"]) >= 0) & np.asarray(d["fitted"])
         ratio = np.asarray(d["ratio"])[keep]
         pulls = np.abs(np.log(ratio / np.asarray(d["screened_ratio"])[keep])) / (np.asarray(d["error"])[keep] / ratio)
         lines.append(f"| {nu} | {_pm(d['alpha'])} | {t['alpha_3']} / {t['alpha_1']} | {_pm(d['beta'])}, "
@@ -200,8 +208,9 @@ def plot(path, numbers):
         att.errorbar(np.r_[x[signed == 0], x[pull]], np.r_[ratio[signed == 0], ratio[pull]],
                      np.r_[error[signed == 0], error[pull]], fmt="s", color=f"C{i}", label=f"nu = {nu}")
         att.plot(small, theory.attractive_linear_correction(small, d["alpha_e"]["value"]), "--", color=f"C{i}", lw=1)
-        quality.plot(x[keep & (signed > 0)], d["quality_quadratic"], "o-", color=f"C{i}", label=f"repulsive nu = {nu}")
-        quality.plot(x[pull] * 20, d["quality_attractive"], "s--", color=f"C{i}", alpha=0.6)
+        fitted = np.asarray(d["fitted"])
+        quality.plot(x[fitted & (signed > 0)], d["quality_quadratic"], "o-", color=f"C{i}", label=f"repulsive nu = {nu}")
+        quality.plot(x[fitted & pull] * 20, d["quality_attractive"], "s--", color=f"C{i}", alpha=0.6)
         signed_x = np.where(signed < 0, -x, x)
         order = np.argsort(signed_x)
         both.errorbar(signed_x, ratio, error, fmt="o", ms=3, color=f"C{i}", label=f"nu = {nu}")
