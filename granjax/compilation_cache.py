@@ -9,6 +9,7 @@ can never pick up a stale executable; it only misses.
 
 import os
 import pathlib
+import warnings
 
 import jax
 
@@ -23,7 +24,11 @@ def enable(path=None):
     if str(path) == "off":
         return None
     path = pathlib.Path(path)
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:  # a read-only home must not stop a run, only make it compile
+        warnings.warn(f"compilation cache {path} not usable ({error}); compiling every run")
+        return None
     jax.config.update("jax_compilation_cache_dir", str(path))
     # our blocks compile in 0.1-2 s each, below JAX's default threshold of 1 s for caching
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
