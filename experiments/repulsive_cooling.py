@@ -187,7 +187,8 @@ def summarise(scene, records, x0, measured, predictions, wall, quick, out):
         "| x(0) | x(end) | collisions | / Haff | / exp(-x) | / eq 4.25+4.26 (thesis fit) | / Debye-Hueckel |"
         + (" / eq 4.25, our fit |" if OUR_FIT in names else ""),
         "|---|---|---|---|---|---|---|" + ("---|" if OUR_FIT in names else ""), *rows, "",
-        *([f"Our fit: delta, epsilon = {fitted_barrier(p.volume_fraction)} at nu = {p.volume_fraction}, from the "
+        *([f"Our fit: delta = {fitted_barrier(p.volume_fraction)[0]:.3f}, epsilon = "
+           f"{fitted_barrier(p.volume_fraction)[1]:.4f} at nu = {p.volume_fraction}, from the "
            "elastic sweeps of experiments/barrier_sweep.py (its recorded results); the improved prediction of "
            "Fig 4.14 with parameters this code fitted itself.", ""] if OUR_FIT in names else []),
         f"Arrhenius slope (Fig 4.11, eq 4.21; windows with x <= 10, weights from sigma(ln I) = sqrt(2/C)): "
