@@ -32,6 +32,18 @@ from granjax import fitting, sweep, theory
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
 BOOTSTRAP = 200
 MIN_COLLISIONS = 10
+RECORDED = pathlib.Path(__file__).parent / "results" / "barrier_sweep" / "barrier_sweep.json"
+
+
+def recorded_fit(volume_fraction, *names, path=RECORDED):
+    """Values of the named fitted parameters (e.g. "delta", "epsilon", "alpha_e") at
+    ``volume_fraction`` from the recorded results of this experiment, or None where there are none."""
+    if not path.exists():
+        return None
+    entry = json.loads(path.read_text())["densities"].get(str(volume_fraction), {})
+    if not all(isinstance(entry.get(name), dict) for name in names):
+        return None
+    return tuple(entry[name]["value"] for name in names)
 
 
 def design(quick):
@@ -98,31 +110,55 @@ def fits(shaped, signed):
 def run(out, quick=False):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    data, numbers = {}, {"quick": quick, "bootstrap_samples": BOOTSTRAP, "densities": {}}
+    data, walls = {}, {}
     for nu in DENSITIES:
-        scene, shaped, signed, wall = measure(nu, quick)
+        _, shaped, signed, walls[nu] = measure(nu, quick)
         data[nu] = (shaped, signed)
+    numbers = analyse(data, walls, quick)
+    write(out, numbers, data)
+    return numbers
+
+
+def refit(out):
+    """Redo the fits, tables and plot from the HDF5 data of an earlier run in ``out`` (no simulation):
+    ``python -c "from experiments.barrier_sweep import refit; refit('experiments/results/barrier_sweep')"``."""
+    out = pathlib.Path(out)
+    previous = json.loads((out / "barrier_sweep.json").read_text())
+    with h5py.File(out / "barrier_sweep.h5", "r") as f:
+        data = {nu: ({key: f[f"nu_{nu}/{key}"][()] for key in ("order_parameter", "ratio", "error", "collisions")},
+                     f[f"nu_{nu}/signed_x_design"][()]) for nu in DENSITIES}
+    walls = {nu: previous["densities"][str(nu)]["wall_seconds"] for nu in DENSITIES}
+    numbers = analyse(data, walls, previous["quick"])
+    write(out, numbers, data)
+    return numbers
+
+
+def analyse(data, walls, quick):
+    """Every fit of the sweeps {nu: (per-replica arrays [R, P], signed design x [P])}."""
+    numbers = {"quick": quick, "bootstrap_samples": BOOTSTRAP, "densities": {}}
+    for nu, (shaped, signed) in data.items():
         combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(shaped["ratio"], shaped["error"]))
         x = shaped["order_parameter"].mean(axis=0)
         screened = np.where(signed >= 0, theory.screened_correction(x, nu), np.nan)
         numbers["densities"][str(nu)] = {
             "signed_x_design": signed.tolist(), "x": x.tolist(), "ratio": combined.tolist(),
             "error": combined_error.tolist(), "replica_ratios": shaped["ratio"].tolist(),
-            "collisions": shaped["collisions"].tolist(), "wall_seconds": wall,
+            "collisions": shaped["collisions"].tolist(), "wall_seconds": walls[nu],
             "screened_ratio": screened.tolist(), **fits(shaped, signed)}
-    # eq 4.26: every repulsive point of every density, replicas combined
+    # eq 4.26: every repulsive point of every density, replicas combined; once with all six
+    # parameters free (the thesis's fit), once with a0 = delta(0) = 1, the two-particle limit
     used = {nu: (data[nu][1] > 0) & np.asarray(numbers["densities"][str(nu)]["fitted"]) for nu in DENSITIES}
-    points = [(np.asarray(numbers["densities"][str(nu)][key])[used[nu]] for key in ("x", "ratio", "error"))
+    points = [[np.asarray(numbers["densities"][str(nu)][key])[used[nu]] for key in ("x", "ratio", "error")]
               for nu in DENSITIES]
     xs, ys, es = (np.concatenate(column) for column in zip(*points))
     nus = np.concatenate([np.full(int(np.sum(used[nu])), nu) for nu in DENSITIES])
-    try:
-        global_fit = fitting.fit_barrier_densities(xs, nus, ys, es)
-        numbers["eq_4_26"] = {"parameters": global_fit.parameters, "errors": global_fit.errors,
-                              "chi2_per_dof": global_fit.chi2 / global_fit.dof}
-    except np.linalg.LinAlgError as error:  # too few points to pin six parameters
-        numbers["eq_4_26"] = {"failed": str(error)}
-    write(out, numbers, data)
+    for key, fixed in (("eq_4_26", None), ("eq_4_26_dilute_limit", {"a0": 1.0})):
+        try:
+            fit = fitting.fit_barrier_densities(xs, nus, ys, es, fixed=fixed)
+            numbers[key] = {"parameters": fit.parameters, "errors": fit.errors, "undetermined": list(fit.undetermined),
+                            "chi2_per_dof": fit.chi2 / fit.dof}
+        except np.linalg.LinAlgError as error:  # a Hessian that is not finite
+            numbers[key] = {"failed": str(error)}
     return numbers
 
 
@@ -168,15 +204,21 @@ def write(out, numbers, data):
         t = theory.THESIS_TABLE_4_3[nu]
         lines.append(f"| {nu} | {_pm(d['alpha_b'])} | {t['alpha_b'] if t['alpha_b'] is not None else '-'} | "
                      f"{_pm(d['alpha_e'])} | {t['alpha_e'] if t['alpha_e'] is not None else '-'} |")
-    g = numbers["eq_4_26"]
-    lines += ["", "Eq 4.26 over all densities: " + (
-        ", ".join(f"{k} = {v:.3f} +- {g['errors'][k]:.3f} (thesis {theory.THESIS_BARRIER_FIT[k]})"
-                  for k, v in g["parameters"].items()) + f"; chi2/dof = {g['chi2_per_dof']:.2f}"
-        if "parameters" in g else f"not determined ({g['failed']})"),
+    for key, title in (("eq_4_26", "Eq 4.26 over all densities, six parameters free"),
+                       ("eq_4_26_dilute_limit", "Eq 4.26 with a0 = delta(0) = 1 fixed (the two-particle limit)")):
+        g = numbers[key]
+        lines += ["", f"{title}: " + (
+            ", ".join(f"{k} = {v:.3f} +- {g['errors'][k]:.3f} (thesis {theory.THESIS_BARRIER_FIT[k]})"
+                      for k, v in g["parameters"].items()) + f"; chi2/dof = {g['chi2_per_dof']:.2f}"
+            + (f"; not determined by these data (flat directions of chi^2): {', '.join(g['undetermined'])}"
+               if g["undetermined"] else "")
+            if "parameters" in g else f"not determined ({g['failed']})")]
+    lines += [
         "", "DH: the Debye-Hueckel barrier exp(-x/(1 + 2 sqrt(6 nu x))), no fitted parameter; the last column is the "
         "largest deviation from it in standard errors.", "",
         "Where we differ from the thesis: our x range is narrower (quick mode x <= 4.5; the thesis goes to 25), so "
-        "epsilon, which acts at large x, is weakly determined and the six-parameter eq 4.26 fit is degenerate; our "
+        "epsilon, which acts at large x, is weakly determined, and so are the parameters b1, c1 of eq 4.26 that "
+        "carry its density dependence; our "
         "temperatures are hotter relative to the contact time (f0 t_c = 0.015) and N smaller. The attractive signal "
         "at x <= 0.15 is at most alpha_e x ~ 10 %, against ~3 % Poisson errors per point in quick mode: alpha_e is "
         "determined to a few tenths only. With the quick mode's two replicas a bootstrap has only three distinct "

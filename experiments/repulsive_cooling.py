@@ -24,25 +24,15 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
+from experiments.barrier_sweep import recorded_fit
 from experiments.common import main_for, save_figure
 from granjax import fitting, sweep, theory
-from granjax.simulation import Parameters, simulate
+from granjax.contact import SpringDashpot
+from granjax.simulation import Parameters, Progress, simulate
 
 THESIS_STRENGTHS = (0.0, 2e7, 2e8, 2e9)  # c_b of Figs 4.7-4.9
 THESIS_MT0 = 1e-10  # J
-OUR_BARRIERS = pathlib.Path(__file__).parent / "results" / "barrier_sweep" / "barrier_sweep.json"
 OUR_FIT = "our eq 4.25 fit (barrier_sweep)"
-
-
-def fitted_barrier(volume_fraction, path=OUR_BARRIERS):
-    """(delta, epsilon) of our own eq 4.25 fit at ``volume_fraction`` from the elastic sweeps of
-    ``experiments/barrier_sweep.py`` (its recorded results), or None where there is none."""
-    if not path.exists():
-        return None
-    entry = json.loads(path.read_text())["densities"].get(str(volume_fraction))
-    if entry is None or not isinstance(entry.get("delta"), dict):
-        return None
-    return entry["delta"]["value"], entry["epsilon"]["value"]
 
 
 def setup(quick, volume_fraction=0.076, strengths=THESIS_STRENGTHS):
@@ -64,7 +54,14 @@ def setup(quick, volume_fraction=0.076, strengths=THESIS_STRENGTHS):
     return scene, x0, strength
 
 
-def simulate_cooling(scene, strength, haff_times):
+def simulate_cooling(scene, strength, haff_times, *, restitution=None, on_block=None):
+    """Elastic equilibration without long-range forces (~3 collisions per particle), then
+    ``haff_times`` Haff times (of the scene's r) with dissipation and member strengths ``strength``.
+
+    ``restitution`` gives each member its own r (default: the scene's); ``on_block(states, ...)``
+    is called after each block of the cooling phase (see :class:`granjax.simulation.Progress`).
+    Returns (records from the start of cooling, f0_E(0), the Haff time scale [s]).
+    """
     p = scene.particles
     elastic = scene.replace(contact={"restitution": 1.0})
     zeros = np.zeros_like(strength)
@@ -76,14 +73,20 @@ def simulate_cooling(scene, strength, haff_times):
                                     records_per_block=scene.integration.records_per_block)
     states = states.set(time=jnp.zeros_like(states.time), step=jnp.zeros_like(states.step),
                         collisions=jnp.zeros_like(states.collisions))
-    contact = granjax.runner.parameters(scene.replace(ensemble={"members": strength.size})).contact
+    c = scene.contact
+    if restitution is None:
+        contact = granjax.runner.parameters(scene.replace(ensemble={"members": strength.size})).contact
+    else:
+        contact = SpringDashpot.from_restitution(np.asarray(restitution, float), c.contact_time,
+                                                 clamp_calibrated=c.clamp_calibrated)
     params = Parameters(contact=contact, strength=jnp.asarray(strength))
     states = integrator.initialize(states, neighbors, params)
-    tau = float(theory.haff_time_scale(f0, scene.contact.restitution))
+    tau = float(theory.haff_time_scale(f0, c.restitution))
     records = round(haff_times * tau / integrator.time_step / every)
     start = granjax.Records.from_states(states)
     _, _, rec = simulate(integrator, states, neighbors, params, records=records, record_every=every,
-                         records_per_block=scene.integration.records_per_block)
+                         records_per_block=scene.integration.records_per_block,
+                         progress=Progress(on_block=on_block))
     return start.concatenate(rec), f0, tau
 
 
@@ -127,7 +130,7 @@ def analyse(scene, records, x0, strength, f0, count=12):
         "Debye-Hueckel screened": lambda x: theory.screened_correction(x, p.volume_fraction),
         "Haff": None,
     }
-    ours = fitted_barrier(p.volume_fraction)
+    ours = recorded_fit(p.volume_fraction, "delta", "epsilon")
     if ours is not None:  # the improved prediction of Fig 4.14 with parameters we fitted ourselves
         models[OUR_FIT] = lambda x: theory.quadratic_barrier_correction(x, *ours)
     t0 = records["temperature"][:, 0]
@@ -187,8 +190,8 @@ def summarise(scene, records, x0, measured, predictions, wall, quick, out):
         "| x(0) | x(end) | collisions | / Haff | / exp(-x) | / eq 4.25+4.26 (thesis fit) | / Debye-Hueckel |"
         + (" / eq 4.25, our fit |" if OUR_FIT in names else ""),
         "|---|---|---|---|---|---|---|" + ("---|" if OUR_FIT in names else ""), *rows, "",
-        *([f"Our fit: delta = {fitted_barrier(p.volume_fraction)[0]:.3f}, epsilon = "
-           f"{fitted_barrier(p.volume_fraction)[1]:.4f} at nu = {p.volume_fraction}, from the "
+        *([f"Our fit: delta = {recorded_fit(p.volume_fraction, 'delta', 'epsilon')[0]:.3f}, epsilon = "
+           f"{recorded_fit(p.volume_fraction, 'delta', 'epsilon')[1]:.4f} at nu = {p.volume_fraction}, from the "
            "elastic sweeps of experiments/barrier_sweep.py (its recorded results); the improved prediction of "
            "Fig 4.14 with parameters this code fitted itself.", ""] if OUR_FIT in names else []),
         f"Arrhenius slope (Fig 4.11, eq 4.21; windows with x <= 10, weights from sigma(ln I) = sqrt(2/C)): "

@@ -5,7 +5,11 @@ parameter x (and the volume fraction nu for the global eq 4.26 fit). The fits mi
 ``chi^2 = sum ((ln y - ln model)/(err/y))^2`` (the models are exponentials, their logs are
 smooth, and relative errors are what the Poisson counts give) with optax's L-BFGS; parameter
 uncertainties come from the inverse Hessian of chi^2/2 at the optimum, scaled by the reduced
-chi^2 when it exceeds one, and, for data from independent replicas, from a bootstrap over them. The quality factor q = data/model is that of Figs 4.12, 4.13, 4.24.
+chi^2 when it exceeds one, and, for data from independent replicas, from a bootstrap over them.
+Parameters the data cannot pin (a flat direction of chi^2: the Hessian's eigenvalue below 1e-9
+of its largest) are named in ``Fit.undetermined`` and get an infinite error instead of a number
+from a singular inverse; parameters held by physics (e.g. delta(0) = 1) can be fixed. The
+quality factor q = data/model is that of Figs 4.12, 4.13, 4.24.
 """
 
 from dataclasses import dataclass
@@ -24,11 +28,12 @@ class Fit:
     """A finished fit: best parameters, their one-sigma errors and the fit statistics."""
 
     parameters: dict
-    errors: dict  #: from the inverse Hessian of chi^2/2 (scaled by chi^2/dof when it exceeds one)
+    errors: dict  #: from the inverse Hessian of chi^2/2 (scaled by chi^2/dof when it exceeds one); 0 if fixed
     chi2: float
     dof: int
     model: Callable  #: model(parameters, x) -> prediction, for quality factors and plots
     bootstrap_errors: dict | None = None  #: standard deviations over replica resamples, if asked for
+    undetermined: tuple = ()  #: parameters along flat directions of chi^2 (their errors are inf)
 
     def quality(self, x, ratio):
         """q = measured ratio / fitted model (Figs 4.12, 4.13, 4.24)."""
@@ -41,7 +46,10 @@ def combine_replicas(ratio, error):
     return jnp.sum(weight * ratio, axis=0) / jnp.sum(weight, axis=0), 1.0 / jnp.sqrt(jnp.sum(weight, axis=0))
 
 
-def fit_model(model, initial, x, ratio, error, *, iterations=500, bootstrap=0, seed=0):
+FLAT = 1e-9  # Hessian eigenvalue, relative to the largest, below which a direction is not determined
+
+
+def fit_model(model, initial, x, ratio, error, *, iterations=500, bootstrap=0, seed=0, fixed=None):
     """Least-squares fit of ``model(parameters, x)`` to ratios in log space with optax L-BFGS.
 
     Args:
@@ -53,16 +61,19 @@ def fit_model(model, initial, x, ratio, error, *, iterations=500, bootstrap=0, s
       bootstrap: with [R, P] data, the number of replica resamples (R drawn with replacement,
         combined, refitted, all in one vmapped optimisation) whose parameter spread is returned
         as ``bootstrap_errors``: it sees replica-to-replica scatter the stated errors miss.
+      fixed: dict of parameter values held fixed (not fitted, error 0), passed to the model
+        with the fitted ones.
     """
     replicas = (jnp.asarray(ratio, float), jnp.asarray(error, float))
     ratio, error = combine_replicas(*replicas) if replicas[0].ndim == 2 else replicas
-    names = sorted(initial)
+    fixed = dict(fixed or {})
+    names = sorted(k for k in initial if k not in fixed)
     # optimise in units of the starting values so that every coordinate is O(1) (epsilon ~ 0.01
     # beside delta ~ 0.5 would otherwise make the first L-BFGS steps overshoot)
     scale = jnp.asarray([abs(float(initial[k])) or 1.0 for k in names])
 
     def chi2(scaled, ratio, error):
-        params = dict(zip(names, scaled * scale))
+        params = {**fixed, **dict(zip(names, scaled * scale))}
         # a trial step that drives the model to <= 0 (e.g. 1 + epsilon x^2 < 0) must look bad, not NaN
         prediction = jnp.log(jnp.maximum(model(params, x), jnp.finfo(float).tiny))
         return jnp.sum(((jnp.log(ratio) - prediction) * ratio / error) ** 2)
@@ -86,8 +97,8 @@ def fit_model(model, initial, x, ratio, error, *, iterations=500, bootstrap=0, s
     best = jax.jit(solve)(ratio, error)
     value = float(chi2(best, ratio, error))
     dof = max(1, int(ratio.size) - len(names))
-    covariance = np.linalg.inv(0.5 * np.asarray(jax.hessian(chi2)(best, ratio, error))) * max(1.0, value / dof)
-    covariance = covariance * np.outer(scale, scale)
+    covariance, undetermined = _covariance(0.5 * np.asarray(jax.hessian(chi2)(best, ratio, error)), names)
+    covariance = covariance * max(1.0, value / dof) * np.outer(scale, scale)
     spread = None
     if bootstrap:
         if replicas[0].ndim != 2 or replicas[0].shape[0] < 2:
@@ -98,9 +109,23 @@ def fit_model(model, initial, x, ratio, error, *, iterations=500, bootstrap=0, s
         resampled = jax.vmap(lambda pick: combine_replicas(replicas[0][pick], replicas[1][pick]))(picks)
         draws = np.asarray(jax.jit(jax.vmap(solve))(*resampled) * scale)
         spread = {k: float(np.std(draws[:, i], ddof=1)) for i, k in enumerate(names)}
+        spread.update({k: 0.0 for k in fixed})
     best = best * scale
-    return Fit({k: float(v) for k, v in zip(names, best)},
-               {k: float(np.sqrt(covariance[i, i])) for i, k in enumerate(names)}, value, dof, model, spread)
+    errors = {k: float(np.sqrt(covariance[i, i])) for i, k in enumerate(names)}
+    return Fit({**{k: float(v) for k, v in fixed.items()}, **{k: float(v) for k, v in zip(names, best)}},
+               {**{k: 0.0 for k in fixed}, **errors}, value, dof, model, spread, undetermined)
+
+
+def _covariance(hessian, names):
+    """Inverse of the Hessian of chi^2/2 on its determined subspace, and the names of the
+    parameters with a weight above 0.1 in a flat direction (their variance is set to inf)."""
+    values, vectors = np.linalg.eigh(hessian)
+    flat = ~(values > FLAT * max(values.max(), 0.0))
+    inverse = np.where(flat, 0.0, 1.0 / np.where(flat, 1.0, values))
+    covariance = (vectors * inverse) @ vectors.T
+    loose = np.any(np.abs(vectors[:, flat]) > 0.1, axis=1) if flat.any() else np.zeros(len(names), bool)
+    covariance[loose, :] = covariance[:, loose] = np.inf
+    return covariance, tuple(k for k, bad in zip(names, loose) if bad)
 
 
 def fit_linear_barrier(x, ratio, error, **options):

@@ -5,6 +5,11 @@ agglomerates (thesis sec 4.4, Fig 4.20). Two measurable quantities tell them apa
 index of dispersion of the particle counts on a grid (1 for an ideal gas, below 1 for a
 homogeneous gas of excluded-volume spheres, far above 1 once density waves and clusters form), and
 the fraction of particles in the largest friends-of-friends cluster of touching grains.
+
+The instabilities of the homogeneous cooling state (sec 4.4.6, Table 4.4) start in the longest
+waves of the periodic box, k = 2 pi/L: :func:`density_mode` (the cluster instability) and
+:func:`shear_mode` (the shear instability) measure those waves' amplitudes, each normalised to 1
+for a gas without correlations.
 """
 
 import numpy as np
@@ -67,6 +72,41 @@ def cooling_regime(positions, box, radius, *, cells_per_side=None, agglomerate_f
     return "homogeneous"
 
 
+def _box_waves(positions, box):
+    """exp(i k x_alpha) for the three longest waves k = 2 pi/L_alpha along the axes: [..., N, 3]."""
+    box = np.broadcast_to(np.asarray(box, float), (3,))
+    return np.exp(2j * np.pi * np.asarray(positions, float) / box)
+
+
+def density_mode(positions, box):
+    """Static structure factor S(k) = |sum_j exp(i k.x_j)|^2 / N at the longest box waves, mean of the 3 axes.
+
+    positions [..., N, 3] in a periodic box (scalar or [3] side). Uncorrelated positions give 1
+    on average (an exponential variable per axis); a homogeneous gas of excluded-volume spheres
+    less; a density wave of relative amplitude A along one axis adds (N - 1) A^2/12. Its
+    growth signals the cluster instability (r < r_cl, Table 4.4).
+    """
+    waves = _box_waves(positions, box)
+    return np.mean(np.abs(waves.sum(axis=-2)) ** 2, axis=-1) / waves.shape[-2]
+
+
+def shear_mode(positions, velocities, box):
+    """Transverse velocity structure factor |sum_j v_j,beta exp(i k x_j,alpha)|^2 / (N T_g) at k = 2 pi/L,
+    mean over the 6 pairs alpha != beta (a wave along alpha carrying velocity along beta).
+
+    velocities [..., N, 3] [m/s]; T_g the velocity variance per component with the mean removed
+    (eq 4.3). Uncorrelated velocities give 1 on average; a shear flow v_x = U sin(2 pi y/L) adds
+    N U^2/(24 T_g). Its growth signals the shear (vortex) instability (r < r_sh, Table 4.4).
+    """
+    velocities = np.asarray(velocities, float)
+    velocities = velocities - velocities.mean(axis=-2, keepdims=True)
+    temperature = np.mean(velocities**2, axis=(-2, -1))
+    waves = _box_waves(positions, box)
+    amplitude = np.abs(np.einsum("...ja,...jb->...ab", waves, velocities)) ** 2  # [..., alpha, beta]
+    transverse = amplitude.sum(axis=(-2, -1)) - np.trace(amplitude, axis1=-2, axis2=-1)
+    return transverse / (6.0 * velocities.shape[-2] * temperature)
+
+
 def onset_time(time, ratio, error, sigmas=3.0, persist=3):
     """First time a ratio (e.g. measured f_E over Haff's) rises above 1 by ``sigmas`` errors and stays.
 
@@ -81,4 +121,4 @@ def onset_time(time, ratio, error, sigmas=3.0, persist=3):
     return float("nan")
 
 
-__all__ = ["REGIMES", "clusters", "cooling_regime", "count_dispersion", "onset_time"]
+__all__ = ["REGIMES", "clusters", "cooling_regime", "count_dispersion", "density_mode", "onset_time", "shear_mode"]

@@ -1,5 +1,6 @@
 """optax fits recover known parameters from synthetic ratios (statistics stated per test)."""
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -55,6 +56,30 @@ def test_global_eq_4_26_fit_recovers_the_six_parameters():
     for density in DENSITIES:  # the derived delta(nu) is pinned to better than 2 %
         got = float(theory.barrier_fit_parameters(density, fit.parameters)[0])
         assert abs(got / float(theory.barrier_fit_parameters(density)[0]) - 1) < 0.02
+
+
+def test_fixed_parameters_stay_and_flat_directions_are_named():
+    """a0 fixed at its dilute-limit value 1: the other five still recover (2 % noise, as above).
+    A model that sees only a + b cannot tell a from b: both are named undetermined with infinite
+    errors, while c beside them keeps a finite error that covers its truth."""
+    x = np.tile(np.linspace(0.5, 25.0, 30), len(DENSITIES))
+    nu = np.repeat(DENSITIES, 30)
+    truth = theory.THESIS_BARRIER_FIT
+    ratio, error = synthetic(lambda x: theory.quadratic_barrier_correction(x, *theory.barrier_fit_parameters(nu)),
+                             x, 0.02, 8)
+    start = {k: v * (1.15 if i % 2 else 0.9) for i, (k, v) in enumerate(truth.items())}
+    fit = fitting.fit_barrier_densities(x, nu, ratio, error, initial=start, fixed={"a0": 1.0})
+    assert fit.parameters["a0"] == 1.0 and fit.errors["a0"] == 0.0 and fit.undetermined == ()
+    within(fit, {k: v for k, v in truth.items() if k != "a0"})
+
+    xs = np.linspace(0.0, 3.0, 30)
+    ratio, error = synthetic(lambda x: np.exp(-0.5 * x) * (1 + 0.2 * x), xs, 0.01, 9)
+    fit = fitting.fit_model(lambda p, x: jnp.exp(-(p["a"] + p["b"]) * x) * (1 + p["c"] * x),
+                            {"a": 0.2, "b": 0.2, "c": 0.1}, xs, ratio, error)
+    assert set(fit.undetermined) == {"a", "b"}
+    assert np.isinf(fit.errors["a"]) and np.isinf(fit.errors["b"])
+    assert np.isfinite(fit.errors["c"]) and abs(fit.parameters["c"] - 0.2) < 3.5 * fit.errors["c"]
+    assert abs(fit.parameters["a"] + fit.parameters["b"] - 0.5) < 0.05
 
 
 def test_arrhenius_slope():

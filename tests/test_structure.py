@@ -50,3 +50,41 @@ def test_onset_time():
     ratio = np.array([1.0, 1.01, 0.99, 1.2, 1.0, 1.3, 1.4, 1.6, 1.9, 2.0])
     assert structure.onset_time(t, ratio, np.full(10, 0.05)) == 5.0  # the lone spike at 3 does not count
     assert np.isnan(structure.onset_time(t, np.ones(10), np.full(10, 0.05)))
+
+
+def _uniform(rng, number, draws):
+    return rng.uniform(0.0, 1.0, (draws, number, 3))
+
+
+def test_long_wave_amplitudes_of_an_uncorrelated_gas_are_one():
+    rng = np.random.default_rng(3)
+    positions = _uniform(rng, 500, 200)
+    velocities = rng.normal(0.0, 2.0, positions.shape)
+    # per draw: S(k) the mean of 3 exponential variables (variance 1/3), the shear mode of 6 (1/6)
+    assert abs(structure.density_mode(positions, 1.0).mean() - 1.0) < 4 * np.sqrt(1 / 3 / 200)
+    assert abs(structure.shear_mode(positions, velocities, 1.0).mean() - 1.0) < 4 * np.sqrt(1 / 6 / 200)
+
+
+def test_planted_density_wave_and_shear_flow_give_their_amplitudes():
+    rng = np.random.default_rng(4)
+    number, draws, amplitude, flow = 20000, 4, 0.5, 0.5
+    # density 1 + A cos(2 pi x) along x by rejection sampling
+    samples = []
+    for _ in range(draws):
+        x = rng.uniform(0, 1, (4 * number, 3))
+        keep = rng.uniform(0, 1 + amplitude, 4 * number) < 1 + amplitude * np.cos(2 * np.pi * x[:, 0])
+        samples.append(x[keep][:number])
+    positions = np.stack(samples)
+    expected = 1 + (number - 1) * amplitude**2 / 12
+    # the coherent sum N A/2 carries a noise of sqrt(N/2): relative error A sqrt(N/2)/(3 S) per draw
+    sigma = amplitude * np.sqrt(number / 2) / 3 / np.sqrt(draws)
+    assert abs(structure.density_mode(positions, 1.0).mean() - expected) < 4 * sigma
+
+    positions = _uniform(rng, number, draws)
+    velocities = rng.normal(0.0, 1.0, positions.shape)
+    velocities[..., 0] += flow * np.sin(2 * np.pi * positions[..., 1])
+    temperature = 1.0 + flow**2 / 6  # the flow adds U^2/2 to one of three components
+    expected = 1 + number * flow**2 / (24 * temperature)
+    # cross term of the coherent N U/2 with the thermal noise sqrt(N T/2), relative 4 sqrt(T/2N)/U
+    sigma = expected * 4 * np.sqrt(0.5 / number) / flow / np.sqrt(draws)
+    assert abs(structure.shear_mode(positions, velocities, 1.0).mean() - expected) < 4 * sigma
