@@ -170,24 +170,42 @@ def run(out, quick=False, haff_times=None):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scene, x0, strength, restitution = setup(quick)
+    tracker = RegimeTracker(scene, members(quick).index(SNAPSHOT_MEMBER))
+    start = time.perf_counter()
+    records, f0, _ = simulate_cooling(scene, strength, haff_times or (7.0 if quick else 30.0), restitution=restitution,
+                                      on_block=tracker)
+    run_info = {"wall_seconds": time.perf_counter() - start, "initial_frequency": f0, "quick": quick}
+    # the raw data first: an analysis that fails must not cost the simulation
+    write_h5(out / "attractive_cooling.h5", scene, records, x0, strength, restitution, tracker.arrays(), run_info)
+    return report(out, scene, records, x0, strength, restitution, tracker.arrays(), run_info)
+
+
+def reanalyse(out):
+    """Tables and plots again from the HDF5 data of an earlier run in ``out`` (no simulation)."""
+    out = pathlib.Path(out)
+    with h5py.File(out / "attractive_cooling.h5", "r") as f:
+        scene = granjax.Scene.from_dict(json.loads(f.attrs["scene"]))
+        run_info = json.loads(f.attrs["run"])
+        values = {k: v[()] for k, v in f["records"].items()}
+        records = granjax.Records(f["time"][()], f["step"][()], values, scene.particles.number)
+        snapshots = {k: v[()] for k, v in f["snapshots"].items()}
+        x0, strength, restitution = (f[k][()] for k in ("x0", "strength", "restitution"))
+    return report(out, scene, records, x0, strength, restitution, snapshots, run_info)
+
+
+def report(out, scene, records, x0, strength, restitution, snapshots, run_info):
+    quick, f0 = run_info["quick"], run_info["initial_frequency"]
     chosen = members(quick)
-    tracker = RegimeTracker(scene, chosen.index(SNAPSHOT_MEMBER))
     alphas = {"eq 4.31, thesis alpha_e": theory.THESIS_TABLE_4_3[scene.particles.volume_fraction]["alpha_e"]}
     ours = recorded_fit(scene.particles.volume_fraction, "alpha_e")
     if ours is not None:
         alphas["eq 4.31, our alpha_e"] = ours[0]
-    start = time.perf_counter()
-    records, f0, tau = simulate_cooling(scene, strength, haff_times or (7.0 if quick else 30.0), restitution=restitution,
-                                        on_block=tracker)
-    wall = time.perf_counter() - start
-    snapshots = tracker.arrays()
-    # the raw data first: an analysis that fails must not cost the simulation
-    write_h5(out / "attractive_cooling.h5", scene, records, x0, strength, restitution, [], snapshots)
     measured = analyse(scene, records, x0, strength, restitution, f0, alphas)
-    numbers = summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, alphas, wall, quick, out)
-    write_h5(out / "attractive_cooling.h5", scene, records, x0, strength, restitution, measured, snapshots)
+    numbers = summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, alphas,
+                        run_info["wall_seconds"], quick, out)
+    write_analysis(out / "attractive_cooling.h5", measured)
     plot(out / "attractive_cooling.png", scene, records, chosen, measured, snapshots, f0, strength)
-    plot_regimes(out / "attractive_cooling_regimes.png", scene, snapshots, tracker.snapshot_member)
+    plot_regimes(out / "attractive_cooling_regimes.png", scene, snapshots, chosen.index(SNAPSHOT_MEMBER))
     (out / "attractive_cooling.json").write_text(json.dumps(numbers, indent=2, default=float))
     return numbers
 
@@ -260,17 +278,27 @@ def summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, 
     return numbers
 
 
-def write_h5(path, scene, records, x0, strength, restitution, measured, snapshots):
+def write_h5(path, scene, records, x0, strength, restitution, snapshots, run_info):
     tmp = path.with_suffix(".h5.tmp")
     with h5py.File(tmp, "w") as f:
         f.attrs["scene"] = json.dumps(scene.to_dict())
-        f["time"] = records.time
+        f.attrs["run"] = json.dumps(run_info)
+        f["time"], f["step"] = records.time, records.step
         for name in ("kinetic_energy", "temperature", "collisions", "potential_energy"):
             f[f"records/{name}"] = records[name]
         f["x0"], f["strength"], f["restitution"] = x0, strength, restitution
         for key, value in snapshots.items():
             f[f"snapshots/{key}"] = value
         f["snapshots"].attrs["regimes"] = json.dumps(structure.REGIMES)
+    tmp.replace(path)
+
+
+def write_analysis(path, measured):
+    """Add (or replace) the windows and predictions of :func:`analyse` in the run's HDF5 file."""
+    with h5py.File(path, "a") as f:
+        for group in ("windows", "predictions"):
+            if group in f:
+                del f[group]
         for member, m in enumerate(measured):
             for key, value in m.items():
                 if key == "predictions":
@@ -278,7 +306,6 @@ def write_h5(path, scene, records, x0, strength, restitution, measured, snapshot
                         f[f"predictions/member{member}/{name.replace('/', '+')}"] = curve
                 else:
                     f[f"windows/member{member}/{key}"] = value
-    tmp.replace(path)
 
 
 def plot(path, scene, records, chosen, measured, snapshots, f0, strength):
@@ -309,7 +336,7 @@ def plot(path, scene, records, chosen, measured, snapshots, f0, strength):
             axes[0, 1].loglog(scaled, m["frequency_ratio"], "o", ms=3, color=color, label=label)
             axes[0, 2].loglog(t[1:], p.mass * records["temperature"][member, 1:] / energy_e[member], "-", color=color)
             for name, style in (("Haff", ":"), ("eq 4.31, thesis alpha_e", "--")):
-                axes[0, 2].loglog(t[1:], p.mass * m["predictions"][name][1:] / (1.5 * p.number * energy_e[member]),
+                axes[0, 2].loglog(t[1:], m["predictions"][name][1:] / (1.5 * p.number * energy_e[member]),
                                   style, color=color, lw=0.8)
     xx = np.logspace(-2, 2, 100)
     axes[0, 1].loglog(1 / xx, np.asarray(theory.attractive_correction(xx)), "k--", label="2 - exp(-E_e/mT) (eq 4.27)")
@@ -326,18 +353,18 @@ def plot(path, scene, records, chosen, measured, snapshots, f0, strength):
 
 
 def plot_regimes(path, scene, snapshots, member):
-    """Fig 4.20: the snapshot member in its last homogeneous, first inhomogeneous and final state."""
+    """Fig 4.20: the snapshot member in each regime, seen along z, grey level = speed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     regime = snapshots["regime"][:, member]
-    picks = []
-    for wanted in range(len(structure.REGIMES)):
+    picks = []  # the first homogeneous, the middle inhomogeneous and the last agglomerate snapshot
+    for wanted, where in zip(range(len(structure.REGIMES)), (0.0, 0.5, 1.0)):
         hit = np.flatnonzero(regime == wanted)
-        picks.append(int(hit[-1] if wanted == 0 else hit[0]) if hit.size else None)
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.5))
+        picks.append(int(hit[int(round(where * (hit.size - 1)))]) if hit.size else None)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 5))
     side = scene.particles.box_side
     for ax, name, pick in zip(axes, structure.REGIMES, picks):
         ax.set(aspect="equal", xlim=(0, side), ylim=(0, side), xticks=[], yticks=[])

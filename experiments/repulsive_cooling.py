@@ -35,9 +35,10 @@ THESIS_MT0 = 1e-10  # J
 OUR_FIT = "our eq 4.25 fit (barrier_sweep)"
 
 
-def setup(quick, volume_fraction=0.076, strengths=THESIS_STRENGTHS):
-    """Scene, x(0) per member and k per member for the thesis's c_b values at ``volume_fraction``."""
-    number = 216 if quick else 1000
+def setup(quick, volume_fraction=0.076, strengths=THESIS_STRENGTHS, number=None):
+    """Scene, x(0) per member and k per member for the thesis's c_b values at ``volume_fraction``
+    (N = 216 in quick mode, 1000 in full mode, unless ``number`` says otherwise)."""
+    number = number or (216 if quick else 1000)
     scene = granjax.Scene().replace(
         particles={"number": number, "volume_fraction": volume_fraction, "seed": 11},
         contact={"restitution": 0.85, "contact_time": 1e-3},
@@ -142,12 +143,14 @@ def analyse(scene, records, x0, strength, f0, count=12):
     return out, predictions
 
 
-def run(out, quick=False):
+def run(out, quick=False, *, number=None, strengths=THESIS_STRENGTHS, haff_times=None):
+    """The experiment into ``out``; ``number``, ``strengths`` (thesis c_b) and ``haff_times``
+    override the mode's N, members and duration (e.g. the N = 1000 run of Fig 4.9 left)."""
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    scene, x0, strength = setup(quick)
+    scene, x0, strength = setup(quick, strengths=strengths, number=number)
     start = time.perf_counter()
-    records, f0, tau = simulate_cooling(scene, strength, 3.0 if quick else 10.0)
+    records, f0, tau = simulate_cooling(scene, strength, haff_times or (3.0 if quick else 10.0))
     wall = time.perf_counter() - start
     measured, predictions = analyse(scene, records, x0, strength, f0)
     numbers = summarise(scene, records, x0, measured, predictions, wall, quick, out)
@@ -200,7 +203,7 @@ def summarise(scene, records, x0, measured, predictions, wall, quick, out):
         f"fit A {float(theory.arrhenius_alpha(0.076, 'A')):.3f}.", "",
         "Reading: a ratio below 1 means the gas lost more energy than that prediction; the two-particle barrier "
         "exp(-x) overestimates the repulsion because many-body screening lowers the effective barrier (eq 4.19). "
-        "The quick mode is small (N = 216) and hot (f0 t_c = 0.03); its alpha has the statistical error quoted and "
+        f"The quick mode is small (N = {p.number}) and hot (f0 t_c = 0.03); its alpha has the statistical error quoted and "
         "a finite-size bias we have not measured.",
     ]
     (out / "repulsive_cooling.md").write_text("\n".join(lines) + "\n")
@@ -230,7 +233,7 @@ def plot(path, scene, records, x0, measured, predictions):
     import matplotlib.pyplot as plt
 
     p = scene.particles
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig, axes = plt.subplots(1, 4, figsize=(20, 4.5))
     t = records.time
     for member, m in enumerate(measured):
         color = f"C{member}"
@@ -244,6 +247,8 @@ def plot(path, scene, records, x0, measured, predictions):
             p.number / p.box_side**3, p.radius, m["mean_temperature"], p.volume_fraction)), "o", color=color)
         if x0[member] > 0:
             axes[2].plot(m["x"], np.log(np.clip(m["dissipation_ratio"], 1e-12, None)), "o", color=color)
+            axes[3].loglog(1.0 / m["x"], dimensionless(m, scene.contact.restitution), "o", color=color,
+                           label=f"x(0) = {x0[member]:.3g}")
     xx = np.linspace(0, 10, 50)
     axes[2].plot(xx, -xx, "k--", label="exp(-x)")
     axes[2].plot(xx, np.log(np.asarray(theory.screened_correction(xx, p.volume_fraction))), "k-", label="Debye-Hueckel")
@@ -251,8 +256,47 @@ def plot(path, scene, records, x0, measured, predictions):
     axes[0].set(xlabel="t [s]", ylabel="E_kin/N [J]", title="energy (dashed exp(-x), solid DH, dotted eq 4.25, dash-dot our fit)")
     axes[1].set(xlabel="m T_g [J]", ylabel="f_E [1/s]", title="collision frequency (Fig 4.7)")
     axes[2].set(xlabel="x = E_b/(m T_g)", ylabel="ln(I/I0)", title="Arrhenius plot (Fig 4.11)", xlim=(0, 10), ylim=(-10, 0.5))
+    dimensionless_lines(axes[3], scene.contact.restitution)
     axes[0].legend(fontsize=7)
     axes[2].legend(fontsize=7)
+    axes[3].legend(fontsize=7)
+    save_figure(fig, path)
+
+
+def dimensionless(windows, restitution):
+    """I* of Fig 4.9 (sec 4.3.3) per window: I/I0 times Haff's I*0(m T_g/E_b), the rate made
+    independent of N and nu in units of the barrier (I0 is Haff's rate with g0(2a) of eq 4.8)."""
+    return windows["dissipation_ratio"] * np.asarray(theory.haff_dimensionless_dissipation(1.0 / windows["x"], restitution))
+
+
+def dimensionless_lines(ax, restitution):
+    """Haff's I*0 and the two-particle I*0 exp(-E_b/(m T_g)) against m T_g/E_b (Fig 4.9)."""
+    scaled = np.logspace(-1, 2, 100)
+    haff = np.asarray(theory.haff_dimensionless_dissipation(scaled, restitution))
+    ax.loglog(scaled, haff, "k-", label="Haff I*0")
+    ax.loglog(scaled, haff * np.exp(-1.0 / scaled), "k--", label="two-particle")
+    ax.set(xlabel="m T_g / E_b", ylabel="I*", title="dimensionless dissipation rate (Fig 4.9)",
+           ylim=(1e-3, None))
+
+
+def plot_sizes(path, directories):
+    """Fig 4.9 left: I* against m T_g/E_b from runs of different N (their HDF5 files), one symbol per N."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for marker, directory in zip("os^D", directories):
+        with h5py.File(pathlib.Path(directory) / "repulsive_cooling.h5", "r") as f:
+            scene = granjax.Scene.from_dict(json.loads(f.attrs["scene"]))
+            for member, x0 in enumerate(f["x0"][()]):
+                if x0 > 0:
+                    w = {k: v[()] for k, v in f[f"windows/member{member}"].items()}
+                    ax.loglog(1.0 / w["x"], dimensionless(w, scene.contact.restitution), marker, mfc="none",
+                              label=f"N = {scene.particles.number}, x(0) = {x0:.3g}")
+    dimensionless_lines(ax, scene.contact.restitution)
+    ax.legend(fontsize=7)
     save_figure(fig, path)
 
 
