@@ -43,14 +43,21 @@ def test_per_density_fits_recover_parameters():
     within(fitting.fit_attractive_linear(small, ratio, error), {"alpha": 0.75})
 
 
-def test_global_eq_4_26_fit_recovers_the_six_parameters():
-    """Data from eq 4.25/4.26 with the thesis's parameters, 2 % noise, fit from a perturbed start."""
+def eq_4_26_data(seed):
+    """30 points per density from eq 4.25/4.26 with the thesis's parameters and 2 % noise, and a
+    start perturbed by -10 % / +15 % from the truth."""
     x = np.tile(np.linspace(0.5, 25.0, 30), len(DENSITIES))
     nu = np.repeat(DENSITIES, 30)
-    truth = theory.THESIS_BARRIER_FIT
     ratio, error = synthetic(lambda x: theory.quadratic_barrier_correction(x, *theory.barrier_fit_parameters(nu)),
-                             x, 0.02, 7)
-    start = {k: v * (1.15 if i % 2 else 0.9) for i, (k, v) in enumerate(truth.items())}
+                             x, 0.02, seed)
+    start = {k: v * (1.15 if i % 2 else 0.9) for i, (k, v) in enumerate(theory.THESIS_BARRIER_FIT.items())}
+    return x, nu, ratio, error, start
+
+
+def test_global_eq_4_26_fit_recovers_the_six_parameters():
+    """Data from eq 4.25/4.26 with the thesis's parameters, 2 % noise, fit from a perturbed start."""
+    truth = theory.THESIS_BARRIER_FIT
+    x, nu, ratio, error, start = eq_4_26_data(seed=7)
     fit = fitting.fit_barrier_densities(x, nu, ratio, error, initial=start)
     within(fit, truth)
     for density in DENSITIES:  # the derived delta(nu) is pinned to better than 2 %
@@ -62,12 +69,8 @@ def test_fixed_parameters_stay_and_flat_directions_are_named():
     """a0 fixed at its dilute-limit value 1: the other five still recover (2 % noise, as above).
     A model that sees only a + b cannot tell a from b: both are named undetermined with infinite
     errors, while c beside them keeps a finite error that covers its truth."""
-    x = np.tile(np.linspace(0.5, 25.0, 30), len(DENSITIES))
-    nu = np.repeat(DENSITIES, 30)
     truth = theory.THESIS_BARRIER_FIT
-    ratio, error = synthetic(lambda x: theory.quadratic_barrier_correction(x, *theory.barrier_fit_parameters(nu)),
-                             x, 0.02, 8)
-    start = {k: v * (1.15 if i % 2 else 0.9) for i, (k, v) in enumerate(truth.items())}
+    x, nu, ratio, error, start = eq_4_26_data(seed=8)
     fit = fitting.fit_barrier_densities(x, nu, ratio, error, initial=start, fixed={"a0": 1.0})
     assert fit.parameters["a0"] == 1.0 and fit.errors["a0"] == 0.0 and fit.undetermined == ()
     within(fit, {k: v for k, v in truth.items() if k != "a0"})
