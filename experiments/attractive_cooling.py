@@ -21,7 +21,9 @@ when m T_g/E_e < 2a N/(pi L), i.e. k_J = sqrt(4 pi |c_e| G rho / T_g) > 2 pi / L
     python -m experiments.attractive_cooling [--quick] [--out experiments/out/attractive_cooling]
 
 Quick mode: N = 216, f0_E(0) t_c = 0.05 and every x(0) four times the thesis's (the small box's
-Jeans threshold, m T_g/E_e ~ 6, is reached in a few Haff times), r in {0.85, 0.90, 0.95}.
+Jeans threshold, m T_g/E_e ~ 6, is reached in a few Haff times), r in {0.85, 0.90, 0.95}; at
+nu = 0.010 c_e = -2e7 with r = 0.85 and 0.99 (Figs 4.22, 4.25 right), at nu = 0.152 with r = 0.85
+and 0.95 (Fig 4.23), each into OUT/nu_<nu>/.
 Full mode: N = 1000 at the thesis's m T_g(0) = 1e-10 J and strengths, r up to 0.98 (days here).
 """
 
@@ -41,13 +43,25 @@ from granjax import structure, theory
 THESIS_MEMBERS = ((0.0, 0.85), (-1e7, 0.85), (-2e7, 0.85), (-5e7, 0.85),
                   (-2e7, 0.90), (-2e7, 0.95), (-2e7, 0.98))  # (c_e, r)
 SNAPSHOT_MEMBER = (-2e7, 0.90)  # the member of Fig 4.20
+# the lower and higher densities of Figs 4.22 (q factors), 4.23 (onset against nu) and 4.25 right
+# (nu = 0.010, r = 0.99), written to OUT/nu_<nu>/
+OTHER_DENSITIES = {0.010: ((0.0, 0.85), (-2e7, 0.85), (0.0, 0.99), (-2e7, 0.99)),
+                   0.152: ((-2e7, 0.85), (-2e7, 0.95))}
 QUICK_SCALE = 4.0
 MIN_COLLISIONS = 100  # per window: 10 % Poisson error on f_E
 ONSET_SIGMAS = 3.0
 
 
-def members(quick):
+def members(quick, volume_fraction=0.076):
+    """(c_e, r) of the members at one density."""
+    if volume_fraction in OTHER_DENSITIES:
+        return OTHER_DENSITIES[volume_fraction]
     return tuple(m for m in THESIS_MEMBERS if not (quick and m[1] > 0.95))
+
+
+def snapshot_member(chosen):
+    """Index of the member whose configurations are kept: Fig 4.20's, else the first attractive one."""
+    return chosen.index(SNAPSHOT_MEMBER) if SNAPSHOT_MEMBER in chosen else next(i for i, m in enumerate(chosen) if m[0])
 
 
 def setup(quick, volume_fraction=0.076):
@@ -62,7 +76,7 @@ def setup(quick, volume_fraction=0.076):
     unit = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, 1.0, p.volume_fraction))
     temperature = (0.05 / 1e-3 / unit) ** 2 if quick else THESIS_MT0 / p.mass
     scene = scene.replace(particles={"temperature": temperature})
-    chosen = members(quick)
+    chosen = members(quick, volume_fraction)
     scale = QUICK_SCALE if quick else 1.0
     x0 = scale * np.array([abs(c) * granjax.forces.GRAVITATIONAL_CONSTANT * p.mass**2 / (2 * p.radius) / THESIS_MT0
                            for c, _ in chosen])
@@ -166,15 +180,61 @@ def analyse(scene, records, x0, strength, restitution, f0, alphas):
 
 
 def run(out, quick=False, haff_times=None):
-    """The whole experiment into ``out``; ``haff_times`` (of r = 0.85) overrides the mode's duration."""
+    """The whole experiment: nu = 0.076 into ``out``, the other densities into ``out/nu_<nu>``,
+    and Fig 4.23 over all of them."""
+    numbers = {"0.076": run_density(out, quick, haff_times)}
+    for nu in OTHER_DENSITIES:
+        numbers[str(nu)] = run_density(pathlib.Path(out) / f"nu_{nu}", quick, haff_times, volume_fraction=nu)
+    numbers["onsets"] = plot_densities(out)
+    return numbers
+
+
+def plot_densities(out):
+    """Fig 4.23: f* (the collision frequency made dimensionless like I*) against m T_g/E_e for every
+    density run under ``out``, with Haff's f*0 and the two-particle line; returns the onsets by density."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = pathlib.Path(out)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    onsets = {}
+    for marker, path in zip("os^D", [out, *(out / f"nu_{nu}" for nu in OTHER_DENSITIES)]):
+        with h5py.File(path / "attractive_cooling.h5", "r") as f:
+            scene = granjax.Scene.from_dict(json.loads(f.attrs["scene"]))
+            p = scene.particles
+            n, g0 = p.number / p.box_side**3, float(theory.g0_contact(p.volume_fraction))
+            energy = np.asarray(theory.contact_energy(f["strength"][()], p.mass, p.radius))
+            for member, r in enumerate(f["restitution"][()]):
+                if energy[member] == 0:
+                    continue
+                w = f[f"windows/member{member}"]
+                scaled = p.mass * w["mean_temperature"][()] / energy[member]
+                star = np.asarray(theory.dimensionless_frequency(w["frequency"][()], n, p.radius, g0, p.mass, energy[member]))
+                ax.loglog(scaled, star, marker, ms=3, mfc="none", label=f"nu = {p.volume_fraction}, r = {r:.2f}")
+                onsets[f"{p.volume_fraction} r={r:.2f}"] = float(w["onset_thermal_energy"][()])
+    scaled = np.logspace(-2, 2, 100)
+    haff = np.asarray(theory.haff_dimensionless_frequency(scaled))
+    ax.loglog(scaled, haff, "k-", label="Haff f*0")
+    ax.loglog(scaled, haff * np.asarray(theory.attractive_correction(1.0 / scaled)), "k-.", label="two-particle")
+    ax.set(xlabel="m T_g / E_e", ylabel="f*", title="dimensionless collision frequency (Fig 4.23)")
+    ax.legend(fontsize=7)
+    save_figure(fig, out / "attractive_cooling_densities.png")
+    return onsets
+
+
+def run_density(out, quick=False, haff_times=None, volume_fraction=0.076):
+    """One density into ``out``; ``haff_times`` (of r = 0.85) overrides the mode's duration."""
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    scene, x0, strength, restitution = setup(quick)
-    tracker = RegimeTracker(scene, members(quick).index(SNAPSHOT_MEMBER))
+    scene, x0, strength, restitution = setup(quick, volume_fraction)
+    tracker = RegimeTracker(scene, snapshot_member(members(quick, volume_fraction)))
     start = time.perf_counter()
     records, f0, _ = simulate_cooling(scene, strength, haff_times or (7.0 if quick else 30.0), restitution=restitution,
                                       on_block=tracker)
-    run_info = {"wall_seconds": time.perf_counter() - start, "initial_frequency": f0, "quick": quick}
+    run_info = {"wall_seconds": time.perf_counter() - start, "initial_frequency": f0, "quick": quick,
+                "members": members(quick, volume_fraction)}
     # the raw data first: an analysis that fails must not cost the simulation
     write_h5(out / "attractive_cooling.h5", scene, records, x0, strength, restitution, tracker.arrays(), run_info)
     return report(out, scene, records, x0, strength, restitution, tracker.arrays(), run_info)
@@ -195,7 +255,7 @@ def reanalyse(out):
 
 def report(out, scene, records, x0, strength, restitution, snapshots, run_info):
     quick, f0 = run_info["quick"], run_info["initial_frequency"]
-    chosen = members(quick)
+    chosen = tuple(map(tuple, run_info.get("members", members(quick, scene.particles.volume_fraction))))
     alphas = {"eq 4.31, thesis alpha_e": theory.THESIS_TABLE_4_3[scene.particles.volume_fraction]["alpha_e"]}
     ours = recorded_fit(scene.particles.volume_fraction, "alpha_e")
     if ours is not None:
@@ -205,7 +265,7 @@ def report(out, scene, records, x0, strength, restitution, snapshots, run_info):
                         run_info["wall_seconds"], quick, out)
     write_analysis(out / "attractive_cooling.h5", measured)
     plot(out / "attractive_cooling.png", scene, records, chosen, measured, snapshots, f0, strength)
-    plot_regimes(out / "attractive_cooling_regimes.png", scene, snapshots, chosen.index(SNAPSHOT_MEMBER))
+    plot_regimes(out / "attractive_cooling_regimes.png", scene, snapshots, snapshot_member(chosen))
     (out / "attractive_cooling.json").write_text(json.dumps(numbers, indent=2, default=float))
     return numbers
 
@@ -231,18 +291,23 @@ def summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, 
         haff = m["predictions"]["Haff"]
         q = {name: float(curve[end] / haff[end]) for name, curve in m["predictions"].items() if name != "Haff"}
         q_data = float(records["kinetic_energy"][member, end] / haff[end])
+        # the member without attraction at the same r carries the soft-contact offset from Haff's law
+        reference = next((k for k, (c, rr) in enumerate(chosen) if c == 0 and rr == r), None)
+        q_relative = (float(records["kinetic_energy"][member, end] / records["kinetic_energy"][reference, end])
+                      if reference is not None else float("nan"))
         entry = {"c_e_thesis": c_e, "restitution": float(r), "x0": float(x0[member]),
                  "onset_time": m["onset_time"], "onset_thermal_energy": m["onset_thermal_energy"],
                  "first_inhomogeneous_snapshot": first_inhomogeneous, "first_agglomerate_snapshot": first_agglomerate,
                  "final_regime": structure.REGIMES[int(regime[-1])], "hump_time": m["hump_time"],
                  "hump_height": m["hump_height"], "homogeneous_end_time": float(t[end]),
-                 "collisions_per_particle_homogeneous": float(t[end] * f0), "q_data": q_data, "q_theo": q,
+                 "collisions_per_particle_homogeneous": float(t[end] * f0), "q_data": q_data,
+                 "q_data_over_reference": q_relative, "q_theo": q,
                  "max_frequency_t_c": float(np.max(m["frequency"]) * scene.contact.contact_time)}
         numbers["members"].append(entry)
         rows.append(f"| {c_e:.0e} | {r:.2f} | {x0[member]:.3g} | {m['onset_time']:.3g} | "
                     f"{m['onset_thermal_energy']:.3g} | {first_inhomogeneous:.3g} | {first_agglomerate:.3g} | "
                     f"{m['hump_time']:.3g} ({m['hump_height']:.2f}x) | {entry['final_regime']} | "
-                    f"{entry['max_frequency_t_c']:.2f} | {t[end] * f0:.1f} | {q_data:.3f} | "
+                    f"{entry['max_frequency_t_c']:.2f} | {t[end] * f0:.1f} | {q_data:.3f} | {q_relative:.3f} | "
                     + " | ".join(f"{v:.3f}" for v in q.values()) + " |")
     names = [n for n in measured[0]["predictions"] if n != "Haff"]
     onsets = [(r, e["onset_thermal_energy"]) for (c, r), e in zip(chosen, numbers["members"]) if c == -2e7]
@@ -257,12 +322,13 @@ def summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, 
         f"{ONSET_SIGMAS:g} sigma, three windows of >= {MIN_COLLISIONS} collisions in a row) and m T_g/E_e there; "
         "first snapshot classified inhomogeneous / agglomerate; the kinetic-energy hump (time of the maximum "
         "after E_kin rose 10 % above its running minimum, and its height over that minimum); the largest f_E t_c; "
-        "the quality factors at the end of the homogeneous regime (the onset), q_data = E_sim/E_Haff and q_theo = "
-        "E_theo/E_Haff for each theory (Fig 4.21).", "",
+        "the quality factors at the end of the homogeneous regime (the onset), q_data = E_sim/E_Haff, the same over "
+        "the member without attraction at the same r (which carries the soft-contact offset from Haff's law), and "
+        "q_theo = E_theo/E_Haff for each theory (Fig 4.21).", "",
         "| c_e (thesis) | r | x(0) | onset t [s] | m T_g/E_e at onset | inhomogeneous from [s] | agglomerate from [s] "
-        "| hump t [s] | regime at end | max f_E t_c | t f0(0) at onset | q_data | "
+        "| hump t [s] | regime at end | max f_E t_c | t f0(0) at onset | q_data | q_data / c_e = 0 member | "
         + " | ".join(f"q_theo {n}" for n in names) + " |",
-        "|---" * (12 + len(names)) + "|", *rows, "",
+        "|---" * (13 + len(names)) + "|", *rows, "",
         f"Jeans threshold of this box: m T_g/E_e = 2a N/(pi L) = {jeans:.2f}. "
         "Onset against r at c_e = -2e7 (Fig 4.18: the thesis finds it moves to lower m T_g/E_e for stronger "
         "dissipation): " + ", ".join(f"r = {r:.2f}: {e:.3g}" for r, e in onsets) + ".", "",
@@ -272,7 +338,8 @@ def summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, 
         "frequency is ~1/t_c for every r; after the hump a spinning agglomerate keeps a constant low energy.",
     ]
     if quick:
-        lines += ["", "The quick mode is small (N = 216, L = 11.4 diameters) and its attraction four times the "
+        lines += ["", f"The quick mode is small (N = {p.number}, L = {p.box_side / (2 * p.radius):.1f} diameters) and "
+                  "its attraction four times the "
                   "thesis's: the onsets and humps are this box's, not the thesis's N = 1000 numbers."]
     (out / "attractive_cooling.md").write_text("\n".join(lines) + "\n")
     return numbers
