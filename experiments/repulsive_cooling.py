@@ -188,7 +188,7 @@ def summarise(scene, records, x0, measured, predictions, wall, quick, out):
         "# Repulsive cooling (thesis Figs 4.7-4.9, 4.11)", "",
         f"Mode: {'quick' if quick else 'full'}; N = {p.number}, nu = {p.volume_fraction}, r = {scene.contact.restitution}, "
         f"periodic, minimum-image direct sum, dt = t_c/50, {int(records.step[-1])} steps, {wall:.0f} s wall on this machine. "
-        "Strengths chosen so that x(0) = E_b/(m T_g(0)) equals the thesis's for c_b = 0, 2e7, 2e8, 2e9 at m T_g(0) = 1e-10 J.",
+        "Strengths chosen so that x(0) = E_b/(m T_g(0)) equals the thesis's for its c_b at m T_g(0) = 1e-10 J (the thesis's c_b = 0, 2e7, 2e8, 2e9 give 0, 0.0146, 0.146, 1.46).",
         "", "Final kinetic energy over each prediction of the energy ODE (eq 4.18):", "",
         "| x(0) | x(end) | collisions | / Haff | / exp(-x) | / eq 4.25+4.26 (thesis fit) | / Debye-Hueckel |"
         + (" / eq 4.25, our fit |" if OUR_FIT in names else ""),
@@ -203,7 +203,7 @@ def summarise(scene, records, x0, measured, predictions, wall, quick, out):
         f"fit A {float(theory.arrhenius_alpha(0.076, 'A')):.3f}.", "",
         "Reading: a ratio below 1 means the gas lost more energy than that prediction; the two-particle barrier "
         "exp(-x) overestimates the repulsion because many-body screening lowers the effective barrier (eq 4.19). "
-        f"The quick mode is small (N = {p.number}) and hot (f0 t_c = 0.03); its alpha has the statistical error quoted and "
+        f"The quick mode is hot (f0 t_c = 0.03), here with N = {p.number}; its alpha has the statistical error quoted and "
         "a finite-size bias we have not measured.",
     ]
     (out / "repulsive_cooling.md").write_text("\n".join(lines) + "\n")
