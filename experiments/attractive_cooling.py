@@ -191,7 +191,8 @@ def run(out, quick=False, haff_times=None):
 
 def plot_densities(out):
     """Fig 4.23: f* (the collision frequency made dimensionless like I*) against m T_g/E_e for every
-    density run under ``out``, with Haff's f*0 and the two-particle line; returns the onsets by density."""
+    density run under ``out``, with Haff's f*0 and the two-particle line; returns (and writes) the onsets'
+    m T_g/E_e by density, r and x(0)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -212,8 +213,9 @@ def plot_densities(out):
                 w = f[f"windows/member{member}"]
                 scaled = p.mass * w["mean_temperature"][()] / energy[member]
                 star = np.asarray(theory.dimensionless_frequency(w["frequency"][()], n, p.radius, g0, p.mass, energy[member]))
-                ax.loglog(scaled, star, marker, ms=3, mfc="none", label=f"nu = {p.volume_fraction}, r = {r:.2f}")
-                onsets[f"{p.volume_fraction} r={r:.2f}"] = float(w["onset_thermal_energy"][()])
+                ax.loglog(scaled, star, marker, ms=3, mfc="none",
+                          label=f"nu = {p.volume_fraction}, r = {r:.2f}, x(0) = {f['x0'][member]:.3g}")
+                onsets[f"nu={p.volume_fraction} r={r:.2f} x0={f['x0'][member]:.3g}"] = float(w["onset_thermal_energy"][()])
     scaled = np.logspace(-2, 2, 100)
     haff = np.asarray(theory.haff_dimensionless_frequency(scaled))
     ax.loglog(scaled, haff, "k-", label="Haff f*0")
@@ -221,6 +223,7 @@ def plot_densities(out):
     ax.set(xlabel="m T_g / E_e", ylabel="f*", title="dimensionless collision frequency (Fig 4.23)")
     ax.legend(fontsize=7)
     save_figure(fig, out / "attractive_cooling_densities.png")
+    (out / "attractive_cooling_onsets.json").write_text(json.dumps(onsets, indent=2))
     return onsets
 
 
