@@ -10,9 +10,11 @@ drawn initial profile (Fig 5.11).
 
     python -m experiments.ring_viscous [--quick] [--out experiments/out/ring_viscous]
 
-Quick: r in {1.0, 0.6, 0.29}, 0.05 T_Kep (10^4 steps): the pipeline, not the physics (a ring
-spreads over orbits; over a twentieth of one the width only breathes epicyclically). Full: the
-thesis's seven restitutions over 6 T_Kep (~1.2e6 steps per run; hours per run on 2 CPU cores).
+Quick: r in {1.0, 0.6, 0.29}, 0.05 T_Kep (10^4 steps) with the thesis's contacts: the pipeline,
+not the physics (a ring spreads over orbits; over a twentieth of one the width only breathes
+epicyclically). Full: the thesis's seven restitutions over 6 T_Kep with the softened contacts of
+:mod:`experiments.ring_gravity` (t_c = 40 s, dt = 0.8 s; 1.2e5 steps, ~10 min per run on 2 CPU
+cores; the thesis's contacts would need 1.2e6).
 """
 
 import json
@@ -23,6 +25,7 @@ import h5py
 import numpy as np
 
 from experiments.common import main_for, save_figure
+from experiments.ring_gravity import SOFT_CONTACT, SOFT_STEP
 from granjax import rings
 from granjax.theory import spreading
 
@@ -34,8 +37,10 @@ def central_annulus(position, central, ring_radius, width):
     return np.abs(distance - ring_radius) < width
 
 
-def one_run(restitution, orbits):
+def one_run(restitution, orbits, softened):
     scene = rings.thesis_ring(restitution=restitution)
+    if softened:
+        scene = scene.replace(contact_time=SOFT_CONTACT, time_step=SOFT_STEP)
     start = time.perf_counter()
     run = rings.prepare_ring(scene)
     records, snapshots, _ = rings.run_ring(run, orbits * scene.kepler_period, record_every=200, snapshots=10)
@@ -71,14 +76,15 @@ def theory_variance(scene, position, theta_max):
                    for s in SETS}
 
 
-def run(out, quick=False):
+def run(out, quick=False, restitutions=None, orbits=None):
+    """Quick: the thesis contacts; full: the softened ones (``restitutions``, ``orbits`` override)."""
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    restitutions = (1.0, 0.6, 0.29) if quick else (1.0, 0.9, 0.8, 0.66, 0.6, 0.45, 0.29)
-    orbits = 0.05 if quick else 6.0
-    results, numbers = {}, {"quick": quick, "orbits": orbits, "runs": {}}
+    restitutions = restitutions or ((1.0, 0.6, 0.29) if quick else (1.0, 0.9, 0.8, 0.66, 0.6, 0.45, 0.29))
+    orbits = orbits or (0.05 if quick else 6.0)
+    results, numbers = {}, {"quick": quick, "orbits": orbits, "softened": not quick, "runs": {}}
     for r in restitutions:
-        scene, res = one_run(r, orbits)
+        scene, res = one_run(r, orbits, softened=not quick)
         results[r] = res
         numbers["runs"][str(r)] = {
             "energy_change": float(res["energy_ratio"][-1] - res["energy_ratio"][0]),
@@ -109,7 +115,9 @@ def write(out, numbers, results, theta, predicted):
     (out / "ring_viscous.json").write_text(json.dumps(numbers, indent=2))
     lines = ["# Non-gravitating rings (thesis Figs 5.9-5.11)", "",
              f"Mode: {'quick' if numbers['quick'] else 'full'}; thesis ring, N = 4728, {numbers['orbits']} T_Kep "
-             "per run, no self-gravity.", "",
+             "per run, no self-gravity" + (f", softened contacts t_c = {SOFT_CONTACT:g} s, dt = {SOFT_STEP:g} s "
+                                           "(see experiments/ring_gravity.py's contact check)."
+                                           if numbers.get("softened") else "."), "",
              "| r | E_tot change / abs(E_tot(0)) per T_Kep | -E_kin/E_pot range | T_g ratio (eq 5.2, centre) | "
              "Kepler dispersion ratio | V ratio | theta at end | collisions |", "|---|---|---|---|---|---|---|---|"]
     for r, d in numbers["runs"].items():

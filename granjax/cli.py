@@ -1,5 +1,5 @@
 """Command line: ``granjax run SCENE.toml [-o OUT.h5] [--resume]``, ``granjax demo [-o OUT.h5]`` and
-``granjax ring RING.toml [-o OUT.h5]`` (a ring around a central body, thesis ch. 5)."""
+``granjax ring RING.toml [-o OUT.h5] [--resume]`` (a ring around a central body, thesis ch. 5)."""
 
 import argparse
 import sys
@@ -25,6 +25,7 @@ def main(argv=None):
     ring_parser = commands.add_parser("ring", help="run a ring scene ([ring] and [run] tables)")
     ring_parser.add_argument("scene", help="path of the TOML ring scene")
     ring_parser.add_argument("-o", "--output", help="H5MD output file (default: SCENE.h5)")
+    ring_parser.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
     ring_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     compilation_cache.enable()
@@ -61,7 +62,8 @@ def _ring(args):
         duration = settings["orbits"] * scene.kepler_period
         with tqdm(total=round(duration / scene.time_step), unit="step", disable=args.no_progress) as bar:
             records, snapshots, _ = run_ring(prepare_ring(scene), duration, record_every=settings["record_every"],
-                                             snapshots=settings["snapshots"], progress=bar, output=output)
+                                             snapshots=settings["snapshots"], progress=bar, output=output,
+                                             resume=args.resume)
     except (ValueError, FileNotFoundError, FloatingPointError, EnergyRunaway) as error:
         print(f"granjax: error: {error}", file=sys.stderr)
         return 2

@@ -8,6 +8,16 @@ the second half kick uses the new force. With the onset-weighted dashpot of
 
 A step is ``drift -> (shared) neighbour check -> force and kick``; the first and last parts are
 vmapped over ensemble members, the neighbour-list rebuild decision is taken once for all.
+
+Multiple time stepping (impulse r-RESPA; Tuckerman, Berne and Martyna, J. Chem. Phys. 97, 1990
+(1992)): a long-range force that changes slowly next to the contacts can act as a kick of
+K dt / 2 at both ends of an outer step of K inner steps, which costs one long-range evaluation
+per K steps and stays symplectic and time reversible. The closing half kick of one outer step
+and the opening half of the next use the same force, at the same positions; the opening half
+rides in ``state.force`` (fast force + K x long-range force) into the next half kick, so the
+velocities stored at every K-th step are the synchronous ones. The dashpot's velocity
+prediction in the first inner step after an outer kick then includes that opening half kick, an
+O(K dt F_long / m) error in the damping of that one step.
 """
 
 from dataclasses import dataclass
@@ -27,9 +37,10 @@ class VelocityVerlet:
     Attributes:
       boundary: the :class:`Boundary`.
       search: the :class:`ContactSearch` providing candidate pairs.
-      force_fn: ``force_fn(state, neighbors, params, step_displacement, time_step) -> ForceResult``
-        for one member (see :class:`granjax.simulation.ForceModel`).
-      time_step: dt [s].
+      force_fn: a :class:`granjax.simulation.ForceModel`: ``force_fn(state, neighbors, params,
+        step_displacement, time_step) -> ForceResult`` for one member, with its
+        ``multiple_time_step`` K and ``long_range_term`` for the outer kicks when K > 1.
+      time_step: dt [s] (the inner step; the outer one is K dt).
     """
 
     boundary: Boundary
@@ -55,7 +66,8 @@ class VelocityVerlet:
             step=state.step + 1,
             collisions=state.collisions + result.onsets,
             elastic_energy=result.elastic_energy,
-            potential_energy=result.potential_energy,
+            # between outer kicks the long-range energy is the one of the last outer step
+            potential_energy=result.potential_energy if self.force_fn.multiple_time_step == 1 else state.potential_energy,
             external_energy=result.external_energy,
             overflow=state.overflow | result.overflow,
         )
@@ -65,15 +77,32 @@ class VelocityVerlet:
 
         def one(state, nbrs, p):
             result = self.force_fn(state, nbrs, p, jnp.zeros_like(state.position), self.time_step)
-            return state.set(force=result.force, elastic_energy=result.elastic_energy,
-                             potential_energy=result.potential_energy, external_energy=result.external_energy,
-                             overflow=state.overflow | result.overflow)
+            state = state.set(force=result.force, elastic_energy=result.elastic_energy,
+                              potential_energy=result.potential_energy, external_energy=result.external_energy,
+                              overflow=state.overflow | result.overflow)
+            return self._outer_kick(state, p, closing=False) if self.force_fn.multiple_time_step > 1 else state
 
         return jax.vmap(one)(states, neighbors, params)
+
+    def _outer_kick(self, state, params, closing=True):
+        """Long-range impulse at an outer-step boundary: the closing half kick K dt / 2 (if
+        ``closing``) and the opening half of the next outer step, carried in ``force``."""
+        every = self.force_fn.multiple_time_step
+        force, potential, overflow = self.force_fn.long_range_term(state, params)
+        velocity = state.velocity + 0.5 * every * self.time_step * force / state.mass[:, None] if closing else state.velocity
+        return state.set(velocity=velocity, force=state.force + every * force, potential_energy=potential,
+                         overflow=state.overflow | overflow)
 
     def step(self, states, neighbors, params):
         """Advance every member by one time step; returns (states, neighbors)."""
         states, moved = jax.vmap(self._drift)(states)
         stale = jnp.any(jax.vmap(self.search.needs_rebuild)(states.position, neighbors))
         neighbors = jax.lax.cond(stale, jax.vmap(self.search.rebuild), lambda _, n: n, states.position, neighbors)
-        return jax.vmap(self._kick)(states, moved, neighbors, params), neighbors
+        states = jax.vmap(self._kick)(states, moved, neighbors, params)
+        every = self.force_fn.multiple_time_step
+        if every > 1:
+            # decided once for the ensemble (members step in lockstep): inside vmap a cond
+            # would evaluate the long-range force every step
+            states = jax.lax.cond(states.step[0] % every == 0, jax.vmap(self._outer_kick), lambda s, _: s,
+                                  states, params)
+        return states, neighbors

@@ -8,6 +8,7 @@ capacity sets jax-md's overflow flag; :mod:`granjax.simulation` then reallocates
 and redoes the block, so no contact is ever lost.
 """
 
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -17,6 +18,9 @@ import numpy as np
 from jax_md import partition
 
 from granjax.boundary import Boundary
+
+
+SLOW_ALL_PAIRS = 1000  # N from which an all-pairs rebuild costs more than ~0.1 s on a 2-core CPU
 
 
 @dataclass(frozen=True)
@@ -53,6 +57,13 @@ class ContactSearch:
         """New list for ``position`` [N, 3] (outside jit); ``extra_capacity`` pairs per particle."""
         if self.brute_force:
             return _AllPairs.build(position.shape[0], position)
+        n = position.shape[0]
+        if n >= SLOW_ALL_PAIRS and np.any(np.asarray(self.boundary.box) < 3.0 * (self.cutoff + self.skin)):
+            # jax-md then silently builds every list from all N^2 pairs
+            warnings.warn(
+                f"box {tuple(self.boundary.box)} holds fewer than 3 contact cells of cutoff + skin = "
+                f"{self.cutoff + self.skin:.3g} m along some axis: jax-md falls back to all N^2 pairs, "
+                f"slow to rebuild for N = {n}; make that side at least 3 (cutoff + skin)", stacklevel=2)
         return self._fns.allocate(position, extra_capacity=extra_capacity)
 
     def allocate_ensemble(self, positions, extra_capacity=0):

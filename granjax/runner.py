@@ -21,11 +21,10 @@ from granjax.contact import SpringDashpot
 from granjax.forces.hlc import HLC, choose_levels
 from granjax.forces.p3m import for_run
 from granjax.integrator import VelocityVerlet
-from granjax.io.checkpoint import load_checkpoint, save_checkpoint
-from granjax.io.h5md import H5MDWriter, read_observable
+from granjax.io.checkpoint import restore_run, save_run
+from granjax.io.h5md import H5MDWriter, read_records
 from granjax.neighbors import ContactSearch
 from granjax.simulation import (
-    OBSERVABLES,
     ForceModel,
     LongRange,
     Parameters,
@@ -48,7 +47,7 @@ def build(scene, positions=None):
     diameter = 2.0 * p.radius
     search = ContactSearch(boundary, cutoff=diameter, skin=scene.integration.skin * diameter)
     time_step = advise_time_step(scene.contact.contact_time, scene.time_step)
-    forces = ForceModel(boundary, long_range_term(scene, boundary, positions))
+    forces = ForceModel(boundary, long_range_term(scene, boundary, positions), long_range_every=scene.long_range.every)
     return boundary, VelocityVerlet(boundary, search, forces, time_step)
 
 
@@ -133,8 +132,7 @@ def run(scene, output=None, *, resume=False, progress=False):
     if resume:
         if output is None or not os.path.exists(checkpoint):
             raise FileNotFoundError(f"resume: no checkpoint {checkpoint!r} to resume from")
-        states, neighbors, done, capacity = _restore(checkpoint, integrator.search, scene_json)
-        integrator = _with_capacity(integrator, capacity)
+        states, neighbors, done, integrator = restore_run(checkpoint, integrator, scene_json)
         writer = H5MDWriter.reopen(output, members=scene.ensemble.members, number=scene.particles.number)
         writer.truncate(int(states.step[0]))
     else:
@@ -148,7 +146,7 @@ def run(scene, output=None, *, resume=False, progress=False):
                                 number=scene.particles.number, version=__version__)
             writer.append_records(Records.from_states(states))
             writer.append_snapshot(0, 0.0, states.position, states.velocity)
-            _checkpoint(checkpoint, states, neighbors, 0, scene_json, integrator)
+            save_run(checkpoint, states, neighbors, 0, scene_json, integrator)
 
     last_snapshot = done
 
@@ -162,7 +160,7 @@ def run(scene, output=None, *, resume=False, progress=False):
         if every and done - last_snapshot >= every:
             writer.append_snapshot(int(states.step[0]), float(states.time[0]), states.position, states.velocity)
             last_snapshot = done
-        _checkpoint(checkpoint, states, neighbors, done, scene_json, integrator)
+        save_run(checkpoint, states, neighbors, done, scene_json, integrator)
 
     first = Records.from_states(states) if not resume else None
     bar = tqdm(total=(total_records - done) * record_every, unit="step", disable=not progress, dynamic_ncols=True)
@@ -182,7 +180,8 @@ def _equilibrate(scene, integrator, states, neighbors):
     elastic = parameters(scene, restitution=1.0, long_range=scene.long_range.during_equilibration)
     states = integrator.initialize(states, neighbors, elastic)
     if steps > 0:
-        per_record = min(steps, 1000)
+        every = integrator.force_fn.multiple_time_step
+        per_record = max(every, min(steps, 1000) // every * every)
         states, neighbors, _ = simulate(
             integrator, states, neighbors, elastic, records=max(1, steps // per_record), record_every=per_record,
             records_per_block=50,
@@ -196,56 +195,6 @@ def _identity(scene):
     data = scene.to_dict()
     data["integration"] = {k: v for k, v in data["integration"].items() if k != "duration"}
     return json.dumps(data, sort_keys=True)
-
-
-def _hlc_capacity(integrator):
-    long_range = integrator.force_fn.long_range
-    return 0 if long_range is None or long_range.structure is None else long_range.structure.capacity
-
-
-def _with_capacity(integrator, capacity):
-    """The integrator with the HLC cell capacity a checkpointed run had (bit-identical resume)."""
-    long_range = integrator.force_fn.long_range
-    if not capacity or long_range is None or long_range.structure is None:
-        return integrator
-    structure = dataclasses.replace(long_range.structure, capacity=int(capacity))
-    forces = dataclasses.replace(integrator.force_fn, long_range=dataclasses.replace(long_range, structure=structure))
-    return dataclasses.replace(integrator, force_fn=forces)
-
-
-def _checkpoint(path, states, neighbors, done, scene_json, integrator):
-    if path is not None:
-        meta = {"records_done": done, "scene": scene_json, "hlc_capacity": _hlc_capacity(integrator)}
-        save_checkpoint(path, states=states, neighbors=neighbors, meta=meta)
-
-
-def _restore(path, search, scene_json):
-    fields, arrays, meta = load_checkpoint(path)
-    if meta["scene"] != scene_json:
-        raise ValueError(f"resume: checkpoint {path!r} belongs to a different scene; start a new run instead")
-    states = ParticleState(**{k: jnp.asarray(v) for k, v in fields.items()})
-    fresh = search.allocate_ensemble(jnp.asarray(arrays["reference_position"]))
-    if search.brute_force:
-        neighbors = fresh
-    else:
-        capacity = int(arrays["cell_list_capacity"])
-        neighbors = dataclasses.replace(
-            fresh,
-            idx=jnp.asarray(arrays["idx"]),
-            reference_position=jnp.asarray(arrays["reference_position"]),
-            max_occupancy=int(arrays["idx"].shape[-1]),
-            cell_list_capacity=None if capacity < 0 else capacity,
-        )
-    return states, neighbors, int(meta["records_done"]), int(meta.get("hlc_capacity", 0))
-
-
-def read_records(path, number):
-    """All observables of an H5MD file written by :func:`run`, as :class:`Records` (member first)."""
-    values = {}
-    for name in OBSERVABLES:
-        step, time, value = read_observable(path, name)
-        values[name] = value[None] if value.ndim == (2 if name == "momentum" else 1) else np.moveaxis(value, 1, 0)
-    return Records(time, step, values, number)
 
 
 def summary(scene, records):

@@ -71,6 +71,7 @@ class LongRangeSection:
     background: bool = True            # HLC, periodic: neutralising background correction
     cover: str = "full"                # HLC, walls/open: "full" | "thesis"
     tolerance: float = 1e-3            # P3M: relative RMS force error to meet
+    every: int = 1                     # steps between long-range kicks (impulse multiple time stepping)
     during_equilibration: bool = False # thesis ch 4: long-range forces start with dissipation
 
     def validate(self):
@@ -88,6 +89,7 @@ class LongRangeSection:
         require_choice("long_range.order", self.order, {"m", "m+q", "exact"})
         require_choice("long_range.near_field", self.near_field, {"sphere", "cells"})
         require_choice("long_range.cover", self.cover, {"full", "thesis"})
+        require_in_range("long_range.every", self.every, 1)
 
     @property
     def coupling(self):
@@ -162,6 +164,9 @@ class Scene:
                         f"diameter {2 * self.particles.radius:.3g} m; allowed: levels <= "
                         f"{int(math.log(self.particles.box_side / (2 * self.particles.radius), 3))}"
                     )
+        if self.integration.record_every % self.long_range.every:
+            raise ValueError(f"integration.record_every = {self.integration.record_every} must be a multiple of "
+                             f"long_range.every = {self.long_range.every} (records fall on outer steps)")
         for key in ("record_every", "records_per_block"):
             value = getattr(self.integration, key)
             if int(value) != value:

@@ -89,11 +89,28 @@ class ForceModel:
 
     ``ForceModel(boundary, long_range, central)(state, neighbors, params, moved, dt) -> ForceResult``;
     ``central`` is a :class:`granjax.forces.central.CentralBody` (its contacts use the same law).
+    ``long_range_every = K > 1`` leaves the long-range term out of the per-step force: the
+    integrator applies it as an impulse every K steps (:meth:`multiple_time_step`).
     """
 
     boundary: object
     long_range: LongRange | None = None
     central: object = None
+    long_range_every: int = 1
+
+    def __post_init__(self):
+        if not isinstance(self.long_range_every, int) or self.long_range_every < 1:
+            raise ValueError(f"long_range_every = {self.long_range_every!r} must be an integer >= 1 "
+                             "(steps between long-range kicks)")
+
+    @property
+    def multiple_time_step(self):
+        """K: steps per outer (long-range) step; 1 when the long-range force acts every step."""
+        return 1 if self.long_range is None else self.long_range_every
+
+    def long_range_term(self, state, params):
+        """(long-range forces [N, 3], potential energy [J], overflow flag) of one member."""
+        return self.long_range(state.position, state.charge, params.strength)
 
     def __call__(self, state, neighbors, params, moved, time_step):
         contact = contact_forces(
@@ -103,8 +120,8 @@ class ForceModel:
         force, elastic = contact.force, contact.elastic_energy
         zero = jnp.zeros((), float)
         potential, external, overflow = zero, zero, jnp.zeros((), bool)
-        if self.long_range is not None:
-            long_range, potential, overflow = self.long_range(state.position, state.charge, params.strength)
+        if self.multiple_time_step == 1 and self.long_range is not None:
+            long_range, potential, overflow = self.long_range_term(state, params)
             force = force + long_range
         if self.central is not None:
             body = self.central(params.contact, state.position, state.velocity, state.mass, state.radius, time_step)
@@ -245,6 +262,11 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
     cells overflowed is redone with larger capacities. An :class:`EnergyWatchdog` checks every
     block before it is accepted.
     """
+    every = integrator.force_fn.multiple_time_step
+    if record_every % every or int(states.step[0]) % every:
+        raise ValueError(
+            f"record_every = {record_every} and the starting step {int(states.step[0])} must be multiples of "
+            f"long_range_every = {every}: records and checkpoints are taken where the velocities are synchronous")
     progress = progress or Progress()
     while bool(jnp.any(states.overflow)):  # the forces we start from were computed without room
         integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())

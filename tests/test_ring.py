@@ -213,3 +213,44 @@ def test_equilibration_phase_restarts_the_clock_and_warns_on_tall_flat_cells():
 
     with pytest.warns(UserWarning, match="taller than wide"):
         HLC((0.27, 0.27, 0.012), 4, False, capacity=1, flat=True)
+
+
+class _Interrupt:
+    """A progress bar that kills the run after ``blocks`` accepted blocks (as a SIGINT would)."""
+
+    def __init__(self, blocks):
+        self.blocks = blocks
+
+    def update(self, _):
+        self.blocks -= 1
+        if self.blocks == 0:
+            raise KeyboardInterrupt
+
+    def set_postfix(self, **_):
+        pass
+
+
+def test_killed_gravitating_ring_resumes_to_the_same_numbers(tmp_path):
+    """Checkpoint after every block: a run killed after 2 of 4 blocks and resumed ends bit for bit
+    where the uninterrupted run ends, with the same records and snapshots in its file. Self-gravity
+    acts through outer kicks every 4 steps, so the carried opening kick must survive the restart."""
+    scene = THESIS.replace(number=40, optical_depth=0.02, contact_time=80.0, time_step=0.8, contact_search="all_pairs",
+                           self_gravity=-2e8, long_range="direct", long_range_every=4)
+    duration = 320 * scene.time_step
+    whole, snaps, final = rings.run_ring(rings.prepare_ring(scene), duration, record_every=20, snapshots=4,
+                                         output=tmp_path / "whole.h5")
+    with pytest.raises(KeyboardInterrupt):
+        rings.run_ring(rings.prepare_ring(scene), duration, record_every=20, snapshots=4,
+                       output=tmp_path / "cut.h5", progress=_Interrupt(2))
+    records, kept, resumed = rings.run_ring(rings.prepare_ring(scene), duration, record_every=20, snapshots=4,
+                                            output=tmp_path / "cut.h5", resume=True)
+    np.testing.assert_array_equal(resumed.states.position, final.states.position)
+    np.testing.assert_array_equal(resumed.states.velocity, final.states.velocity)
+    np.testing.assert_array_equal(records.step, whole.step)
+    np.testing.assert_array_equal(records["potential_energy"], whole["potential_energy"])
+    assert len(kept) == len(snaps) == 5
+    np.testing.assert_array_equal(kept[-1][1], snaps[-1][1])
+    assert np.all(whole["potential_energy"] < 0)  # self-gravity was on
+    with pytest.raises(ValueError, match="different scene"):
+        rings.run_ring(rings.prepare_ring(scene.replace(restitution=0.5)), duration, record_every=20, snapshots=4,
+                       output=tmp_path / "cut.h5", resume=True)

@@ -42,3 +42,43 @@ def load_checkpoint(path):
 def _fields(states):
     return {f.name: getattr(states, f.name) for f in dataclasses.fields(states)}
 
+
+
+def save_run(path, states, neighbors, done, identity, integrator):
+    """Checkpoint a run after ``done`` accepted records: its states, lists, the long-range cell
+    capacity it had grown to, and ``identity`` (a string the resuming run must match)."""
+    long_range = integrator.force_fn.long_range
+    capacity = 0 if long_range is None or long_range.structure is None else long_range.structure.capacity
+    meta = {"records_done": done, "scene": identity, "hlc_capacity": capacity}
+    save_checkpoint(path, states=states, neighbors=neighbors, meta=meta)
+
+
+def restore_run(path, integrator, identity):
+    """(states, neighbors, records done, integrator) of a :func:`save_run` checkpoint; the
+    integrator gets back the capacities the checkpointed run had, so it continues bit for bit."""
+    import jax.numpy as jnp
+
+    from granjax.state import ParticleState
+
+    fields, arrays, meta = load_checkpoint(path)
+    if meta["scene"] != identity:
+        raise ValueError(f"resume: checkpoint {path!r} belongs to a different scene; start a new run instead")
+    states = ParticleState(**{k: jnp.asarray(v) for k, v in fields.items()})
+    search = integrator.search
+    neighbors = search.allocate_ensemble(jnp.asarray(arrays["reference_position"]))
+    if not search.brute_force:
+        capacity = int(arrays["cell_list_capacity"])
+        neighbors = dataclasses.replace(
+            neighbors,
+            idx=jnp.asarray(arrays["idx"]),
+            reference_position=jnp.asarray(arrays["reference_position"]),
+            max_occupancy=int(arrays["idx"].shape[-1]),
+            cell_list_capacity=None if capacity < 0 else capacity,
+        )
+    long_range = integrator.force_fn.long_range
+    capacity = int(meta.get("hlc_capacity", 0))
+    if capacity and long_range is not None and long_range.structure is not None:
+        structure = dataclasses.replace(long_range.structure, capacity=capacity)
+        forces = dataclasses.replace(integrator.force_fn, long_range=dataclasses.replace(long_range, structure=structure))
+        integrator = dataclasses.replace(integrator, force_fn=forces)
+    return states, neighbors, int(meta["records_done"]), integrator

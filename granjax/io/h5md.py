@@ -117,3 +117,25 @@ def read_observable(path, name):
     with h5py.File(path, "r") as f:
         group = f[f"observables/{name}"]
         return group["step"][:], group["time"][:], group["value"][:]
+
+
+def read_records(path, number):
+    """All observables of an H5MD file written by granjax, as :class:`~granjax.simulation.Records`
+    (values member first)."""
+    from granjax.simulation import Records
+
+    values = {}
+    for name in OBSERVABLES:
+        step, time, value = read_observable(path, name)
+        values[name] = value[None] if value.ndim == (2 if name == "momentum" else 1) else np.moveaxis(value, 1, 0)
+    return Records(time, step, values, number)
+
+
+def read_snapshots(path):
+    """Every stored frame as (time, positions [M, N, 3], velocities [M, N, 3]), in order."""
+    with h5py.File(path, "r") as f:
+        groups = sorted(f["particles"])
+        times = f[f"particles/{groups[0]}/position/time"][:]
+        position = np.stack([f[f"particles/{g}/position/value"][:] for g in groups], axis=1)
+        velocity = np.stack([f[f"particles/{g}/velocity/value"][:] for g in groups], axis=1)
+    return [(float(t), position[k], velocity[k]) for k, t in enumerate(times)]

@@ -7,7 +7,9 @@ are those of SPEC section 5; the ones the thesis does not state are derived ther
 """
 
 import dataclasses
+import json
 import math
+import os
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -34,7 +36,7 @@ from granjax.simulation import (
     simulate,
 )
 from granjax.state import ParticleState
-from granjax.timestep import advise_time_step
+from granjax.timestep import advise_time_step, time_step_limits
 
 THESIS_MASS = 5.899e-16            # m [kg]
 THESIS_DIAMETER = 7.86e-4          # 2a [m]
@@ -43,8 +45,10 @@ THESIS_TIME_STEP = 0.08            # dt [s]
 # Derived (SPEC section 5): eq 5.9 with z = 100 gives the thesis's 0.11 s and 6.06 s for contact
 # with bodies of radius 0.001 and 0.02 only for G M_c = 1.14e-10 m^3/s^2; Fig 5.1 centres the
 # ring at R_0 ~ 0.09 m; the initial optical depth is ~0.3 (Fig 5.13). Not stated at all, our
-# choices: a box 0.27 m wide (the Gaussian ring to 6 widths) and 4 mm high, so that the H = 4
-# cells (3.3 x 3.3 x 4 mm) are about cubic, as the flat HLC's expansions need (see
+# choices: a box 0.27 m wide (the Gaussian ring to 6 widths) and 4.8 mm high, so that the H = 4
+# cells (3.3 x 3.3 x 4.8 mm) are about cubic, as the flat HLC's expansions need, and the contact
+# cell list (cells of cutoff + skin = 2 diameters) has the 3 layers jax-md needs (in a 4 mm box
+# it falls back to all N^2 pairs: 1.5 s per rebuild instead of 75 ms at N = 4728; see
 # RingScene.__post_init__); heights with a standard deviation of half a diameter.
 THESIS_CENTRAL_PARAMETER = 1.14e-10
 THESIS_RING_RADIUS = 0.09
@@ -68,6 +72,9 @@ class RingScene:
       long_range: "none", "direct" (all pairs), "hlc" (flat, 3^H x 3^H x 1 cells, walls) or
         "p3m" (the accuracy-controlled mesh method, relative RMS force error ``tolerance``).
       levels, order: HLC H and multipole order.
+      long_range_every: K, steps between self-gravity kicks (impulse multiple time stepping,
+        :mod:`granjax.integrator`); the outer step K dt should stay well below the contact time
+        and the orbital period (``advise`` checks K dt <= contact_time / 4).
       equilibration: seconds of elastic evolution without self-gravity before the run (thesis
         ch. 7: start from a settled ring); time, step and collision count restart at zero after.
       contact_search: "cells" (jax-md cell list over the whole box; a rebuild costs ~60 ms for
@@ -86,7 +93,7 @@ class RingScene:
     thickness: float = 0.5 * THESIS_DIAMETER
     dispersion: float | None = None
     box_side: float = 0.27
-    box_height: float = 0.004
+    box_height: float = 0.0048
     restitution: float = 0.9
     contact_time: float = math.pi * math.sqrt(0.5 * THESIS_MASS / THESIS_SPRING)
     time_step: float = THESIS_TIME_STEP
@@ -95,6 +102,7 @@ class RingScene:
     levels: int = 4
     order: str = "m+q"
     tolerance: float = 1e-3
+    long_range_every: int = 1
     equilibration: float = 0.0
     contact_search: str = "cells"
     seed: int = 0
@@ -113,6 +121,7 @@ class RingScene:
         require_choice("ring.order", self.order, {"m", "m+q", "exact"})
         require_choice("ring.contact_search", self.contact_search, {"cells", "all_pairs"})
         require_in_range("ring.levels", self.levels, 1, 6)
+        require_in_range("ring.long_range_every", self.long_range_every, 1)
         require_in_range("ring.equilibration", self.equilibration, 0.0)
         outer = self.ring_radius + 6.0 * self.width
         require_in_range("ring.box_side", self.box_side, 2.0 * outer)
@@ -150,12 +159,22 @@ class RingScene:
         return SpringDashpot.from_restitution(self.restitution, self.contact_time)
 
     def advise(self):
-        """Check the time step against contacts, self-gravity and the central body (eq 5.9)."""
-        return advise_time_step(
-            self.contact_time, self.time_step, min_steps_per_contact=50, particle_mass=self.particle_mass,
-            radius=self.particle_radius, strength=self.strength, central=self.central,
-            natural_frequency=float(self.law.natural_frequency), start_distance=self.ring_radius,
-        )
+        """Check the time step against contacts, self-gravity and the central body (eq 5.9), and
+        the self-gravity's outer step K dt against a quarter contact and eq 5.9 at contact."""
+        encounters = dict(particle_mass=self.particle_mass, radius=self.particle_radius, strength=self.strength)
+        time_step = advise_time_step(
+            self.contact_time, self.time_step, min_steps_per_contact=50, central=self.central,
+            natural_frequency=float(self.law.natural_frequency), start_distance=self.ring_radius, **encounters)
+        outer = self.long_range_every * self.time_step
+        if self.long_range_every > 1 and self.strength:
+            # the contact's spring must not resonate with the kicks (half period = t_c)
+            limit = min(0.25 * self.contact_time, time_step_limits(self.contact_time, **encounters)["self_gravity"])
+            if outer > limit * (1.0 + 1e-9):
+                raise ValueError(
+                    f"ring.long_range_every = {self.long_range_every} makes the self-gravity step "
+                    f"{outer:g} s, longer than {limit:g} s (a quarter contact time and eq 5.9 at contact); "
+                    f"allowed: long_range_every <= {max(1, int(limit / self.time_step))}")
+        return time_step
 
     def replace(self, **changes):
         return dataclasses.replace(self, **changes)
@@ -226,7 +245,8 @@ def prepare_ring(scene, *, members=1, check_time_step=True, extra=None):
     states = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *states)
     diameter = 2.0 * scene.particle_radius
     search = ContactSearch(boundary, cutoff=diameter, skin=diameter, brute_force=scene.contact_search == "all_pairs")
-    forces = ForceModel(boundary, _long_range(scene, box, states.position), central)
+    forces = ForceModel(boundary, _long_range(scene, box, states.position), central,
+                        long_range_every=scene.long_range_every)
     integrator = VelocityVerlet(boundary, search, forces, scene.time_step)
     params = Parameters(contact=scene.law, strength=jnp.asarray(scene.strength))
     params = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (members,) + jnp.shape(x)), params)
@@ -234,7 +254,8 @@ def prepare_ring(scene, *, members=1, check_time_step=True, extra=None):
     if scene.equilibration > 0.0:
         elastic = params.set(contact=SpringDashpot.from_restitution(jnp.ones(members), scene.contact_time),
                              strength=jnp.zeros(members))
-        steps = max(1, round(scene.equilibration / scene.time_step))
+        every = forces.multiple_time_step
+        steps = max(every, round(scene.equilibration / scene.time_step / every) * every)
         states, neighbors, _ = simulate(integrator, integrator.initialize(states, neighbors, elastic), neighbors,
                                         elastic, records=1, record_every=steps, records_per_block=1,
                                         watchdog=EnergyWatchdog())
@@ -258,40 +279,63 @@ def _long_range(scene, box, positions):
 
 
 def run_ring(run, duration, *, record_every=100, snapshots=10, watchdog=EnergyWatchdog(), progress=None,
-             output=None):
-    """Run a prepared ring for ``duration`` [s]; returns (Records, snapshots, final RingRun).
+             output=None, resume=False):
+    """Run a prepared ring for ``duration`` [s]; returns (Records from t = 0, snapshots, final RingRun).
 
     ``snapshots`` evenly spaced (time, positions [M, N, 3], velocities [M, N, 3]) are kept, the
     first at t = 0. The watchdog (None to switch it off) stops a run that gains energy. With an
-    ``output`` path every block (records and its snapshot) is appended to an H5MD file as soon as
-    it is accepted, so a killed or stopped run leaves a readable file up to its last good block.
+    ``output`` path every block (records and its snapshot) is appended to an H5MD file and the
+    run checkpointed to ``output + ".ckpt"`` as soon as the block is accepted, so a killed or
+    stopped run leaves a readable file up to its last good block; ``resume=True`` continues it
+    from there (same scene, duration and settings) to the numbers the uninterrupted run gives, and
+    returns the whole run's records and snapshots read back from the file.
     """
+    from granjax import __version__
+    from granjax.io.checkpoint import restore_run, save_run
+    from granjax.io.h5md import H5MDWriter, read_records, read_snapshots
+    from granjax.simulation import Records
+
     steps = max(1, round(duration / run.integrator.time_step))
     records = max(snapshots, steps // record_every)
     records -= records % snapshots
+    members, number = run.states.position.shape[:2]
+    identity = json.dumps({"ring": run.scene.to_dict()["ring"], "members": members, "records": records,
+                           "record_every": record_every, "snapshots": snapshots}, sort_keys=True)
+    checkpoint = None if output is None else f"{output}.ckpt"
     kept = [(float(run.states.time[0]), np.asarray(run.states.position), np.asarray(run.states.velocity))]
-    writer = None
-    if output is not None:
-        from granjax import __version__
-        from granjax.io.h5md import H5MDWriter
-        from granjax.simulation import Records
-
-        members, number = run.states.position.shape[:2]
+    first = Records.from_states(run.states)
+    writer, done = None, 0
+    if resume:
+        if output is None or not os.path.exists(checkpoint):
+            raise FileNotFoundError(f"resume: no checkpoint {checkpoint!r} to resume from")
+        states, neighbors, done, integrator = restore_run(checkpoint, run.integrator, identity)
+        run = run._replace(integrator=integrator, states=states, neighbors=neighbors)
+        writer = H5MDWriter.reopen(output, members=members, number=number)
+        writer.truncate(int(states.step[0]))
+    elif output is not None:
         writer = H5MDWriter(output, scene=run.scene, boundary=run.integrator.boundary, members=members,
                             number=number, version=__version__)
-        writer.append_records(Records.from_states(run.states))
+        writer.append_records(first)
         writer.append_snapshot(int(run.states.step[0]), *kept[0])
+        save_run(checkpoint, run.states, run.neighbors, 0, identity, run.integrator)
 
     def keep(states, neighbors, block, integrator):
+        nonlocal done
+        done += len(block.time)
         kept.append((float(states.time[0]), np.asarray(states.position), np.asarray(states.velocity)))
         if writer is not None:
             writer.append_records(block)
             writer.append_snapshot(int(states.step[0]), *kept[-1])
+            save_run(checkpoint, states, neighbors, done, identity, integrator)
 
     states, neighbors, recorded = simulate(
-        run.integrator, run.states, run.neighbors, run.params, records=records, record_every=record_every,
+        run.integrator, run.states, run.neighbors, run.params, records=records - done, record_every=record_every,
         records_per_block=records // snapshots, progress=Progress(on_block=keep, bar=progress), watchdog=watchdog,
     )
+    if resume:
+        recorded, kept = read_records(output, number), read_snapshots(output)
+    else:
+        recorded = first.concatenate(recorded)
     return recorded, kept, run._replace(states=states, neighbors=neighbors)
 
 

@@ -1,0 +1,245 @@
+"""Self-gravitating rings: thesis Figs 5.12-5.15 (virial ratio, temperature, tau(R), variance,
+clustering and moonlets), with and without mutual gravity.
+
+The thesis ring (N = 4728, tau_0 = 0.3, R_0 = 0.09 m) over 2.9 T_Kep, the time of Figs 5.13-5.14,
+with two changes that make an orbit affordable on 2 CPU cores, both measured here:
+- softened contacts, t_c = 40 s instead of 8 s (Omega t_c = 0.016; a particle collides about
+  once per 7000 s, so contacts stay binary and brief) at dt = 0.8 s (50 steps per contact):
+  10x fewer steps. ``contact_check``: r = 0.6 over 0.25 T_Kep at both contact times.
+- self-gravity (flat HLC, H = 4, m+q) as an impulse every K = 10 steps (r-RESPA,
+  :mod:`granjax.integrator`; outer step 8 s = t_c / 5). ``kick_check``: the strongest case with
+  K = 1 and K = 10 from the same state, time per step and the deviation in T_g.
+Runs: no self-gravity at r = 1.0, 0.9, 0.6; c_e = -2e5 at r = 0.6 (the thesis's gravitating
+ring of Figs 5.13-5.15); c_e = -2e8 at r = 1.0 (Fig 5.15's elastic cluster). Each run is written
+to ``OUT/runs/NAME.h5`` (H5MD, checkpointed every snapshot): rerunning the script resumes
+unfinished runs and reuses finished ones.
+
+    python -m experiments.ring_gravity [--quick] [--out experiments/out/ring_gravity]
+
+Quick: N = 600, direct-sum self-gravity, 0.05 T_Kep (the pipeline, not the physics).
+"""
+
+import json
+import pathlib
+import time
+
+import h5py
+import numpy as np
+
+from experiments.common import main_for, save_figure
+from granjax import rings
+from granjax.io.h5md import read_records, read_snapshots
+
+SOFT_CONTACT, SOFT_STEP, KICK_EVERY = 40.0, 0.8, 10
+RUNS = {  # name: (restitution, c_e)
+    "r0.6_ce0": (0.6, 0.0), "r0.6_ce-2e5": (0.6, -2e5), "r1.0_ce-2e8": (1.0, -2e8),
+    "r1.0_ce0": (1.0, 0.0), "r0.9_ce0": (0.9, 0.0),
+}
+
+
+def scene_for(restitution, self_gravity, quick):
+    gravity = {} if self_gravity == 0.0 else dict(
+        self_gravity=self_gravity, long_range="direct" if quick else "hlc", long_range_every=KICK_EVERY)
+    return rings.thesis_ring(number=600 if quick else 4728, restitution=restitution, contact_time=SOFT_CONTACT,
+                             time_step=SOFT_STEP, **gravity)
+
+
+def run_or_resume(scene, orbits, path, record_every=100, snapshots=10):
+    """(records, snapshots, wall seconds) of a ring run kept in ``path``: reused when finished,
+    resumed from its checkpoint when interrupted, started otherwise."""
+    done = path.with_suffix(".done")
+    if done.exists():
+        return read_records(path, scene.number), read_snapshots(path), json.loads(done.read_text())["wall_seconds"]
+    start = time.perf_counter()
+    resume = pathlib.Path(f"{path}.ckpt").exists()
+    records, kept, _ = rings.run_ring(rings.prepare_ring(scene), orbits * scene.kepler_period, record_every=record_every,
+                                      snapshots=snapshots, output=path, resume=resume)
+    wall = time.perf_counter() - start
+    done.write_text(json.dumps({"wall_seconds": wall, "resumed": resume}))
+    return records, kept, wall
+
+
+def analyse(scene, records, snapshots):
+    """The figures' quantities of one run."""
+    central = scene.central
+    kinetic = records["kinetic_energy"][0]
+    potential = records["external_energy"][0] + records["potential_energy"][0]
+    edges = scene.ring_radius * np.linspace(0.9, 1.1, 41) ** 2  # x = sqrt(R / R_0) in [0.9, 1.1]
+    temperature, dispersion, variance, largest = [], [], [], []
+    for _, position, velocity in snapshots:
+        distance = rings.cylindrical(position[0], velocity[0], central.centre)[0]
+        inside = np.abs(distance - scene.ring_radius) < scene.width
+        temperature.append(rings.ring_temperature(velocity[0][inside]))
+        dispersion.append(rings.kepler_dispersion(position[0][inside], velocity[0][inside], central))
+        variance.append(rings.radial_moments(position[0], central)[2] / scene.ring_radius**2)
+        sizes = rings.moonlets(position[0], scene.particle_radius)
+        largest.append(sizes[0] if len(sizes) else 1)
+    final = snapshots[-1][1][0]
+    sizes = rings.moonlets(final, scene.particle_radius)
+    return {
+        "orbits": records.time / scene.kepler_period, "virial": -kinetic / potential,
+        "energy_ratio": (kinetic + potential + records["elastic_energy"][0]) / abs(kinetic[0] + potential[0]),
+        "snapshot_orbits": np.array([t for t, _, _ in snapshots]) / scene.kepler_period,
+        "temperature": np.array(temperature), "dispersion": np.array(dispersion), "variance": np.array(variance),
+        "largest_cluster": np.array(largest), "cluster_sizes": np.asarray(sizes, dtype=int),
+        "x_edges": np.sqrt(edges / scene.ring_radius),
+        "tau_initial": rings.optical_depth(snapshots[0][1][0], scene.particle_radius, central, edges),
+        "tau_final": rings.optical_depth(final, scene.particle_radius, central, edges),
+        "final_position": final, "collisions": int(records["collisions"][0, -1]),
+    }
+
+
+def contact_check(quick):
+    """r = 0.6 without self-gravity over 0.25 T_Kep (0.01 quick) with the thesis contact (8 s,
+    dt = 0.08 s) and the softened one: collision counts and temperatures side by side."""
+    base = scene_for(0.6, 0.0, quick)
+    rows = {}
+    for name, scene in (("thesis t_c = 8 s", base.replace(contact_time=rings.thesis_ring().contact_time,
+                                                           time_step=rings.thesis_ring().time_step)),
+                        ("softened t_c = 40 s", base)):
+        start = time.perf_counter()
+        run = rings.prepare_ring(scene)
+        records, kept, _ = rings.run_ring(run, (0.01 if quick else 0.25) * scene.kepler_period, record_every=100,
+                                          snapshots=1)
+        (_, p0, v0), (_, p1, v1) = kept
+        rows[name] = {"collisions": int(records["collisions"][0, -1]),
+                      "temperature_ratio": float(rings.ring_temperature(v1[0]) / rings.ring_temperature(v0[0])),
+                      "dispersion_ratio": float(rings.kepler_dispersion(p1[0], v1[0], scene.central)
+                                                / rings.kepler_dispersion(p0[0], v0[0], scene.central)),
+                      "wall_seconds": time.perf_counter() - start}
+    return rows
+
+
+def kick_check(quick, steps=1000):
+    """The strongest gravity (c_e = -2e8, r = 1) with the self-gravity every step and every
+    K = 10 steps from the same state: time per step (after compilation) and the deviation."""
+    rows, finals = {}, {}
+    for every in (1, KICK_EVERY):
+        scene = scene_for(1.0, -2e8, quick).replace(long_range_every=every)
+        run = rings.prepare_ring(scene)
+        rings.run_ring(run, 100 * scene.time_step, record_every=100, snapshots=1)  # compile
+        start = time.perf_counter()
+        records, kept, _ = rings.run_ring(run, (100 if quick else steps) * scene.time_step, record_every=100,
+                                          snapshots=1)
+        (_, p0, v0), (_, p1, v1) = kept
+        finals[every] = p1[0]
+        rows[f"K = {every}"] = {"seconds_per_step": (time.perf_counter() - start) / int(records.step[-1]),
+                                "dispersion": float(rings.kepler_dispersion(p1[0], v1[0], scene.central)),
+                                "potential_energy": float(records["potential_energy"][0, -1])}
+    exact, split = rows["K = 1"], rows[f"K = {KICK_EVERY}"]
+    return {"rows": rows, "speed_ratio": exact["seconds_per_step"] / split["seconds_per_step"],
+            "dispersion_deviation": split["dispersion"] / exact["dispersion"] - 1.0,
+            "potential_deviation": split["potential_energy"] / exact["potential_energy"] - 1.0,
+            "max_position_deviation_diameters": float(np.max(np.abs(finals[KICK_EVERY] - finals[1]))
+                                                      / (2.0 * scene.particle_radius))}
+
+
+def run(out, quick=False):
+    out = pathlib.Path(out)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    orbits = 0.05 if quick else 2.9
+    results, numbers = {}, {"quick": quick, "orbits": orbits, "contact_time": SOFT_CONTACT, "time_step": SOFT_STEP,
+                            "kick_every": KICK_EVERY, "runs": {}}
+    for name, (restitution, self_gravity) in RUNS.items():
+        scene = scene_for(restitution, self_gravity, quick)
+        records, snapshots, wall = run_or_resume(scene, orbits, out / "runs" / f"{name}.h5")
+        res = results[name] = analyse(scene, records, snapshots)
+        numbers["runs"][name] = {
+            "restitution": restitution, "self_gravity": self_gravity, "wall_seconds": wall,
+            "virial_min": float(res["virial"].min()), "virial_max": float(res["virial"].max()),
+            "virial_mean": float(rings.virial_ratio(records["kinetic_energy"][0],
+                                                    records["external_energy"][0] + records["potential_energy"][0])),
+            "energy_change": float(res["energy_ratio"][-1] - res["energy_ratio"][0]),
+            "temperature_ratio": float(res["temperature"][-1] / res["temperature"][0]),
+            "dispersion_ratio": float(res["dispersion"][-1] / res["dispersion"][0]),
+            "variance_ratio": float(res["variance"][-1] / res["variance"][0]),
+            "largest_cluster_initial": int(res["largest_cluster"][0]), "largest_cluster": int(res["largest_cluster"][-1]),
+            "particles_in_clusters": int(res["cluster_sizes"].sum()), "clusters": int(len(res["cluster_sizes"])),
+            "collisions": res["collisions"]}
+        write(out, numbers, results, scene)
+    numbers["contact_check"] = contact_check(quick)
+    numbers["kick_check"] = kick_check(quick)
+    write(out, numbers, results, scene)
+    return numbers
+
+
+def write(out, numbers, results, scene):
+    tmp = out / "ring_gravity.h5.tmp"
+    with h5py.File(tmp, "w") as f:
+        for name, res in results.items():
+            g = f.create_group(name)
+            for key, value in res.items():
+                g[key] = value
+    tmp.replace(out / "ring_gravity.h5")
+    (out / "ring_gravity.json").write_text(json.dumps(numbers, indent=2))
+    (out / "ring_gravity.md").write_text(summary(numbers, scene))
+    plot(out / "ring_gravity.png", results, scene)
+
+
+def summary(numbers, scene):
+    lines = ["# Self-gravitating rings (thesis Figs 5.12-5.15)", "",
+             f"Mode: {'quick' if numbers['quick'] else 'full'}; thesis ring N = {scene.number}, tau_0 = 0.3, "
+             f"{numbers['orbits']} T_Kep; softened contacts t_c = {numbers['contact_time']:g} s, dt = "
+             f"{numbers['time_step']:g} s; self-gravity kicked every {numbers['kick_every']} steps.", "",
+             "| run | r | c_e | -E_kin/E_pot range (mean) | T_g ratio (eq 5.2) | Kepler dispersion ratio | V ratio | "
+             "largest cluster (start -> end) | particles in clusters (end) | collisions | wall s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, d in numbers["runs"].items():
+        lines.append(f"| {name} | {d['restitution']} | {d['self_gravity']:g} | {d['virial_min']:.4f}-{d['virial_max']:.4f} "
+                     f"({d['virial_mean']:.4f}) | {d['temperature_ratio']:.3f} | {d['dispersion_ratio']:.3f} | "
+                     f"{d['variance_ratio']:.4f} | {d['largest_cluster_initial']} -> {d['largest_cluster']} | {d['particles_in_clusters']} | "
+                     f"{d['collisions']} | {d['wall_seconds']:.0f} |")
+    if "contact_check" in numbers:
+        lines += ["", "Contact softening check (r = 0.6, no self-gravity, same initial state):", ""]
+        lines += [f"- {k}: {v['collisions']} collisions, T_g ratio {v['temperature_ratio']:.4f}, Kepler dispersion "
+                  f"ratio {v['dispersion_ratio']:.4f}, {v['wall_seconds']:.0f} s with compilation"
+                  for k, v in numbers["contact_check"].items()]
+    if "kick_check" in numbers:
+        k, every = numbers["kick_check"], numbers["kick_every"]
+        split = k["rows"][f"K = {every}"]["seconds_per_step"]
+        lines += ["", f"Outer kicks (c_e = -2e8, r = 1): every step {1e3 * k['rows']['K = 1']['seconds_per_step']:.1f} ms "
+                  f"per step, every {every} steps {1e3 * split:.1f} ms ({k['speed_ratio']:.2f}x); "
+                  f"Kepler dispersion deviation {k['dispersion_deviation']:.2e}, potential energy deviation "
+                  f"{k['potential_deviation']:.2e}, largest position difference "
+                  f"{k['max_position_deviation_diameters']:.2e} diameters."]
+    lines += ["", "Beside the thesis: see the README's ring section for the comparison of these numbers with "
+              "Figs 5.12-5.15."]
+    return "\n".join(lines) + "\n"
+
+
+def plot(path, results, scene):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(15, 9))
+    for name, res in results.items():
+        axes[0, 0].plot(res["orbits"], res["virial"], label=name)
+        axes[0, 1].plot(res["snapshot_orbits"], res["temperature"] / res["temperature"][0], "o-", label=f"{name} eq 5.2")
+        axes[0, 1].plot(res["snapshot_orbits"], res["dispersion"] / res["dispersion"][0], "s:", label=f"{name} Kepler")
+        centres = 0.5 * (res["x_edges"][1:] + res["x_edges"][:-1])
+        axes[0, 2].plot(centres, res["tau_final"], "o-", ms=3, label=name)
+        axes[1, 0].plot(res["snapshot_orbits"], res["variance"], "o-", label=name)
+    first = next(iter(results.values()))
+    centres = 0.5 * (first["x_edges"][1:] + first["x_edges"][:-1])
+    axes[0, 2].plot(centres, first["tau_initial"], "k-", label="initial")
+    axes[0, 0].set(xlabel="t / T_Kep", ylabel="-E_kin / E_pot", title="Fig 5.12 left (eq 5.4)")
+    axes[0, 1].set(xlabel="t / T_Kep", ylabel="T(t) / T(0) at R_0", title="Fig 5.12 right")
+    axes[0, 2].set(xlabel="x = sqrt(R / R_0)", ylabel="tau", title="Fig 5.13 left (final)")
+    axes[1, 0].set(xlabel="t / T_Kep", ylabel="V (R_0^2)", title="Fig 5.13 right")
+    for ax in axes[0].tolist() + [axes[1, 0]]:
+        ax.legend(fontsize=6)
+    centre = np.asarray(scene.central.centre)
+    for ax, name in zip(axes[1, 1:], [n for n in ("r0.6_ce-2e5", "r1.0_ce-2e8") if n in results]):
+        position = results[name]["final_position"] - centre
+        ax.scatter(position[:, 0], position[:, 1], s=0.2, c="k")
+        ax.set(aspect="equal", title=f"Fig 5.14/5.15: {name} at the end", xlabel="x (m)", ylabel="y (m)")
+    save_figure(fig, path)
+
+
+def main(argv=None):
+    main_for(__doc__, "ring_gravity", run, argv)
+
+
+if __name__ == "__main__":
+    main()
