@@ -74,10 +74,14 @@ def test_attraction_pulls_resting_spheres_together_in_the_free_fall_time():
     assert potential[0] < 0  # attractive potential is negative (eq 2.1 convention)
 
 
-def test_elastic_gas_with_long_range_forces_conserves_energy():
+@pytest.mark.parametrize("every", [1, 5])
+def test_elastic_gas_with_long_range_forces_conserves_energy(every):
+    """Also with the long-range force as outer kicks every 5 steps (t_c / 10), the scene's
+    ``long_range.every``: r-RESPA is symplectic, its energy error bounded like velocity Verlet's."""
     scene = granjax.demo_scene().replace(
         particles={"number": 300}, contact={"restitution": 1.0},
-        long_range={"method": "direct", "thesis_c": 2e8, "images": "shifted", "during_equilibration": True},
+        long_range={"method": "direct", "thesis_c": 2e8, "images": "shifted", "during_equilibration": True,
+                    "every": every},
         integration={"duration": 0.05, "equilibration": 0.0, "record_every": 100, "records_per_block": 25},
     )
     records = granjax.run(scene)
@@ -86,6 +90,8 @@ def test_elastic_gas_with_long_range_forces_conserves_energy():
     # velocity Verlet, z = 50: bounded O(dt^2) error; measured 6e-6 over 5000 steps at N = 300
     assert np.max(np.abs(energy / energy[0] - 1)) < 2e-5
     assert np.max(np.abs(records["momentum"][0])) < 1e-18  # pair forces are antisymmetric
+    with pytest.raises(ValueError, match="multiple of long_range.every = 3"):
+        scene.replace(long_range={"every": 3})
 
 
 def test_hlc_capacity_grows_and_the_run_matches_a_roomy_one():
