@@ -156,11 +156,30 @@ def run(out, quick=False):
             "largest_cluster_initial": int(res["largest_cluster"][0]), "largest_cluster": int(res["largest_cluster"][-1]),
             "particles_in_clusters": int(res["cluster_sizes"].sum()), "clusters": int(len(res["cluster_sizes"])),
             "collisions": res["collisions"]}
+        if self_gravity:
+            toomre, hill = gravity_strength(scene, res["dispersion"][-1])
+            numbers["runs"][name].update(toomre_final=toomre, hill_ratio=hill,
+                                         toomre_initial=gravity_strength(scene, res["dispersion"][0])[0])
         write(out, numbers, results, scene)
-    numbers["contact_check"] = contact_check(quick)
-    numbers["kick_check"] = kick_check(quick)
+    checks = out / "runs" / "checks.json"
+    if not checks.exists():
+        checks.write_text(json.dumps({"contact_check": contact_check(quick), "kick_check": kick_check(quick)}))
+    numbers.update(json.loads(checks.read_text()))
     write(out, numbers, results, scene)
     return numbers
+
+
+def gravity_strength(scene, dispersion):
+    """How strong the self-gravity is (not stated in the thesis, derived here): Toomre's
+    Q = sigma Omega / (3.36 k Sigma) at the ring centre (Sigma = tau_0 m / (pi a^2), sigma the
+    dispersion about the Kepler flow; Q < ~2 lets self-gravity wakes form) and the Hill radius of
+    two touching grains in diameters, r_H / 2a = R_0 (2 m k / (3 G M_c))^(1/3) / 2a (below ~0.7
+    tides pull any aggregate apart)."""
+    omega = 2.0 * np.pi / scene.kepler_period
+    surface_density = scene.optical_depth * scene.particle_mass / (np.pi * scene.particle_radius**2)
+    toomre = np.sqrt(dispersion) * omega / (3.36 * scene.strength * surface_density)
+    hill = scene.ring_radius * (2.0 * scene.particle_mass * scene.strength / (3.0 * scene.central_parameter)) ** (1 / 3)
+    return float(toomre), float(hill / (2.0 * scene.particle_radius))
 
 
 def write(out, numbers, results, scene):
@@ -201,6 +220,10 @@ def summary(numbers, scene):
                   f"Kepler dispersion deviation {k['dispersion_deviation']:.2e}, potential energy deviation "
                   f"{k['potential_deviation']:.2e}, largest position difference "
                   f"{k['max_position_deviation_diameters']:.2e} diameters."]
+    lines += ["", "How strong the self-gravity is (Toomre Q at R_0 from the Kepler dispersion, start -> end; "
+              "the Hill radius of two touching grains in diameters):", ""]
+    lines += [f"- {name}: Q = {d['toomre_initial']:.3g} -> {d['toomre_final']:.3g}, r_H / 2a = {d['hill_ratio']:.3g}"
+              for name, d in numbers["runs"].items() if "toomre_final" in d]
     lines += ["", "Beside the thesis: see the README's ring section for the comparison of these numbers with "
               "Figs 5.12-5.15."]
     return "\n".join(lines) + "\n"
