@@ -19,7 +19,6 @@ from jax_md import partition
 
 from granjax.boundary import Boundary
 
-
 SLOW_ALL_PAIRS = 1000  # N from which an all-pairs rebuild costs more than ~0.1 s on a 2-core CPU
 
 
