@@ -14,13 +14,22 @@ All beside the thesis's numbers and the parameter-free Debye-Hueckel barrier.
 
 Quick: N = 216, x in {0, 0.5, 1, 2, 3, 4.5} repulsive and {0.05, 0.1, 0.15} attractive, two
 replicas, 3 production blocks of 5000 steps, f0_E t_c = 0.015.
-Full: N = 1000, x up to 25 and 0.15, four replicas, 8 blocks (hours on this machine); points where
-a replica counts fewer than 10 collisions are reported but not fitted.
+Full: N = 1000, x up to 25 and 0.15, four replicas, 6 production blocks (~20 min per density on
+this 2-core machine); points where a replica counts fewer than 10 collisions are reported but not
+fitted. Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a rerun
+with the same mode reads them instead of simulating again (a killed run resumes by density).
+
+Both modes kick the 1/r force every 50 steps (impulse multiple time stepping, K dt = t_c): at
+nu = 0.152, x up to 25, over 4000 steps the total energy stays within 7e-7 (K = 1: 4e-6, set by
+the contacts), T_g agrees with K = 1 to 6e-4 and every collision count to 1, at 1/20 of the cost. The
+equilibration rescales velocities to the initial temperature (``thermalize``), so x lands at its
+design value instead of saturating near 10 as the random start's pair energy heats the gas.
 """
 
 import json
 import pathlib
 import time
+from dataclasses import dataclass
 
 import h5py
 import numpy as np
@@ -46,20 +55,33 @@ def recorded_fit(volume_fraction, *names, path=RECORDED):
     return tuple(entry[name]["value"] for name in names)
 
 
+@dataclass(frozen=True)
+class Design:
+    number: int  #: N
+    replicas: int
+    production_blocks: int
+    signed_x: np.ndarray  #: design x = E/(m T_g): > 0 repulsive, < 0 attractive
+    long_range_every: int  #: steps between 1/r kicks (multiple time stepping)
+    thermalize: bool  #: equilibrate at the initial temperature (sweep.equilibrium_sweep)
+    drift_tolerance: float
+
+
 def design(quick):
-    """(N, replicas, production blocks, signed x: > 0 repulsive, < 0 attractive)."""
     if quick:
-        return 216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15])
-    return 1000, 4, 8, np.array([0.0, 0.5, 1, 2, 3, 4, 6, 8, 12, 16, 20, 25,
-                                 -0.03, -0.06, -0.09, -0.12, -0.15])
+        return Design(216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15]), 1, False, 0.02)
+    # the pair-energy drift of a block-mean at N = 1000 and x ~ 8 is ~1.5 % of the kinetic energy
+    # from noise alone (measured at N = 216: 3 %), hence a 5 % equilibrium criterion
+    return Design(1000, 4, 4, np.array([0.0, 1, 2, 4, 6, 9, 12, 16, 20, 25, -0.05, -0.1, -0.15]), 50, True, 0.05)
 
 
 def measure(nu, quick):
     """The sweep at one density: (scene, per-replica ratios [R, P], signed design x [P], seconds)."""
-    number, replicas, blocks, signed = design(quick)
+    plan = design(quick)
+    signed, replicas = plan.signed_x, plan.replicas
     scene = granjax.Scene().replace(
-        particles={"number": number, "volume_fraction": nu, "seed": 21},
-        contact={"contact_time": 1e-3}, long_range={"method": "direct", "strength": -1e-30},
+        particles={"number": plan.number, "volume_fraction": nu, "seed": 21},
+        contact={"contact_time": 1e-3},
+        long_range={"method": "direct", "strength": -1e-30, "every": plan.long_range_every},
         integration={"record_every": 200, "records_per_block": 25})
     p = scene.particles
     unit = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, 1.0, nu))
@@ -69,11 +91,33 @@ def measure(nu, quick):
     start = time.perf_counter()
     # k = -2 a x m T_g / c^2 with c = m: k < 0 repels (x > 0), k > 0 attracts (x < 0)
     result = sweep.equilibrium_sweep(scene, -2.0 * p.radius * signed * temperature / p.mass,
-                                     replicas=replicas, production_blocks=blocks)
+                                     replicas=replicas, production_blocks=plan.production_blocks,
+                                     thermalize=plan.thermalize, drift_tolerance=plan.drift_tolerance,
+                                     max_equilibration_blocks=16)
     ratio = sweep.collision_ratio(scene, result)
     shaped = {key: getattr(ratio, key).reshape(replicas, signed.size)  # members: replicas outermost
               for key in ("order_parameter", "ratio", "error", "collisions")}
     return scene, shaped, signed, time.perf_counter() - start
+
+
+def measured(path, nu, quick):
+    """((per-replica arrays, signed design x), seconds) at one density: read from ``path`` when an
+    earlier run of the same mode wrote it, else measured and written there atomically."""
+    keys = ("order_parameter", "ratio", "error", "collisions")
+    if path.exists():
+        with h5py.File(path, "r") as f:
+            if bool(f.attrs["quick"]) == quick:
+                return ({key: f[key][()] for key in keys}, f["signed_x_design"][()]), float(f.attrs["wall_seconds"])
+    _, shaped, signed, wall = measure(nu, quick)
+    tmp = path.with_suffix(".h5.tmp")
+    with h5py.File(tmp, "w") as f:
+        f.attrs.update(quick=quick, wall_seconds=wall, volume_fraction=nu)
+        f["signed_x_design"] = signed
+        for key in keys:
+            f[key] = shaped[key]  # [replica, point]
+    tmp.replace(path)
+    print(f"nu = {nu}: {wall:.0f} s", flush=True)
+    return (shaped, signed), wall
 
 
 def fits(shaped, signed):
@@ -107,13 +151,13 @@ def fits(shaped, signed):
             "fitted": measurable.tolist()}
 
 
-def run(out, quick=False):
+def run(out, quick=False, densities=DENSITIES):
+    """Measure (or read, see :func:`measured`) every density in ``densities``, fit, write."""
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data, walls = {}, {}
-    for nu in DENSITIES:
-        _, shaped, signed, walls[nu] = measure(nu, quick)
-        data[nu] = (shaped, signed)
+    for nu in densities:
+        data[nu], walls[nu] = measured(out / f"nu_{nu}.h5", nu, quick)
     numbers = analyse(data, walls, quick)
     write(out, numbers, data)
     return numbers
@@ -124,10 +168,11 @@ def refit(out):
     ``python -c "from experiments.barrier_sweep import refit; refit('experiments/results/barrier_sweep')"``."""
     out = pathlib.Path(out)
     previous = json.loads((out / "barrier_sweep.json").read_text())
+    densities = [float(nu) for nu in previous["densities"]]
     with h5py.File(out / "barrier_sweep.h5", "r") as f:
         data = {nu: ({key: f[f"nu_{nu}/{key}"][()] for key in ("order_parameter", "ratio", "error", "collisions")},
-                     f[f"nu_{nu}/signed_x_design"][()]) for nu in DENSITIES}
-    walls = {nu: previous["densities"][str(nu)]["wall_seconds"] for nu in DENSITIES}
+                     f[f"nu_{nu}/signed_x_design"][()]) for nu in densities}
+    walls = {nu: previous["densities"][str(nu)]["wall_seconds"] for nu in densities}
     numbers = analyse(data, walls, previous["quick"])
     write(out, numbers, data)
     return numbers
@@ -147,11 +192,11 @@ def analyse(data, walls, quick):
             "screened_ratio": screened.tolist(), **fits(shaped, signed)}
     # eq 4.26: every repulsive point of every density, replicas combined; once with all six
     # parameters free (the thesis's fit), once with a0 = delta(0) = 1, the two-particle limit
-    used = {nu: (data[nu][1] > 0) & np.asarray(numbers["densities"][str(nu)]["fitted"]) for nu in DENSITIES}
+    used = {nu: (data[nu][1] > 0) & np.asarray(numbers["densities"][str(nu)]["fitted"]) for nu in data}
     points = [[np.asarray(numbers["densities"][str(nu)][key])[used[nu]] for key in ("x", "ratio", "error")]
-              for nu in DENSITIES]
+              for nu in data]
     xs, ys, es = (np.concatenate(column) for column in zip(*points))
-    nus = np.concatenate([np.full(int(np.sum(used[nu])), nu) for nu in DENSITIES])
+    nus = np.concatenate([np.full(int(np.sum(used[nu])), nu) for nu in data])
     for key, fixed in (("eq_4_26", None), ("eq_4_26_dilute_limit", {"a0": 1.0})):
         try:
             fit = fitting.fit_barrier_densities(xs, nus, ys, es, fixed=fixed)
@@ -160,6 +205,21 @@ def analyse(data, walls, quick):
         except np.linalg.LinAlgError as error:  # a Hessian that is not finite
             numbers[key] = {"failed": str(error)}
     return numbers
+
+
+QUICK_CAVEATS = (
+    "our x range is narrower (quick mode x <= 4.5; the thesis goes to 25), so epsilon, which acts at large x, is "
+    "weakly determined, and so are the parameters b1, c1 of eq 4.26 that carry its density dependence; our "
+    "temperatures are hotter relative to the contact time (f0 t_c = 0.015) and N smaller. The attractive signal at "
+    "x <= 0.15 is at most alpha_e x ~ 10 %, against ~3 % Poisson errors per point in quick mode: alpha_e is "
+    "determined to a few tenths only. With the quick mode's two replicas a bootstrap has only three distinct "
+    "resamples and understates the error; there the Hessian error is the one to read.")
+FULL_CAVEATS = (
+    "our temperatures are hotter relative to the contact time (f0 t_c = 0.015), and each gas is equilibrated at "
+    "its design temperature (velocities rescaled until the pair energy stops drifting) before an NVE production, "
+    "while the thesis lets an NVE run find T_g(inf). Points whose ratio is so small that a replica counts fewer "
+    f"than {MIN_COLLISIONS} collisions (low densities, large x) are listed but not fitted, so there the fits rest "
+    "on a narrower x range than the thesis's.")
 
 
 def _pm(entry, digits=3):
@@ -187,7 +247,7 @@ def write(out, numbers, data):
              "| nu | alpha (4.21) | thesis Fit 3 / Fit 1 | beta, gamma (4.24) | thesis Fit 2 | delta (4.25) | "
              "thesis delta | epsilon | thesis epsilon | max abs(ln(data/DH))/sigma |",
              "|---|---|---|---|---|---|---|---|---|---|"]
-    for nu in DENSITIES:
+    for nu in data:
         d = numbers["densities"][str(nu)]
         t = theory.THESIS_TABLE_4_2[nu]
         keep = (np.asarray(d["signed_x_design"]) >= 0) & np.asarray(d["fitted"])
@@ -199,7 +259,7 @@ def write(out, numbers, data):
     lines += ["", "## Linear regime, repulsion and attraction (Table 4.3)", "",
               "| nu | alpha_b (4.21, x <= 1) | thesis alpha_b | alpha_e (4.31, x <= 0.15) | thesis alpha_e |",
               "|---|---|---|---|---|"]
-    for nu in DENSITIES:
+    for nu in data:
         d = numbers["densities"][str(nu)]
         t = theory.THESIS_TABLE_4_3[nu]
         lines.append(f"| {nu} | {_pm(d['alpha_b'])} | {t['alpha_b'] if t['alpha_b'] is not None else '-'} | "
@@ -216,13 +276,7 @@ def write(out, numbers, data):
     lines += [
         "", "DH: the Debye-Hueckel barrier exp(-x/(1 + 2 sqrt(6 nu x))), no fitted parameter; the last column is the "
         "largest deviation from it in standard errors.", "",
-        "Where we differ from the thesis: our x range is narrower (quick mode x <= 4.5; the thesis goes to 25), so "
-        "epsilon, which acts at large x, is weakly determined, and so are the parameters b1, c1 of eq 4.26 that "
-        "carry its density dependence; our "
-        "temperatures are hotter relative to the contact time (f0 t_c = 0.015) and N smaller. The attractive signal "
-        "at x <= 0.15 is at most alpha_e x ~ 10 %, against ~3 % Poisson errors per point in quick mode: alpha_e is "
-        "determined to a few tenths only. With the quick mode's two replicas a bootstrap has only three distinct "
-        "resamples and understates the error; there the Hessian error is the one to read."]
+        "Where we differ from the thesis: " + (QUICK_CAVEATS if numbers["quick"] else FULL_CAVEATS)]
     (out / "barrier_sweep.md").write_text("\n".join(lines) + "\n")
     plot(out / "barrier_sweep.png", numbers)
 
@@ -238,7 +292,7 @@ def plot(path, numbers):
     xx, small = np.linspace(0, top, 100), np.linspace(0, 0.16, 50)
     rep.semilogy(xx, np.exp(-xx), "k-", label="exp(-x), nu -> 0")
     att.plot(small, 2 - np.exp(-small), "k-", label="2 - exp(-x), nu -> 0")
-    for i, nu in enumerate(DENSITIES):
+    for i, nu in enumerate(float(nu) for nu in numbers["densities"]):
         d = numbers["densities"][str(nu)]
         signed = np.asarray(d["signed_x_design"])
         x, ratio, error = (np.asarray(d[k]) for k in ("x", "ratio", "error"))

@@ -9,10 +9,11 @@ starts only when the temperature of every member has stopped drifting.
 
 from dataclasses import dataclass
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax import runner, theory
+from granjax import observables, runner, theory
 from granjax.boundary import Boundary
 from granjax.sharding import shard_members
 from granjax.simulation import Parameters, simulate
@@ -49,7 +50,7 @@ def sweep_members(strengths, temperatures, replicas):
 
 def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, production_blocks=8,
                       block_time=None, drift_tolerance=0.02, min_equilibration_blocks=2,
-                      max_equilibration_blocks=20, shard=False):
+                      max_equilibration_blocks=20, thermalize=False, shard=False):
     """Run an elastic ensemble over ``strengths`` x ``temperatures`` x ``replicas`` members.
 
     Args:
@@ -63,6 +64,14 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         the last block differs from the block before by less than this fraction, and at
         least ``min_equilibration_blocks`` blocks have run (the structure, g(r), relaxes in a
         few collision times even where the temperature does not move).
+      thermalize: during equilibration rescale every member's velocities back to its initial
+        temperature (momentum stays zero) after every record, and declare equilibrium when the
+        block-mean pair energy of every member moves by less than ``drift_tolerance`` of its
+        kinetic energy from one block to the next (what it would still release per block). A random
+        start holds more pair energy than the equilibrium of a strong repulsion; released, it
+        heats the gas in NVE so much that x = E/(m T_g(inf)) saturates (at nu = 0.152 a design
+        x = 25 ends at x ~ 10); rescaling removes that heat, so T_g(inf) stays at the initial
+        temperature and x at its design value. Production is NVE either way.
       shard: spread the members over all devices (:func:`granjax.sharding.shard_members`); the
         member count must divide over them.
     Raises:
@@ -81,12 +90,32 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         return simulate(integrator, states, neighbors, params, records=records_per_block, record_every=per_record,
                         records_per_block=records_per_block)
 
+    target = jnp.asarray(temperature, float)
+
+    def rescaled(states):
+        now = jax.vmap(observables.granular_temperature)(states.velocity, states.mass)
+        return states.set(velocity=states.velocity * jnp.sqrt(target / now)[:, None, None])
+
     previous = None
     for done in range(1, max_equilibration_blocks + 1):
-        states, neighbors, rec = block(states, neighbors)
-        current = rec["temperature"].mean(axis=1)
-        if done >= min_equilibration_blocks and previous is not None and np.all(np.abs(current / previous - 1.0) < drift_tolerance):
-            break
+        if thermalize:
+            records = []
+            for _ in range(records_per_block):
+                states, neighbors, rec = simulate(integrator, states, neighbors, params, records=1,
+                                                  record_every=per_record, records_per_block=1)
+                states = rescaled(states)
+                records.append(rec)
+            # at fixed T_g, equilibrium is when the pair energy stops drifting: what it would still
+            # release per block is below drift_tolerance of the kinetic energy
+            current = np.mean([r["potential_energy"][:, -1] for r in records], axis=0)
+            scale = np.mean([r["kinetic_energy"][:, -1] for r in records], axis=0)
+        else:
+            states, neighbors, rec = block(states, neighbors)
+            current, scale = rec["temperature"].mean(axis=1), None
+        if previous is not None:
+            drift = np.abs(current - previous) / (scale if thermalize else previous)
+            if done >= min_equilibration_blocks and np.all(drift < drift_tolerance):
+                break
         previous = current
     else:
         raise RuntimeError(f"equilibrium_sweep: temperatures still drift by more than {drift_tolerance:.0%} per block "

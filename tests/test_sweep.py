@@ -99,3 +99,32 @@ def test_metropolis_agrees_with_molecular_dynamics(dilute_sweep):
     tolerance = 3.0 * np.hypot(md_error, 0.045 * mc)
     assert abs(mc - md) < tolerance, (mc, md, tolerance)
     assert mc - np.exp(-x) > tolerance
+
+
+def test_thermalized_equilibration_holds_the_design_order_parameter():
+    """A strong repulsion from a random start: NVE equilibration heats, thermalized does not.
+
+    N = 125, nu = 0.152, design x = 6 at the initial temperature. The random start holds pair
+    energy the repelling gas releases as it orders: in NVE the temperature rises by ~25 % (so x
+    falls by as much); with ``thermalize`` the released energy is taken out during equilibration
+    and the NVE production that follows stays at the initial temperature. Tolerance 8 %: the
+    equilibrium criterion allows a residual release of 5 % of the kinetic energy per block, and
+    the production-mean temperature of 125 particles fluctuates by ~2 % (sqrt(2/3N) = 7 % per
+    record, over ~10 independent records).
+    """
+    nu, radius = 0.152, 5e-4
+    scene = granjax.Scene().replace(
+        particles={"number": 125, "volume_fraction": nu, "radius": radius, "seed": 5},
+        contact={"contact_time": 1e-3},
+        long_range={"method": "direct", "strength": -1e-30, "every": 10},
+        integration={"record_every": 200, "records_per_block": 10})
+    p = scene.particles
+    temperature = (0.015 / 1e-3 / float(theory.enskog_frequency(p.number / p.box_side**3, radius, 1.0, nu))) ** 2
+    scene = scene.replace(particles={"temperature": temperature})
+    strength = [-2.0 * radius * 6.0 * temperature / p.mass]
+    runs = {thermalize: sweep.equilibrium_sweep(scene, strength, production_blocks=1, thermalize=thermalize,
+                                               drift_tolerance=0.05, max_equilibration_blocks=16)
+            for thermalize in (False, True)}
+    heated, held = (float(runs[t].records["temperature"].mean()) / temperature for t in (False, True))
+    assert heated > 1.15, heated
+    assert abs(held - 1.0) < 0.08, held
