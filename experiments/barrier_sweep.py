@@ -14,10 +14,11 @@ All beside the thesis's numbers and the parameter-free Debye-Hueckel barrier.
 
 Quick: N = 216, x in {0, 0.5, 1, 2, 3, 4.5} repulsive and {0.05, 0.1, 0.15} attractive, two
 replicas, 3 production blocks of 5000 steps, f0_E t_c = 0.015.
-Full: N = 1000, x up to 25 and 0.15, four replicas, 6 production blocks (~20 min per density on
-this 2-core machine); points where a replica counts fewer than 10 collisions are reported but not
-fitted. Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a rerun
-with the same mode reads them instead of simulating again (a killed run resumes by density).
+Full: N = 1000, x up to 25 and 0.15, three replicas, 4 production blocks after at most 10
+equilibration blocks (~20 min per density on this 2-core machine); points where a replica counts
+fewer than 10 collisions, or is still drifting when equilibration ends, are reported but not
+fitted. Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a
+rerun with the same mode reads them instead of simulating again (a killed run resumes by density).
 
 Both modes kick the 1/r force every 50 steps (impulse multiple time stepping, K dt = t_c): at
 nu = 0.152, x up to 25, over 4000 steps the total energy stays within 7e-7 (K = 1: 4e-6, set by
@@ -71,7 +72,7 @@ def design(quick):
         return Design(216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15]), 1, False, 0.02)
     # the pair-energy drift of a block-mean at N = 1000 and x ~ 8 is ~1.5 % of the kinetic energy
     # from noise alone (measured at N = 216: 3 %), hence a 5 % equilibrium criterion
-    return Design(1000, 4, 4, np.array([0.0, 1, 2, 4, 6, 9, 12, 16, 20, 25, -0.05, -0.1, -0.15]), 50, True, 0.05)
+    return Design(1000, 3, 4, np.array([0.0, 1, 2, 4, 6, 9, 12, 16, 20, 25, -0.05, -0.1, -0.15]), 50, True, 0.05)
 
 
 def measure(nu, quick):
@@ -93,17 +94,18 @@ def measure(nu, quick):
     result = sweep.equilibrium_sweep(scene, -2.0 * p.radius * signed * temperature / p.mass,
                                      replicas=replicas, production_blocks=plan.production_blocks,
                                      thermalize=plan.thermalize, drift_tolerance=plan.drift_tolerance,
-                                     max_equilibration_blocks=16)
+                                     max_equilibration_blocks=10, strict=False)
     ratio = sweep.collision_ratio(scene, result)
     shaped = {key: getattr(ratio, key).reshape(replicas, signed.size)  # members: replicas outermost
               for key in ("order_parameter", "ratio", "error", "collisions")}
+    shaped["equilibrated"] = result.equilibrated(plan.drift_tolerance).reshape(replicas, signed.size)
     return scene, shaped, signed, time.perf_counter() - start
 
 
 def measured(path, nu, quick):
     """((per-replica arrays, signed design x), seconds) at one density: read from ``path`` when an
     earlier run of the same mode wrote it, else measured and written there atomically."""
-    keys = ("order_parameter", "ratio", "error", "collisions")
+    keys = ("order_parameter", "ratio", "error", "collisions", "equilibrated")
     if path.exists():
         with h5py.File(path, "r") as f:
             if bool(f.attrs["quick"]) == quick:
@@ -127,6 +129,8 @@ def fits(shaped, signed):
     # a point where some replica counted fewer than MIN_COLLISIONS has no usable Poisson error (at
     # nu = 0.010 and x = 25 the factor is ~1e-8): it is reported, not fitted
     measurable = (shaped["collisions"] >= MIN_COLLISIONS).all(axis=0)
+    # a member still drifting when the equilibration budget ran out is reported, not fitted
+    measurable &= np.asarray(shaped.get("equilibrated", True)).all(axis=0)
     repulsive, attractive = (signed > 0) & measurable, (signed < 0) & measurable
     linear_regime = repulsive & (signed <= 1.0)
     combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(ratio, error))
@@ -170,7 +174,7 @@ def refit(out):
     previous = json.loads((out / "barrier_sweep.json").read_text())
     densities = [float(nu) for nu in previous["densities"]]
     with h5py.File(out / "barrier_sweep.h5", "r") as f:
-        data = {nu: ({key: f[f"nu_{nu}/{key}"][()] for key in ("order_parameter", "ratio", "error", "collisions")},
+        data = {nu: ({key: value[()] for key, value in f[f"nu_{nu}"].items() if key != "signed_x_design"},
                      f[f"nu_{nu}/signed_x_design"][()]) for nu in densities}
     walls = {nu: previous["densities"][str(nu)]["wall_seconds"] for nu in densities}
     numbers = analyse(data, walls, previous["quick"])
@@ -292,28 +296,33 @@ def plot(path, numbers):
     xx, small = np.linspace(0, top, 100), np.linspace(0, 0.16, 50)
     rep.semilogy(xx, np.exp(-xx), "k-", label="exp(-x), nu -> 0")
     att.plot(small, 2 - np.exp(-small), "k-", label="2 - exp(-x), nu -> 0")
+    lowest = 1.0
     for i, nu in enumerate(float(nu) for nu in numbers["densities"]):
         d = numbers["densities"][str(nu)]
         signed = np.asarray(d["signed_x_design"])
         x, ratio, error = (np.asarray(d[k]) for k in ("x", "ratio", "error"))
+        fitted = np.asarray(d["fitted"])
         keep, pull = signed >= 0, signed < 0
-        rep.errorbar(x[keep], ratio[keep], error[keep], fmt="o", color=f"C{i}", label=f"nu = {nu}")
+        for ax, shown, marker in ((rep, keep, "o"), (att, (signed == 0) | pull, "s")):
+            for used, face in ((fitted, f"C{i}"), (~fitted, "none")):  # open: reported, not fitted
+                ax.errorbar(x[shown & used], ratio[shown & used], error[shown & used], fmt=marker, color=f"C{i}",
+                            mfc=face, label=f"nu = {nu}" if face != "none" else None)
         rep.semilogy(xx, theory.screened_correction(xx, nu), "-", color=f"C{i}", lw=1)
         delta, epsilon = theory.barrier_fit_parameters(nu)
         rep.semilogy(xx, theory.quadratic_barrier_correction(xx, delta, epsilon), ":", color=f"C{i}", lw=1)
-        att.errorbar(np.r_[x[signed == 0], x[pull]], np.r_[ratio[signed == 0], ratio[pull]],
-                     np.r_[error[signed == 0], error[pull]], fmt="s", color=f"C{i}", label=f"nu = {nu}")
         att.plot(small, theory.attractive_linear_correction(small, d["alpha_e"]["value"]), "--", color=f"C{i}", lw=1)
-        fitted = np.asarray(d["fitted"])
         quality.plot(x[fitted & (signed > 0)], d["quality_quadratic"], "o-", color=f"C{i}", label=f"repulsive nu = {nu}")
         quality.plot(x[fitted & pull] * 20, d["quality_attractive"], "s--", color=f"C{i}", alpha=0.6)
         signed_x = np.where(signed < 0, -x, x)
         order = np.argsort(signed_x)
         both.errorbar(signed_x, ratio, error, fmt="o", ms=3, color=f"C{i}", label=f"nu = {nu}")
         alpha_e, delta_eps = d["alpha_e"]["value"], (d["delta"]["value"], d["epsilon"]["value"])
-        fitted = np.where(signed_x[order] < 0, theory.attractive_linear_correction(-signed_x[order], alpha_e),
-                          theory.quadratic_barrier_correction(np.abs(signed_x[order]), *delta_eps))
-        both.plot(signed_x[order], fitted, "--", color=f"C{i}", lw=1)
+        curve = np.where(signed_x[order] < 0, theory.attractive_linear_correction(-signed_x[order], alpha_e),
+                         theory.quadratic_barrier_correction(np.abs(signed_x[order]), *delta_eps))
+        both.plot(signed_x[order], curve, "--", color=f"C{i}", lw=1)
+        lowest = min(lowest, ratio[ratio > 0].min())
+    for ax in (rep, both):  # the two-particle exp(-x) would stretch the axis to 1e-11
+        ax.set_ylim(bottom=lowest / 3)
     rep.set(xlabel="x = E_b/(m T_g(inf))", ylabel="f_E/f0_E", title="repulsion; solid: DH, dotted: thesis eq 4.26")
     att.set(xlabel="x = E_e/(m T_g(inf))", ylabel="f_E/f0_E", title="attraction (Fig 4.24); dashed: our eq 4.31 fits")
     quality.axhline(1, color="k", lw=0.8)

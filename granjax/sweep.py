@@ -7,6 +7,7 @@ in one jitted program, and equilibration is checked rather than assumed: the pro
 starts only when the temperature of every member has stopped drifting.
 """
 
+import logging
 from dataclasses import dataclass
 
 import jax
@@ -17,6 +18,8 @@ from granjax import observables, runner, theory
 from granjax.boundary import Boundary
 from granjax.sharding import shard_members
 from granjax.simulation import Parameters, simulate
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -29,6 +32,10 @@ class SweepResult:
       equilibration_time: elastic time spent before production [s].
       final_states: the states at the end (for g(r) snapshots use ``snapshots``).
       snapshots: [S, M, N, 3] positions at the end of each production block.
+      drift: [B, M] the equilibrium criterion's drift of every member after each equilibration
+        block from the second on (relative temperature change, or pair-energy change over
+        kinetic energy with ``thermalize``); production started when the last row fell below
+        the tolerance, or, with ``strict=False``, after the last allowed block regardless.
     """
 
     strength: np.ndarray
@@ -38,6 +45,11 @@ class SweepResult:
     equilibration_time: float
     final_states: object
     snapshots: np.ndarray
+    drift: np.ndarray
+
+    def equilibrated(self, tolerance):
+        """[M] whether each member's last equilibration drift was below ``tolerance``."""
+        return self.drift[-1] < tolerance if len(self.drift) else np.zeros(self.strength.shape, bool)
 
 
 def sweep_members(strengths, temperatures, replicas):
@@ -50,7 +62,7 @@ def sweep_members(strengths, temperatures, replicas):
 
 def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, production_blocks=8,
                       block_time=None, drift_tolerance=0.02, min_equilibration_blocks=2,
-                      max_equilibration_blocks=20, thermalize=False, shard=False):
+                      max_equilibration_blocks=20, thermalize=False, strict=True, shard=False):
     """Run an elastic ensemble over ``strengths`` x ``temperatures`` x ``replicas`` members.
 
     Args:
@@ -72,10 +84,13 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         heats the gas in NVE so much that x = E/(m T_g(inf)) saturates (at nu = 0.152 a design
         x = 25 ends at x ~ 10); rescaling removes that heat, so T_g(inf) stays at the initial
         temperature and x at its design value. Production is NVE either way.
+      strict: raise if equilibrium is not reached within ``max_equilibration_blocks``; with
+        False go on to production and leave the verdict per member to ``SweepResult.drift``.
       shard: spread the members over all devices (:func:`granjax.sharding.shard_members`); the
         member count must divide over them.
     Raises:
-      RuntimeError if equilibrium is not reached within ``max_equilibration_blocks``.
+      RuntimeError if ``strict`` and equilibrium is not reached within ``max_equilibration_blocks``
+      (naming the member that drifts most).
     """
     temperatures = [scene.particles.temperature] if temperatures is None else temperatures
     strength, temperature, replica = sweep_members(strengths, temperatures, replicas)
@@ -96,7 +111,7 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         now = jax.vmap(observables.granular_temperature)(states.velocity, states.mass)
         return states.set(velocity=states.velocity * jnp.sqrt(target / now)[:, None, None])
 
-    previous = None
+    previous, drifts = None, []
     for done in range(1, max_equilibration_blocks + 1):
         if thermalize:
             records = []
@@ -113,13 +128,19 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
             states, neighbors, rec = block(states, neighbors)
             current, scale = rec["temperature"].mean(axis=1), None
         if previous is not None:
-            drift = np.abs(current - previous) / (scale if thermalize else previous)
-            if done >= min_equilibration_blocks and np.all(drift < drift_tolerance):
+            drifts.append(np.abs(current - previous) / (scale if thermalize else previous))
+            log.info("equilibration block %d: largest drift %.3g (member %d)", done, drifts[-1].max(), drifts[-1].argmax())
+            if done >= min_equilibration_blocks and np.all(drifts[-1] < drift_tolerance):
                 break
         previous = current
     else:
-        raise RuntimeError(f"equilibrium_sweep: temperatures still drift by more than {drift_tolerance:.0%} per block "
-                           f"after {max_equilibration_blocks} blocks; raise max_equilibration_blocks or block_time")
+        if strict:
+            worst = int(np.argmax(drifts[-1])) if drifts else 0
+            detail = f" (member {worst}, strength {strength[worst]:.3g}: {drifts[-1][worst]:.1%})" if drifts else ""
+            raise RuntimeError(
+                f"equilibrium_sweep: {'pair energies' if thermalize else 'temperatures'} still drift by more than "
+                f"{drift_tolerance:.0%} per block after {max_equilibration_blocks} blocks{detail}; raise "
+                f"max_equilibration_blocks or block_time")
     equilibration_time = float(states.time[0])
     states = states.set(time=jnp.zeros_like(states.time), step=jnp.zeros_like(states.step),
                         collisions=jnp.zeros_like(states.collisions))
@@ -128,7 +149,8 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         states, neighbors, rec = block(states, neighbors)
         collected = rec if collected is None else collected.concatenate(rec)
         snapshots.append(np.asarray(states.position))
-    return SweepResult(strength, temperature, replica, collected, equilibration_time, states, np.stack(snapshots))
+    return SweepResult(strength, temperature, replica, collected, equilibration_time, states, np.stack(snapshots),
+                       np.asarray(drifts).reshape(len(drifts), strength.size))
 
 
 def prepare_ensemble(scene, strength, temperature, *, shard=False):

@@ -128,3 +128,6 @@ def test_thermalized_equilibration_holds_the_design_order_parameter():
     heated, held = (float(runs[t].records["temperature"].mean()) / temperature for t in (False, True))
     assert heated > 1.15, heated
     assert abs(held - 1.0) < 0.08, held
+    # the criterion's history: the last equilibration block passed it, the first (the release) did not
+    drift = runs[True].drift
+    assert drift.shape[1] == 1 and runs[True].equilibrated(0.05).all() and drift[0, 0] > 0.05, drift
