@@ -16,8 +16,8 @@ Quick: N = 216, x in {0, 0.5, 1, 2, 3, 4.5} repulsive and {0.05, 0.1, 0.15} attr
 replicas, 3 production blocks of 5000 steps, f0_E t_c = 0.015.
 Full: N = 1000, x up to 25 and 0.15, three replicas, 4 production blocks after at most 10
 equilibration blocks (~20 min per density on this 2-core machine); points where a replica counts
-fewer than 10 collisions, or is still drifting when equilibration ends, are reported but not
-fitted. Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a
+fewer than 10 collisions, or is still drifting when equilibration ends, or whose replicas disagree
+beyond their Poisson errors (chi^2 above its 99 % quantile), are reported but not fitted. Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a
 rerun with the same mode reads them instead of simulating again (a killed run resumes by density).
 
 Both modes kick the 1/r force every 50 steps (impulse multiple time stepping, K dt = t_c): at
@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import h5py
 import numpy as np
+import scipy.stats
 
 import granjax
 from experiments.common import main_for, save_figure
@@ -122,6 +123,13 @@ def measured(path, nu, quick):
     return (shaped, signed), wall
 
 
+def replica_scatter(ratio, error):
+    """[P] chi^2 of the replicas [R, P] about their inverse-variance mean (R - 1 degrees of freedom)."""
+    weight = 1.0 / np.asarray(error) ** 2
+    mean = np.sum(ratio * weight, axis=0) / np.sum(weight, axis=0)
+    return np.sum((ratio - mean) ** 2 * weight, axis=0)
+
+
 def fits(shaped, signed):
     """Per-density fits on the replicas combined, each with Hessian and bootstrap errors."""
     x = shaped["order_parameter"].mean(axis=0)
@@ -131,6 +139,9 @@ def fits(shaped, signed):
     measurable = (shaped["collisions"] >= MIN_COLLISIONS).all(axis=0)
     # a member still drifting when the equilibration budget ran out is reported, not fitted
     measurable &= np.asarray(shaped.get("equilibrated", True)).all(axis=0)
+    # so is a point whose replicas scatter beyond their Poisson errors (chi^2 over the replicas above
+    # its 99 % quantile): its gases are not stationary (measured at x >= 16: slow relaxation)
+    measurable &= replica_scatter(ratio, error) <= scipy.stats.chi2.ppf(0.99, ratio.shape[0] - 1)
     repulsive, attractive = (signed > 0) & measurable, (signed < 0) & measurable
     linear_regime = repulsive & (signed <= 1.0)
     combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(ratio, error))
@@ -222,8 +233,9 @@ FULL_CAVEATS = (
     "our temperatures are hotter relative to the contact time (f0 t_c = 0.015), and each gas is equilibrated at "
     "its design temperature (velocities rescaled until the pair energy stops drifting) before an NVE production, "
     "while the thesis lets an NVE run find T_g(inf). Points whose ratio is so small that a replica counts fewer "
-    f"than {MIN_COLLISIONS} collisions (low densities, large x) are listed but not fitted, so there the fits rest "
-    "on a narrower x range than the thesis's.")
+    f"than {MIN_COLLISIONS} collisions (low densities, large x), or whose replicas scatter beyond their Poisson "
+    "errors (not yet stationary: at x >= 16 the structure relaxes slower than the pair-energy criterion tells), are "
+    "listed but not fitted, so there the fits rest on a narrower x range than the thesis's.")
 
 
 def _pm(entry, digits=3):
