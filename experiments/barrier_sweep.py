@@ -125,9 +125,10 @@ def measured(path, nu, quick):
 
 def replica_scatter(ratio, error):
     """[P] chi^2 of the replicas [R, P] about their inverse-variance mean (R - 1 degrees of freedom)."""
-    weight = 1.0 / np.asarray(error) ** 2
-    mean = np.sum(ratio * weight, axis=0) / np.sum(weight, axis=0)
-    return np.sum((ratio - mean) ** 2 * weight, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a point without collisions: NaN, not fitted
+        weight = 1.0 / np.asarray(error) ** 2
+        mean = np.sum(ratio * weight, axis=0) / np.sum(weight, axis=0)
+        return np.sum((ratio - mean) ** 2 * weight, axis=0)
 
 
 def fits(shaped, signed):
