@@ -3,7 +3,8 @@
 For each density one vmapped elastic ensemble over interaction strengths, repulsive and
 attractive (order parameter x = E/(m T_g) chosen at the initial temperature, measured at
 equilibrium), and independent replicas; the collision-rate route of eq 4.23 gives f_E/f0_E per
-member with its Poisson error. optax fits, on the replicas combined, give alpha (eq 4.21), its
+member with its Poisson error, and the structural route g(2a)/g0(2a) (appendix C's extrapolation
+of g(r) in the production snapshots) is set beside it. optax fits, on the replicas combined, give alpha (eq 4.21), its
 linear-regime value alpha_b (x <= 1), beta, gamma (eq 4.24 with alpha = 1) and delta, epsilon
 (eq 4.25) per density, alpha_e of the
 attractive eq 4.31 (x <= 0.15, homogeneous), and the six parameters of eq 4.26 over all
@@ -38,23 +39,26 @@ import scipy.stats
 
 import granjax
 from experiments.common import main_for, save_figure
-from granjax import fitting, sweep, theory
+from granjax import fitting, observables, sweep, theory
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
 BOOTSTRAP = 200
 MIN_COLLISIONS = 10
-RECORDED = pathlib.Path(__file__).parent / "results" / "barrier_sweep" / "barrier_sweep.json"
+# the recorded results, best first: the full mode (N = 1000, x to 25), then the quick mode
+RECORDED = tuple(pathlib.Path(__file__).parent / "results" / name / "barrier_sweep.json"
+                 for name in ("barrier_sweep_full", "barrier_sweep"))
 
 
-def recorded_fit(volume_fraction, *names, path=RECORDED):
+def recorded_fit(volume_fraction, *names, paths=RECORDED):
     """Values of the named fitted parameters (e.g. "delta", "epsilon", "alpha_e") at
-    ``volume_fraction`` from the recorded results of this experiment, or None where there are none."""
-    if not path.exists():
-        return None
-    entry = json.loads(path.read_text())["densities"].get(str(volume_fraction), {})
-    if not all(isinstance(entry.get(name), dict) for name in names):
-        return None
-    return tuple(entry[name]["value"] for name in names)
+    ``volume_fraction`` from the first recorded results of this experiment that have them all,
+    or None where none do."""
+    for path in paths:
+        if path.exists():
+            entry = json.loads(path.read_text())["densities"].get(str(volume_fraction), {})
+            if all(isinstance(entry.get(name), dict) for name in names):
+                return tuple(entry[name]["value"] for name in names)
+    return None
 
 
 @dataclass(frozen=True)
@@ -100,7 +104,16 @@ def measure(nu, quick):
     shaped = {key: getattr(ratio, key).reshape(replicas, signed.size)  # members: replicas outermost
               for key in ("order_parameter", "ratio", "error", "collisions")}
     shaped["equilibrated"] = result.equilibrated(plan.drift_tolerance).reshape(replicas, signed.size)
+    shaped["contact_ratio"] = contact_ratios(result.snapshots, p.box_side, p.radius, nu).reshape(replicas, signed.size)
     return scene, shaped, signed, time.perf_counter() - start
+
+
+def contact_ratios(snapshots, box, radius, nu):
+    """[M] eq 4.23's structural route, g(2a)/g0(2a), of each member from its production snapshots
+    [S, M, N, 3] (appendix C's extrapolation, :func:`granjax.observables.contact_value`)."""
+    g0 = float(theory.g0_contact(nu))
+    return np.array([float(observables.contact_value(snapshots[:, m], box, radius)) / g0
+                     for m in range(snapshots.shape[1])])
 
 
 def measured(path, nu, quick):
@@ -110,13 +123,15 @@ def measured(path, nu, quick):
     if path.exists():
         with h5py.File(path, "r") as f:
             if bool(f.attrs["quick"]) == quick:
-                return ({key: f[key][()] for key in keys}, f["signed_x_design"][()]), float(f.attrs["wall_seconds"])
+                # the g(2a) route came later: files written before it are read without it
+                shaped = {key: f[key][()] for key in keys + ("contact_ratio",) if key in f}
+                return (shaped, f["signed_x_design"][()]), float(f.attrs["wall_seconds"])
     _, shaped, signed, wall = measure(nu, quick)
     tmp = path.with_suffix(".h5.tmp")
     with h5py.File(tmp, "w") as f:
         f.attrs.update(quick=quick, wall_seconds=wall, volume_fraction=nu)
         f["signed_x_design"] = signed
-        for key in keys:
+        for key in keys + ("contact_ratio",):
             f[key] = shaped[key]  # [replica, point]
     tmp.replace(path)
     print(f"nu = {nu}: {wall:.0f} s", flush=True)
@@ -129,6 +144,18 @@ def replica_scatter(ratio, error):
         weight = 1.0 / np.asarray(error) ** 2
         mean = np.sum(ratio * weight, axis=0) / np.sum(weight, axis=0)
         return np.sum((ratio - mean) ** 2 * weight, axis=0)
+
+
+def structural_route(shaped, collision_ratio, collision_error):
+    """Eq 4.23's g(2a)/g0(2a) beside the collision route f_E/f0_E: the replicas' mean, its standard
+    error from their scatter, and the difference in combined standard errors ({} where the data
+    predate the structural route)."""
+    if "contact_ratio" not in shaped:
+        return {}
+    contact = np.asarray(shaped["contact_ratio"])
+    mean, error = contact.mean(axis=0), contact.std(axis=0, ddof=1) / np.sqrt(contact.shape[0])
+    pull = (mean - collision_ratio) / np.hypot(error, collision_error)
+    return {"contact_ratio": mean.tolist(), "contact_error": error.tolist(), "route_pull": pull.tolist()}
 
 
 def fits(shaped, signed):
@@ -205,7 +232,7 @@ def analyse(data, walls, quick):
             "signed_x_design": signed.tolist(), "x": x.tolist(), "ratio": combined.tolist(),
             "error": combined_error.tolist(), "replica_ratios": shaped["ratio"].tolist(),
             "collisions": shaped["collisions"].tolist(), "wall_seconds": walls[nu],
-            "screened_ratio": screened.tolist(), **fits(shaped, signed)}
+            "screened_ratio": screened.tolist(), **fits(shaped, signed), **structural_route(shaped, combined, combined_error)}
     # eq 4.26: every repulsive point of every density, replicas combined; once with all six
     # parameters free (the thesis's fit), once with a0 = delta(0) = 1, the two-particle limit
     used = {nu: (data[nu][1] > 0) & np.asarray(numbers["densities"][str(nu)]["fitted"]) for nu in data}
@@ -281,6 +308,18 @@ def write(out, numbers, data):
         t = theory.THESIS_TABLE_4_3[nu]
         lines.append(f"| {nu} | {_pm(d['alpha_b'])} | {t['alpha_b'] if t['alpha_b'] is not None else '-'} | "
                      f"{_pm(d['alpha_e'])} | {t['alpha_e'] if t['alpha_e'] is not None else '-'} |")
+    routes = [nu for nu in data if "contact_ratio" in numbers["densities"][str(nu)]]
+    if routes:
+        lines += ["", "## Both routes of eq 4.23", "",
+                  "g(2a)/g0(2a) by appendix C's extrapolation of g(r) over r/2a in [1, 1.4] (production snapshots; "
+                  "error: the replicas' scatter) beside f_E/f0_E (collision count; Poisson). pull = difference in "
+                  "combined standard errors.", "",
+                  "| nu | design x | x | f_E/f0_E | g(2a)/g0(2a) | pull |", "|---|---|---|---|---|---|"]
+        for nu in routes:
+            d = numbers["densities"][str(nu)]
+            for row in zip(d["signed_x_design"], d["x"], d["ratio"], d["error"], d["contact_ratio"],
+                           d["contact_error"], d["route_pull"]):
+                lines.append("| {} | {:g} | {:.3f} | {:.4f} +- {:.4f} | {:.4f} +- {:.4f} | {:+.1f} |".format(nu, *row))
     for key, title in (("eq_4_26", "Eq 4.26 over all densities, six parameters free"),
                        ("eq_4_26_dilute_limit", "Eq 4.26 with a0 = delta(0) = 1 fixed (the two-particle limit)")):
         g = numbers[key]
@@ -304,7 +343,7 @@ def plot(path, numbers):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (rep, att, quality, both) = plt.subplots(1, 4, figsize=(21, 4.5))
+    fig, (rep, att, quality, both, routes) = plt.subplots(1, 5, figsize=(26, 4.5))
     top = max(max(d["x"]) for d in numbers["densities"].values())
     xx, small = np.linspace(0, top, 100), np.linspace(0, 0.16, 50)
     rep.semilogy(xx, np.exp(-xx), "k-", label="exp(-x), nu -> 0")
@@ -334,6 +373,9 @@ def plot(path, numbers):
                          theory.quadratic_barrier_correction(np.abs(signed_x[order]), *delta_eps))
         both.plot(signed_x[order], curve, "--", color=f"C{i}", lw=1)
         lowest = min(lowest, ratio[ratio > 0].min())
+        if "contact_ratio" in d:
+            routes.errorbar(ratio, d["contact_ratio"], d["contact_error"], xerr=error, fmt="o", ms=3, color=f"C{i}",
+                            label=f"nu = {nu}")
     for ax in (rep, both):  # the two-particle exp(-x) would stretch the axis to 1e-11
         ax.set_ylim(bottom=lowest / 3)
     rep.set(xlabel="x = E_b/(m T_g(inf))", ylabel="f_E/f0_E", title="repulsion; solid: DH, dotted: thesis eq 4.26")
@@ -345,7 +387,11 @@ def plot(path, numbers):
     both.semilogy(ss, np.where(ss < 0, 2 - np.exp(ss), np.exp(-np.abs(ss))), "k-", label="two particles")
     both.set(xlabel="E/(m T_g(inf)): attraction < 0 < repulsion", ylabel="g(2a)/g0(2a) = f_E/f0_E",
              title="Fig 4.26: our correction factors (dashed: our fits)")
-    for ax in (rep, att, quality, both):
+    highest = max(max(d["ratio"]) for d in numbers["densities"].values())
+    routes.loglog([lowest, highest], [lowest, highest], "k-", lw=0.8, label="equal")
+    routes.set(xlabel="f_E/f0_E (collision rate)", ylabel="g(2a)/g0(2a) (appendix C extrapolation)",
+               title="both routes of eq 4.23")
+    for ax in (rep, att, quality, both, routes):
         ax.legend(fontsize=7)
     save_figure(fig, path)
 
