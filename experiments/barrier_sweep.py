@@ -313,13 +313,17 @@ def write(out, numbers, data):
         lines += ["", "## Both routes of eq 4.23", "",
                   "g(2a)/g0(2a) by appendix C's extrapolation of g(r) over r/2a in [1, 1.4] (production snapshots; "
                   "error: the replicas' scatter) beside f_E/f0_E (collision count; Poisson). pull = difference in "
-                  "combined standard errors.", "",
-                  "| nu | design x | x | f_E/f0_E | g(2a)/g0(2a) | pull |", "|---|---|---|---|---|---|"]
+                  "combined standard errors; fitted: whether the point enters the fits above (a point without "
+                  "collisions has no f_E/f0_E).", "",
+                  "| nu | design x | x | f_E/f0_E | g(2a)/g0(2a) | pull | fitted |", "|---|---|---|---|---|---|---|"]
         for nu in routes:
             d = numbers["densities"][str(nu)]
-            for row in zip(d["signed_x_design"], d["x"], d["ratio"], d["error"], d["contact_ratio"],
-                           d["contact_error"], d["route_pull"]):
-                lines.append("| {} | {:g} | {:.3f} | {:.4f} +- {:.4f} | {:.4f} +- {:.4f} | {:+.1f} |".format(nu, *row))
+            for design_x, x, ratio, error, contact, contact_error, pull, fitted in zip(
+                    d["signed_x_design"], d["x"], d["ratio"], d["error"], d["contact_ratio"], d["contact_error"],
+                    d["route_pull"], d["fitted"]):
+                collision = f"{ratio:.4f} +- {error:.4f}" if np.isfinite(pull) else "-"
+                lines.append(f"| {nu} | {design_x:g} | {x:.3f} | {collision} | {contact:.4f} +- {contact_error:.4f} | "
+                             + (f"{pull:+.1f}" if np.isfinite(pull) else "-") + f" | {'yes' if fitted else 'no'} |")
     for key, title in (("eq_4_26", "Eq 4.26 over all densities, six parameters free"),
                        ("eq_4_26_dilute_limit", "Eq 4.26 with a0 = delta(0) = 1 fixed (the two-particle limit)")):
         g = numbers[key]
@@ -348,7 +352,7 @@ def plot(path, numbers):
     xx, small = np.linspace(0, top, 100), np.linspace(0, 0.16, 50)
     rep.semilogy(xx, np.exp(-xx), "k-", label="exp(-x), nu -> 0")
     att.plot(small, 2 - np.exp(-small), "k-", label="2 - exp(-x), nu -> 0")
-    lowest = 1.0
+    lowest, attractive_top = 1.0, 1.2
     for i, nu in enumerate(float(nu) for nu in numbers["densities"]):
         d = numbers["densities"][str(nu)]
         signed = np.asarray(d["signed_x_design"])
@@ -373,11 +377,13 @@ def plot(path, numbers):
                          theory.quadratic_barrier_correction(np.abs(signed_x[order]), *delta_eps))
         both.plot(signed_x[order], curve, "--", color=f"C{i}", lw=1)
         lowest = min(lowest, ratio[ratio > 0].min())
+        attractive_top = np.max(np.append((ratio + error)[pull & fitted], attractive_top))
         if "contact_ratio" in d:
             routes.errorbar(ratio, d["contact_ratio"], d["contact_error"], xerr=error, fmt="o", ms=3, color=f"C{i}",
                             label=f"nu = {nu}")
     for ax in (rep, both):  # the two-particle exp(-x) would stretch the axis to 1e-11
         ax.set_ylim(bottom=lowest / 3)
+    att.set_ylim(0.95, 1.05 * attractive_top)  # a clustered gas (f/f0 up to ~75, not fitted) is off the scale
     rep.set(xlabel="x = E_b/(m T_g(inf))", ylabel="f_E/f0_E", title="repulsion; solid: DH, dotted: thesis eq 4.26")
     att.set(xlabel="x = E_e/(m T_g(inf))", ylabel="f_E/f0_E", title="attraction (Fig 4.24); dashed: our eq 4.31 fits")
     quality.axhline(1, color="k", lw=0.8)
