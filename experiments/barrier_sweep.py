@@ -16,9 +16,11 @@ All beside the thesis's numbers and the parameter-free Debye-Hueckel barrier.
 Quick: N = 216, x in {0, 0.5, 1, 2, 3, 4.5} repulsive and {0.05, 0.1, 0.15} attractive, two
 replicas, 3 production blocks of 5000 steps, f0_E t_c = 0.015.
 Full: N = 1000, x up to 25 and 0.15, three replicas, 4 production blocks after at most 10
-equilibration blocks (~20 min per density on this 2-core machine); points where a replica counts
+equilibration blocks (31-66 min per density on this 2-core machine); points where a replica counts
 fewer than 10 collisions, or is still drifting when equilibration ends, or whose replicas disagree
-beyond their Poisson errors (chi^2 above its 99 % quantile), are reported but not fitted. Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a
+beyond their Poisson errors (chi^2 above its 99 % quantile), or where an attractive gas collides
+more than 5 sigma above the two-particle 2 - exp(-x) (a cluster, not the homogeneous gas eq 4.31
+describes), are reported but not fitted. Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a
 rerun with the same mode reads them instead of simulating again (a killed run resumes by density).
 
 Both modes kick the 1/r force every 50 steps (impulse multiple time stepping, K dt = t_c): at
@@ -170,9 +172,13 @@ def fits(shaped, signed):
     # so is a point whose replicas scatter beyond their Poisson errors (chi^2 over the replicas above
     # its 99 % quantile): its gases are not stationary (measured at x >= 16: slow relaxation)
     measurable &= replica_scatter(ratio, error) <= scipy.stats.chi2.ppf(0.99, ratio.shape[0] - 1)
+    combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(ratio, error))
+    # only homogeneous attractive gases are fitted: screening makes |E_eff| < |E_e| (eq 4.29), so a
+    # homogeneous gas collides no more often than two particles do, 2 - exp(-x); more than 5 sigma
+    # above that is a cluster (measured: f/f0 = 2.4-75 where the box's Jeans threshold is passed)
+    measurable &= ~((signed < 0) & (combined - np.asarray(theory.attractive_correction(x)) > 5.0 * combined_error))
     repulsive, attractive = (signed > 0) & measurable, (signed < 0) & measurable
     linear_regime = repulsive & (signed <= 1.0)
-    combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(ratio, error))
 
     def fit(fn, keep):
         result = fn(x[keep], ratio[:, keep], error[:, keep], bootstrap=BOOTSTRAP)
