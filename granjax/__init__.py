@@ -2,38 +2,48 @@
 
 Importing granjax turns on ``jax_enable_x64``: contact overlaps are ~1e-3 of a radius and
 float32 positions would round them away. Pass float32 arrays explicitly to measure float32.
+
+The names below load on first use (PEP 562), so ``import granjax`` and the command line's
+scene validation cost no JAX import; ``granjax.run`` and the rest import what they need.
 """
 
-import jax as _jax
+import importlib
+import os
+import sys
 
-_jax.config.update("jax_enable_x64", True)
-
-from granjax import contact, forces, initial, multipole, observables, theory  # noqa: E402
-from granjax.boundary import Boundary  # noqa: E402
-from granjax.contact import SpringDashpot  # noqa: E402
-from granjax.runner import run  # noqa: E402
-from granjax.scene import Scene, demo_scene, load_scene  # noqa: E402
-from granjax.simulation import Records  # noqa: E402
-from granjax.state import ParticleState  # noqa: E402
-from granjax.timestep import advise_time_step  # noqa: E402
+if "jax" in sys.modules:
+    sys.modules["jax"].config.update("jax_enable_x64", True)
+else:
+    # read by JAX when it is first imported (by granjax or the user), before any array exists
+    os.environ["JAX_ENABLE_X64"] = "True"
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "Boundary",
-    "ParticleState",
-    "Records",
-    "Scene",
-    "SpringDashpot",
-    "advise_time_step",
-    "contact",
-    "demo_scene",
-    "forces",
-    "initial",
-    "load_scene",
-    "multipole",
-    "observables",
-    "run",
-    "theory",
-    "__version__",
-]
+_SUBMODULES = {"contact", "forces", "initial", "multipole", "observables", "theory"}
+_NAMES = {
+    "Boundary": "granjax.boundary",
+    "ParticleState": "granjax.state",
+    "Records": "granjax.simulation",
+    "Scene": "granjax.scene",
+    "SpringDashpot": "granjax.contact",
+    "advise_time_step": "granjax.timestep",
+    "demo_scene": "granjax.scene",
+    "load_scene": "granjax.scene",
+    "run": "granjax.runner",
+}
+
+__all__ = sorted(_SUBMODULES | set(_NAMES)) + ["__version__"]
+
+
+def __getattr__(name):
+    if name in _SUBMODULES:
+        return importlib.import_module(f"granjax.{name}")
+    if name in _NAMES:
+        value = getattr(importlib.import_module(_NAMES[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'granjax' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -1,14 +1,18 @@
 """Input checks at the public boundary: every error names the parameter, the value and the range."""
 
 import math
+import sys
+import tomllib
 
-import jax
 import numpy as np
 
 
 def is_traced(*values):
-    """True if any value is a jax tracer: inside jit/grad/vmap the checks are skipped."""
-    return any(isinstance(v, jax.core.Tracer) for v in values)
+    """True if any value is a jax tracer: inside jit/grad/vmap the checks are skipped.
+
+    Without JAX imported nothing can be traced, and scene validation stays free of it."""
+    jax = sys.modules.get("jax")
+    return jax is not None and any(isinstance(v, jax.core.Tracer) for v in values)
 
 
 def require_in_range(name, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False):
@@ -39,6 +43,27 @@ def require_finite(name, array):
 def require_choice(name, value, choices):
     if value not in choices:
         raise ValueError(f"{name} = {value!r} is not allowed; choose one of {sorted(choices)}")
+
+
+def require_toml(path):
+    """The tables of the TOML file at ``path``; a file that is not UTF-8 text or not valid TOML
+    raises ValueError naming the file and the line (FileNotFoundError when there is none)."""
+    try:
+        with open(path, "rb") as handle:
+            raw = handle.read()
+    except IsADirectoryError:
+        raise ValueError(f"scene file {str(path)!r} is a directory; give the path of a TOML file") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = raw.count(b"\n", 0, error.start) + 1
+        raise ValueError(f"scene file {str(path)!r} is not UTF-8 text (byte 0x{raw[error.start]:02x} on line {line}); "
+                         "a scene is a TOML text file") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        # tomllib's message ends with "(at line L, column C)"
+        raise ValueError(f"scene file {str(path)!r} is not valid TOML: {error}") from None
 
 
 def _interval(low, high, low_open, high_open):

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import jax.numpy as jnp
 import numpy as np
-from jax_md import space
 
+from granjax._jax_md import space
 from granjax._validation import require_choice, require_in_range
 
 KINDS = ("periodic", "walls", "open")

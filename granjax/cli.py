@@ -1,47 +1,87 @@
-"""Command line: ``granjax run SCENE.toml [-o OUT.h5] [--resume]``, ``granjax demo [-o OUT.h5]`` and
-``granjax ring RING.toml [-o OUT.h5] [--resume]`` (a ring around a central body, thesis ch. 5)."""
+"""Command line.
+
+    granjax run SCENE.toml [-o OUT.h5] [--resume] [--no-progress]
+    granjax demo [-o OUT.h5] [--resume] [--no-progress]
+    granjax ring RING.toml [-o OUT.h5] [--resume] [--no-progress]
+    granjax export RUN.h5 --format xyz|vtu|lammps-dump -o OUT [--member K] [--frames SPEC]
+    granjax plot RUN.h5 [-o OUT.png] [--frame K]
+
+A scene is read and validated before JAX is imported (JAX and jax-md take seconds to load), so
+``--help`` and a refused scene answer at once; the run's machinery loads only when it is needed.
+"""
 
 import argparse
+import os
 import sys
 import time
 
-from granjax import compilation_cache
-from granjax.runner import run, summary
-from granjax.scene import demo_scene, load_scene
+from granjax.memory import MemoryLimitError
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="granjax", description=__doc__)
+def _parser():
+    parser = argparse.ArgumentParser(prog="granjax", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
     run_parser = commands.add_parser("run", help="run a TOML scene")
     run_parser.add_argument("scene", help="path of the TOML scene")
     run_parser.add_argument("-o", "--output", help="H5MD output file (default: SCENE.h5)")
-    run_parser.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
-    run_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     demo_parser = commands.add_parser("demo", help="run the embedded homogeneous cooling scene")
     demo_parser.add_argument("-o", "--output", default="demo.h5", help="H5MD output file (default: demo.h5)")
-    demo_parser.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
-    demo_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     ring_parser = commands.add_parser("ring", help="run a ring scene ([ring] and [run] tables)")
     ring_parser.add_argument("scene", help="path of the TOML ring scene")
     ring_parser.add_argument("-o", "--output", help="H5MD output file (default: SCENE.h5)")
-    ring_parser.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
-    ring_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
-    compilation_cache.enable()
-    if args.command == "ring":
-        return _ring(args)
+    for sub in (run_parser, demo_parser, ring_parser):
+        sub.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
+        sub.add_argument("--no-progress", action="store_true", help="no progress bar")
+    export_parser = commands.add_parser("export", help="write the snapshots of a run for OVITO, ParaView, ASE, LAMMPS tools")
+    export_parser.add_argument("run", help="H5MD file written by granjax")
+    export_parser.add_argument("--format", required=True, choices=("xyz", "vtu", "lammps-dump"),
+                               help="xyz: extended XYZ (OVITO, ASE); vtu: VTK unstructured grid (ParaView), one file "
+                                    "per frame plus a .pvd series; lammps-dump: LAMMPS text dump")
+    export_parser.add_argument("-o", "--output", required=True, help="output file")
+    export_parser.add_argument("--member", type=int, help="ensemble member K only (default: all, with a member id)")
+    export_parser.add_argument("--frames", default=":", help="frames as a Python slice or list: ':' (all, default), "
+                                                             "'-1' (last), '0:10:2', '0,5,9'")
+    plot_parser = commands.add_parser("plot", help="draw a run's observables and a snapshot to PNG")
+    plot_parser.add_argument("run", help="H5MD file written by granjax")
+    plot_parser.add_argument("-o", "--output", help="PNG file (default: RUN.png)")
+    plot_parser.add_argument("--frame", type=int, default=-1, help="snapshot to draw (default: the last)")
+    return parser
 
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
     try:
+        if args.command == "export":
+            from granjax.io.export import export, parse_frames
+
+            written = export(args.run, args.output, args.format, member=args.member, frames=parse_frames(args.frames))
+            print("wrote " + ", ".join(written[:3]) + (f" and {len(written) - 3} more" if len(written) > 3 else ""))
+            return 0
+        if args.command == "plot":
+            from granjax.io.plot import plot_run
+
+            print(f"wrote {plot_run(args.run, args.output, frame=args.frame)}")
+            return 0
+        if args.command == "ring":
+            return _ring(args)
         if args.command == "run":
+            from granjax.scene import load_scene
+
             scene = load_scene(args.scene)
             output = args.output or args.scene.removesuffix(".toml") + ".h5"
         else:
+            from granjax.scene import demo_scene
+
             scene = demo_scene()
             output = args.output
+        _check_output(output, args.resume)
+        from granjax import compilation_cache
+        from granjax.runner import run, summary
+
+        compilation_cache.enable()
         start = time.perf_counter()
         records = run(scene, output, resume=args.resume, progress=not args.no_progress)
-    except (ValueError, FileNotFoundError, FloatingPointError) as error:
+    except (ValueError, FileNotFoundError, FloatingPointError, MemoryLimitError) as error:
         print(f"granjax: error: {error}", file=sys.stderr)
         return 2
     print(summary(scene, records))
@@ -49,22 +89,36 @@ def main(argv=None):
     return 0
 
 
+def _check_output(output, resume):
+    """Refuse an output path whose folder is missing before any work is done."""
+    folder = os.path.dirname(os.path.abspath(output))
+    if not os.path.isdir(folder):
+        raise ValueError(f"output {output!r}: folder {folder!r} does not exist; create it or choose another path")
+    if resume and not os.path.exists(output):
+        raise FileNotFoundError(f"resume: no output file {output!r} to continue")
+
+
 def _ring(args):
+    from granjax.rings.scene import load_ring
+
+    scene, settings = load_ring(args.scene)
+    output = args.output or args.scene.removesuffix(".toml") + ".h5"
+    _check_output(output, args.resume)
     from tqdm.auto import tqdm
 
-    from granjax.rings import load_ring, prepare_ring, ring_summary, run_ring
+    from granjax import compilation_cache
+    from granjax.rings.setup import prepare_ring, ring_summary, run_ring
     from granjax.simulation import EnergyRunaway
 
-    output = args.output or args.scene.removesuffix(".toml") + ".h5"
+    compilation_cache.enable()
     start = time.perf_counter()
     try:
-        scene, settings = load_ring(args.scene)
         duration = settings["orbits"] * scene.kepler_period
         with tqdm(total=round(duration / scene.time_step), unit="step", disable=args.no_progress) as bar:
             records, snapshots, _ = run_ring(prepare_ring(scene), duration, record_every=settings["record_every"],
                                              snapshots=settings["snapshots"], progress=bar, output=output,
                                              resume=args.resume)
-    except (ValueError, FileNotFoundError, FloatingPointError, EnergyRunaway) as error:
+    except EnergyRunaway as error:
         print(f"granjax: error: {error}", file=sys.stderr)
         return 2
     print(ring_summary(scene, records, snapshots))

@@ -11,8 +11,6 @@ import os
 import pathlib
 import warnings
 
-import jax
-
 ENVIRONMENT = "GRANJAX_COMPILATION_CACHE"
 
 
@@ -29,6 +27,8 @@ def enable(path=None):
     except OSError as error:  # a read-only home must not stop a run, only make it compile
         warnings.warn(f"compilation cache {path} not usable ({error}); compiling every run")
         return None
+    import jax
+
     jax.config.update("jax_compilation_cache_dir", str(path))
     # our blocks compile in 0.1-2 s each, below JAX's default threshold of 1 s for caching
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)

@@ -32,8 +32,8 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-from jax_md import dataclasses, space
 
+from granjax._jax_md import dataclasses, space
 from granjax._validation import require_in_range
 
 # Within |zeta - 1| < _EDGE both branches lose precision (0/0); there the first-order expansions

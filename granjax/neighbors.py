@@ -8,6 +8,7 @@ capacity sets jax-md's overflow flag; :mod:`granjax.simulation` then reallocates
 and redoes the block, so no contact is ever lost.
 """
 
+import math
 import warnings
 from dataclasses import dataclass
 from functools import cached_property
@@ -15,9 +16,10 @@ from functools import cached_property
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax_md import partition
 
+from granjax._jax_md import partition
 from granjax.boundary import Boundary
+from granjax.memory import contact_pairs_per_particle, require_memory, run_bytes
 
 SLOW_ALL_PAIRS = 1000  # N from which an all-pairs rebuild costs more than ~0.1 s on a 2-core CPU
 
@@ -57,6 +59,10 @@ class ContactSearch:
         if self.brute_force:
             return _AllPairs.build(position.shape[0], position)
         n = position.shape[0]
+        volume_fraction = n * math.pi / 6.0 * self.cutoff**3 / math.prod(self.boundary.box)
+        pairs = contact_pairs_per_particle(volume_fraction, 1.0 + self.skin / self.cutoff, self.capacity_multiplier)
+        require_memory(f"a contact list for N = {n} (cut-off + skin = {self.cutoff + self.skin:.3g} m)",
+                       run_bytes(n, 1, pairs + extra_capacity), "lower the number of particles or the skin")
         if n >= SLOW_ALL_PAIRS and np.any(np.asarray(self.boundary.box) < 3.0 * (self.cutoff + self.skin)):
             # jax-md then silently builds every list from all N^2 pairs
             warnings.warn(

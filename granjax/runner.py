@@ -143,7 +143,7 @@ def run(scene, output=None, *, resume=False, progress=False):
         writer = None
         if output is not None:
             writer = H5MDWriter(output, scene=scene, boundary=boundary, members=scene.ensemble.members,
-                                number=scene.particles.number, version=__version__)
+                                number=scene.particles.number, version=__version__, radius=states.radius)
             writer.append_records(Records.from_states(states))
             writer.append_snapshot(0, 0.0, states.position, states.velocity)
             save_run(checkpoint, states, neighbors, 0, scene_json, integrator)

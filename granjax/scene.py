@@ -10,7 +10,9 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 
-from granjax._validation import require_choice, require_in_range
+from granjax._validation import require_choice, require_in_range, require_toml
+from granjax.constants import P3M_REACHABLE_TOLERANCE, strength_from_thesis
+from granjax.memory import contact_pairs_per_particle, require_memory, run_bytes
 
 
 @dataclass(frozen=True)
@@ -76,9 +78,7 @@ class LongRangeSection:
 
     def validate(self):
         require_choice("long_range.method", self.method, {"none", "direct", "pme", "hlc", "p3m"})
-        from granjax.forces.p3m import REACHABLE
-
-        require_in_range("long_range.tolerance", self.tolerance, REACHABLE, 1.0)
+        require_in_range("long_range.tolerance", self.tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
         require_in_range("long_range.strength", self.strength)
         require_in_range("long_range.thesis_c", self.thesis_c)
         if self.strength != 0.0 and self.thesis_c != 0.0:
@@ -94,8 +94,6 @@ class LongRangeSection:
     @property
     def coupling(self):
         """k [m^3 kg^-1 s^-2] with the thesis's k = -c G when thesis_c is given."""
-        from granjax.forces import strength_from_thesis
-
         return strength_from_thesis(self.thesis_c) if self.thesis_c != 0.0 else self.strength
 
 
@@ -171,6 +169,11 @@ class Scene:
             value = getattr(self.integration, key)
             if int(value) != value:
                 raise ValueError(f"integration.{key} = {value!r} must be a whole number")
+        p = self.particles
+        pairs = contact_pairs_per_particle(p.volume_fraction, 1.0 + self.integration.skin)
+        require_memory(f"particles.number = {p.number} x ensemble.members = {self.ensemble.members}",
+                       run_bytes(p.number, self.ensemble.members, pairs),
+                       "lower particles.number, or run the members in several scenes (ensemble.members)")
 
     @classmethod
     def from_dict(cls, data, name="scene"):
@@ -227,8 +230,7 @@ def _check_type(key, value, expected):
 
 def load_scene(path):
     """Read and validate a TOML scene file."""
-    with open(path, "rb") as handle:
-        data = tomllib.load(handle)
+    data = require_toml(path)
     name = str(path).rsplit("/", 1)[-1].removesuffix(".toml")
     return Scene.from_dict(data, name=name)
 

@@ -15,9 +15,9 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax_md import dataclasses
 
 from granjax import observables
+from granjax._jax_md import dataclasses
 from granjax.contact import SpringDashpot, contact_forces
 from granjax.forces.direct import pair_sum
 from granjax.forces.pme import pme_sum
@@ -134,9 +134,9 @@ class ForceModel:
 
 OBSERVABLES = {
     "kinetic_energy": "J",
-    "temperature": "m^2 s^-2",
+    "temperature": "m2 s-2",
     "collisions": "",
-    "momentum": "kg m s^-1",
+    "momentum": "kg m s-1",
     "elastic_energy": "J",
     "potential_energy": "J",
     "external_energy": "J",

@@ -2,8 +2,8 @@
 
 import jax
 import jax.numpy as jnp
-from jax_md import dataclasses
 
+from granjax._jax_md import dataclasses
 from granjax._validation import require_finite, require_in_range
 
 

@@ -48,7 +48,8 @@ def test_h5md_layout(tmp_path):
             assert group["step"].shape == group["time"].shape == group["value"].shape[:1] == (61,)
         position = f["particles/all/position"]
         assert position["value"].shape[1:] == (200, 3) and position["value"].attrs["unit"] == "m"
-        np.testing.assert_allclose(f["particles/all/box/edges"][:], [SMALL.particles.box_side] * 3)
+        frames = position["value"].shape[0]
+        np.testing.assert_allclose(f["particles/all/box/edges/value"][:], [[SMALL.particles.box_side] * 3] * frames)
         assert list(f["particles/all/box"].attrs["boundary"]) == ["periodic"] * 3
         assert f["parameters/contact"].attrs["restitution"] == 0.9
         np.testing.assert_array_equal(f["observables/collisions/value"][:], records["collisions"][0])

@@ -39,6 +39,7 @@ import numpy as np
 from granjax._validation import require_choice, require_finite, require_in_range
 from granjax.forces.cells import cell_table
 from granjax.forces.kernel import inverse_power
+from granjax.memory import FLOAT, INDEX, require_memory
 
 ORDERS = ("m", "m+q", "exact")
 NEAR_FIELDS = ("sphere", "cells")
@@ -100,6 +101,25 @@ class HLC:
                 f"width {width:.3g} m): a tall block is no convergent multipole source for its lateral neighbours "
                 "and the far field loses its accuracy; use a box no taller than ~1.5 cell widths or fewer levels",
                 stacklevel=2)
+        require_memory(
+            f"HLC levels = {self.levels} (order = {self.order!r}, cover = {self.cover!r}, capacity = {self.capacity} "
+            f"per cell, box {self.box})", self.memory_estimate(),
+            "use fewer levels" + (", order = 'm+q' instead of 'exact'" if self.order == "exact" else "")
+            + (", cover = 'thesis'" if not self.periodic and self.cover == "full" else "") + " or a smaller box")
+
+    def memory_estimate(self, tile=256):
+        """Peak bytes of one evaluation (see :mod:`granjax.memory`): the far levels' moment grids on
+        the extended cell grid (18 float64 moments per cell, with XLA's temporaries of the box
+        filter: far_levels + 3 grids) and a tile of targets' gathered slots (27 cells, 9 when flat,
+        or every covered cell for "exact", times the capacity). Within 25 % of XLA's memory analysis for
+        H = 2-4, periodic, walls and flat (tests/test_memory.py)."""
+        slots = len(self.covered_offsets) if self.order == "exact" else 1 + len(self.offsets)
+        per_slot = 80 if self.order == "exact" else 250
+        gathered = tile * slots * self.capacity * per_slot
+        if self.order == "exact":
+            return gathered
+        extended = math.prod(c + 2 * p for c, p in zip(self.cells, self.padding))
+        return (self.far_levels + 3) * extended * _K * FLOAT + gathered + math.prod(self.cells) * self.capacity * INDEX
 
     # geometry ---------------------------------------------------------------------------
     @property

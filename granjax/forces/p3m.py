@@ -33,7 +33,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from granjax._validation import require_in_range
+from granjax.constants import P3M_REACHABLE_TOLERANCE
 from granjax.forces.cells import cell_table
+from granjax.memory import FLOAT, require_memory
 
 _STENCIL = np.array([-1, 0, 1])
 
@@ -86,6 +88,15 @@ class P3M:
         require_in_range("split", self.split, 0.0, low_open=True)
         require_in_range("cutoff", self.cutoff, 0.0, low_open=True)
         require_in_range("capacity", self.capacity, 1)
+        require_memory(f"P3M mesh spacing = {self.spacing:.3g} m (FFT grid {self.fft_shape}) with capacity = "
+                       f"{self.capacity} per cell", self.memory_estimate(),
+                       "ask for a looser tolerance (a coarser mesh) or a smaller box")
+
+    def memory_estimate(self, tile=128):
+        """Peak bytes (see :mod:`granjax.memory`): four float64 copies of the zero-padded FFT grid
+        (building the kernel on the host, then density, transform and potential in the evaluation;
+        XLA's analysis counts 2.1-2.7 of them) and a tile of targets' 27 x capacity short-range slots."""
+        return 4 * math.prod(self.fft_shape) * FLOAT + tile * 27 * self.capacity * 60
 
     # geometry --------------------------------------------------------------------------------
     @property
@@ -248,7 +259,7 @@ SETTINGS = (
     (3.0, 6.0, 5e-4),
     (4.0, 6.0, 4e-4),
 )
-REACHABLE = 1e-4  # below the error floor of the table the method refuses
+REACHABLE = P3M_REACHABLE_TOLERANCE  # below the error floor of the table the method refuses
 _PAIR_SECONDS = 15e-9  # per candidate pair, f64, this 2-core CPU (benchmarks/p3m.py)
 _MESH_SECONDS = 60e-9  # per point of the padded FFT grid, assignment and interpolation included
 _MAX_MESH_POINTS = 2**25

@@ -13,8 +13,8 @@ the force error against an independent numpy Ewald sum. Exponent s = 1 only.
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax_md._energy.electrostatics import coulomb_recip_pme
 
+from granjax._jax_md import electrostatics
 from granjax.forces.direct import _check, pair_sum
 
 
@@ -29,7 +29,7 @@ def pme_sum(positions, charges, strength, *, box, alpha=None, grid_points=32):
     real_force, real_potentials = pair_sum(positions, charges, strength, box=tuple(box), images="minimum_image",
                                            screening=alpha)
     # jax-md works in Gaussian units (E = sum q_i q_j / r, like charges repel): ours is -k times it
-    reciprocal = coulomb_recip_pme(charges, float(box[0]), grid_points, alpha=alpha)
+    reciprocal = electrostatics.coulomb_recip_pme(charges, float(box[0]), grid_points, alpha=alpha)
     recip_energy, recip_grad = jax.value_and_grad(lambda r: -strength * reciprocal(r))(positions)
     self_energy = strength * alpha / jnp.sqrt(jnp.pi) * jnp.sum(charges**2)
     background = strength * jnp.pi * jnp.sum(charges) ** 2 / (2.0 * float(np.prod(box)) * alpha**2)

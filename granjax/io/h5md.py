@@ -4,8 +4,13 @@ Layout:
   /h5md                 version [1, 1]; author, creator (granjax and its version)
   /parameters           the scene as attributes per section, plus its TOML-equivalent JSON
   /observables/NAME     step [T], time [T] (s), value [T] or [T, M] for M ensemble members
-  /particles/GROUP      box (edges, boundary), position/velocity {step, time, value [F, N, 3]};
-                        GROUP = "all" for one member, "member_000".. for an ensemble
+  /particles/GROUP      box (boundary; edges {step, time, value [F, 3]}), position/velocity {step, time, value [F, N, 3]},
+                        radius [N] (time-independent); GROUP = "all" for one member,
+                        "member_000".. for an ensemble
+
+Units follow H5MD's unit module in SI: "m", "s", "m s-1", "m2 s-2", "kg m s-1", "J". MDAnalysis's
+H5MD reader knows no SI length, so :func:`granjax.io.mdanalysis.universe` registers it there
+(dropping the unit attributes would make every reader take metres for its own default unit).
 
 Every append opens the file, extends the resizable datasets, flushes and closes it, so a run
 killed between appends leaves a complete, readable file holding every block written so far.
@@ -24,10 +29,12 @@ _UNITS = {"position": "m", "velocity": "m s-1"}
 class H5MDWriter:
     """Appends records and snapshots of an ensemble of ``members`` runs of ``number`` particles."""
 
-    def __init__(self, path, *, scene, boundary, members, number, version):
+    def __init__(self, path, *, scene, boundary, members, number, version, radius=None):
+        """``radius`` [M, N] particle radii [m], stored per member group."""
         self.path = str(path)
         self.members = members
         self.number = number
+        self.box = np.asarray(boundary.box, dtype=float)
         with h5py.File(self.path, "w") as f:
             h5md = f.create_group("h5md")
             h5md.attrs["version"] = np.array([1, 1], dtype=np.int32)
@@ -50,15 +57,21 @@ class H5MDWriter:
                 box.attrs["dimension"] = 3
                 kind = "periodic" if boundary.kind == "periodic" else "none"
                 box.attrs["boundary"] = np.array([kind] * 3, dtype=h5py.string_dtype())
-                box.create_dataset("edges", data=np.asarray(boundary.box, dtype=float)).attrs["unit"] = "m"
+                # time-dependent in form (one row per frame), as MDAnalysis's reader requires
+                self._create_series(f, f"particles/{group}/box/edges", (3,), "m")
                 for name in ("position", "velocity"):
                     self._create_series(f, f"particles/{group}/{name}", (number, 3), _UNITS[name])
+            if radius is not None:
+                for group, values in zip(self.particle_groups, np.asarray(radius, dtype=float)):
+                    f.create_dataset(f"particles/{group}/radius", data=values).attrs["unit"] = "m"
 
     @classmethod
     def reopen(cls, path, *, members, number):
         """Writer appending to an existing file (to resume a run)."""
         writer = cls.__new__(cls)
         writer.path, writer.members, writer.number = str(path), members, number
+        with h5py.File(writer.path, "r") as f:
+            writer.box = f[f"particles/{writer.particle_groups[0]}/box/edges/value"][0]
         return writer
 
     @property
@@ -91,6 +104,7 @@ class H5MDWriter:
             for k, group in enumerate(self.particle_groups):
                 _extend(f[f"particles/{group}/position"], [step], [time], np.asarray(position[k])[None])
                 _extend(f[f"particles/{group}/velocity"], [step], [time], np.asarray(velocity[k])[None])
+                _extend(f[f"particles/{group}/box/edges"], [step], [time], self.box[None])
             f.flush()
 
     def truncate(self, step):

@@ -1,39 +1,38 @@
-"""Ring-shaped particle systems around a central body (thesis ch. 5): set-up and observables."""
+"""Ring-shaped particle systems around a central body (thesis ch. 5): set-up and observables.
 
-from granjax.rings.observables import (
-    azimuthal_velocity,
-    cylindrical,
-    kepler_dispersion,
-    moonlets,
-    optical_depth,
-    radial_moments,
-    ring_temperature,
-    virial_ratio,
-)
-from granjax.rings.setup import (
-    RingRun,
-    RingScene,
-    load_ring,
-    prepare_ring,
-    ring_summary,
-    run_ring,
-    thesis_ring,
-)
+Names load on first use, so :func:`load_ring` validates a ring file without importing JAX.
+"""
 
-__all__ = [
-    "RingRun",
-    "RingScene",
-    "azimuthal_velocity",
-    "cylindrical",
-    "kepler_dispersion",
-    "load_ring",
-    "moonlets",
-    "optical_depth",
-    "prepare_ring",
-    "radial_moments",
-    "ring_summary",
-    "ring_temperature",
-    "run_ring",
-    "thesis_ring",
-    "virial_ratio",
-]
+import importlib
+
+_NAMES = {
+    "RingScene": "granjax.rings.scene",
+    "load_ring": "granjax.rings.scene",
+    "thesis_ring": "granjax.rings.scene",
+    "RingRun": "granjax.rings.setup",
+    "prepare_ring": "granjax.rings.setup",
+    "ring_summary": "granjax.rings.setup",
+    "run_ring": "granjax.rings.setup",
+    "azimuthal_velocity": "granjax.rings.observables",
+    "cylindrical": "granjax.rings.observables",
+    "kepler_dispersion": "granjax.rings.observables",
+    "moonlets": "granjax.rings.observables",
+    "optical_depth": "granjax.rings.observables",
+    "radial_moments": "granjax.rings.observables",
+    "ring_temperature": "granjax.rings.observables",
+    "virial_ratio": "granjax.rings.observables",
+}
+
+__all__ = sorted(_NAMES)
+
+
+def __getattr__(name):
+    if name in _NAMES:
+        value = getattr(importlib.import_module(_NAMES[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'granjax.rings' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
