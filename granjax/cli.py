@@ -15,8 +15,6 @@ import os
 import sys
 import time
 
-from granjax.memory import MemoryLimitError
-
 
 def _parser():
     parser = argparse.ArgumentParser(prog="granjax", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -81,7 +79,7 @@ def main(argv=None):
         compilation_cache.enable()
         start = time.perf_counter()
         records = run(scene, output, resume=args.resume, progress=not args.no_progress)
-    except (ValueError, FileNotFoundError, FloatingPointError, MemoryLimitError) as error:
+    except (ValueError, FileNotFoundError, FloatingPointError) as error:  # MemoryLimitError is a ValueError
         print(f"granjax: error: {error}", file=sys.stderr)
         return 2
     print(summary(scene, records))
