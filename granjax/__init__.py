@@ -7,9 +7,10 @@ The names below load on first use (PEP 562), so ``import granjax`` and the comma
 scene validation cost no JAX import; ``granjax.run`` and the rest import what they need.
 """
 
-import importlib
 import os
 import sys
+
+from granjax._lazy import lazy_attributes
 
 if "jax" in sys.modules:
     sys.modules["jax"].config.update("jax_enable_x64", True)
@@ -35,15 +36,4 @@ _NAMES = {
 __all__ = sorted(_SUBMODULES | set(_NAMES)) + ["__version__"]
 
 
-def __getattr__(name):
-    if name in _SUBMODULES:
-        return importlib.import_module(f"granjax.{name}")
-    if name in _NAMES:
-        value = getattr(importlib.import_module(_NAMES[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'granjax' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_attributes(__name__, _NAMES, _SUBMODULES)

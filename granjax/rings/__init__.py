@@ -3,7 +3,7 @@
 Names load on first use, so :func:`load_ring` validates a ring file without importing JAX.
 """
 
-import importlib
+from granjax._lazy import lazy_attributes
 
 _NAMES = {
     "RingScene": "granjax.rings.scene",
@@ -26,13 +26,4 @@ _NAMES = {
 __all__ = sorted(_NAMES)
 
 
-def __getattr__(name):
-    if name in _NAMES:
-        value = getattr(importlib.import_module(_NAMES[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'granjax.rings' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_attributes(__name__, _NAMES)
