@@ -259,7 +259,6 @@ SETTINGS = (
     (3.0, 6.0, 5e-4),
     (4.0, 6.0, 4e-4),
 )
-REACHABLE = P3M_REACHABLE_TOLERANCE  # below the error floor of the table the method refuses
 _PAIR_SECONDS = 15e-9  # per candidate pair, f64, this 2-core CPU (benchmarks/p3m.py)
 _MESH_SECONDS = 60e-9  # per point of the padded FFT grid, assignment and interpolation included
 _MAX_MESH_POINTS = 2**25
@@ -323,7 +322,7 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, checks=8):
     other spacings and not only finer settings matters in thin boxes: in a ring 1 mm thick the
     normal force error was 2.4e-3 at h = 0.8 mm and 4e-4 at h = 1.1 mm or 0.6 mm.
     """
-    require_in_range("tolerance", tolerance, REACHABLE, 1.0)
+    require_in_range("tolerance", tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
     box = tuple(float(x) for x in np.broadcast_to(np.asarray(box, float), (3,)))
     first = next((k for k, (_, _, error) in enumerate(SETTINGS) if error <= tolerance), len(SETTINGS) - 1)
     pool = sorted((c for a, kappa, _ in SETTINGS[first:] for c in candidates(positions, box, a, kappa)[:3]),

@@ -25,10 +25,10 @@ THESIS_TIME_STEP = 0.08            # dt [s]
 # it falls back to all N^2 pairs: 1.5 s per rebuild instead of 75 ms at N = 4728; see
 # RingScene.__post_init__); heights with a standard deviation of half a diameter.
 THESIS_CENTRAL_PARAMETER = 1.14e-10
+THESIS_RING_RADIUS = 0.09
 # contact candidates per particle in a settled ring (tau ~ 0.3, skin one diameter) are ~2-4;
 # the memory estimate allows for a ring that clumps
 RING_PAIRS_PER_PARTICLE = 10
-THESIS_RING_RADIUS = 0.09
 
 
 @dataclass(frozen=True)
