@@ -15,11 +15,11 @@ import os
 import pathlib
 import platform
 
+import granjax  # first: it sets XLA flags, which act only before JAX's first computation (jax_md's import runs some)
 import jax
 import jax.numpy as jnp
 from jax_md import partition, space
 
-import granjax
 from benchmarks.timing import median_time, scene_step_time
 
 

@@ -46,7 +46,7 @@ def scene_step_time(scene, steps, repeats):
     boundary = granjax.Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
     states = runner.initial_states(scene, boundary)
     _, integrator = runner.build(scene, states.position)
-    neighbors = integrator.search.allocate_ensemble(states.position)
+    neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
     params = runner.parameters(scene)
     states = integrator.initialize(states, neighbors, params)
     block = simulation._block_fn(integrator, steps, 1)
@@ -54,4 +54,4 @@ def scene_step_time(scene, steps, repeats):
         seconds, out = median_time(lambda: block(states, neighbors, params), repeats)
         if not integrator.search.overflowed(out[1]):
             return seconds / steps, states.position[0]
-        neighbors = simulation.grow(integrator.search, out[0].position, neighbors)
+        neighbors = integrator.search.grown(out[1], states.position, states.radius)

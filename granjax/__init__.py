@@ -3,6 +3,19 @@
 Importing granjax turns on ``jax_enable_x64``: contact overlaps are ~1e-3 of a radius and
 float32 positions would round them away. Pass float32 arrays explicitly to measure float32.
 
+Importing granjax also tunes XLA's CPU backend, unless ``GRANJAX_KEEP_XLA_FLAGS`` is set:
+
+- it turns off the "YNN" library fusions (``XLA_FLAGS`` ``--xla_cpu_experimental_ynn_fusion_type=``,
+  unless ``XLA_FLAGS`` already names that flag): they hand small reductions (a max over
+  particles, a sum over three components) to a library call costing 10-20 ns an element, and
+  a contact step at N = 1e5 runs ~1.6x faster without them;
+- it makes every core a JAX CPU device (``JAX_NUM_CPU_DEVICES``, unless set), so that an
+  ensemble whose member count divides over them runs each core's members on that core
+  (:mod:`granjax.sharding`); a single run is unaffected.
+
+Both act on the first computation of the process, so import granjax before running any JAX
+code (jax-md's full import runs some); docs/performance.md has the measurements.
+
 The names below load on first use (PEP 562), so ``import granjax`` and the command line's
 scene validation cost no JAX import; ``granjax.run`` and the rest import what they need.
 """
@@ -17,6 +30,19 @@ if "jax" in sys.modules:
 else:
     # read by JAX when it is first imported (by granjax or the user), before any array exists
     os.environ["JAX_ENABLE_X64"] = "True"
+
+_CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+if "GRANJAX_KEEP_XLA_FLAGS" not in os.environ:
+    if "ynn_fusion_type" not in os.environ.get("XLA_FLAGS", ""):
+        os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_cpu_experimental_ynn_fusion_type=".strip()
+    if "jax" in sys.modules:
+        if sys.modules["jax"].config.jax_num_cpu_devices < 0:
+            try:
+                sys.modules["jax"].config.update("jax_num_cpu_devices", _CORES)
+            except RuntimeError:  # the backend is up already: it keeps its one CPU device
+                pass
+    else:
+        os.environ.setdefault("JAX_NUM_CPU_DEVICES", str(_CORES))
 
 __version__ = "0.1.0"
 

@@ -33,8 +33,9 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from granjax._jax_md import dataclasses, space
+from granjax._jax_md import dataclasses
 from granjax._validation import require_in_range
+from granjax.boundary import dot, length, squared_length
 
 # Within |zeta - 1| < _EDGE both branches lose precision (0/0); there the first-order expansions
 # r: -ln r = 2 + (4/3)(zeta - 1) and w0 t_c = 2 - (2/3)(zeta - 1) are exact to ~1e-8.
@@ -173,50 +174,134 @@ class SpringDashpot:
 
 
 class ContactResult(NamedTuple):
-    """What one contact evaluation returns.
+    """What one contact evaluation of an ensemble returns.
 
-    force: [N, 3] contact force on each particle [N].
-    onsets: number of pairs that came into contact during the last step (collisions, eq 4.13).
-    elastic_energy: sum of 1/2 k overlap^2 over overlapping pairs [J].
+    force: [M, N, 3] contact force on each particle [N].
+    onsets: [M] number of pairs that came into contact since the last evaluation (collisions, eq 4.13).
+    elastic_energy: [M] sum of 1/2 k overlap^2 over overlapping pairs [J].
+    touching: [M, P] True where a candidate pair overlaps now.
+    near: [M, C] the candidates within reach of contact (P pads).
+    near_overflow: [M] True where more than C candidates were within reach.
     """
 
     force: jax.Array
     onsets: jax.Array
     elastic_energy: jax.Array
+    touching: jax.Array
+    near: jax.Array
+    near_overflow: jax.Array
 
 
-def contact_forces(law, displacement_fn, position, velocity, mass, radius, pairs, step_displacement, time_step):
-    """Spring-dashpot forces over candidate ``pairs`` and the number of new contacts.
+def _candidate_geometry(displacement_fn, position, radius, pairs):
+    """Flat particle indices [M P] of both ends of every candidate pair (padding -> particle 0),
+    validity [M, P], squared distance [M, P] [m^2] and contact distance a_i + a_j [M, P] [m]."""
+    members, n = position.shape[:2]
+    i, j = pairs[:, 0], pairs[:, 1]
+    valid = (i < n) & (j < n)
+    first = (n * jnp.arange(members, dtype=i.dtype))[:, None]
+    i = jnp.where(valid, i + first, 0).ravel()
+    j = jnp.where(valid, j + first, 0).ravel()
+    # one row per particle, so that each end of a pair is one gather
+    rows = jnp.concatenate([position, radius[..., None]], axis=-1).reshape(-1, 4)
+    end_i, end_j = rows[i], rows[j]
+    squared = squared_length(displacement_fn(end_i[:, :3], end_j[:, :3])).reshape(valid.shape)
+    return i, j, valid, squared, (end_i[:, 3] + end_j[:, 3]).reshape(valid.shape), rows
+
+
+def touching(displacement_fn, position, radius, pairs):
+    """[M, P] True where candidate ``pairs`` [M, 2, P] of an ensemble at ``position`` [M, N, 3]
+    overlap, |r_ij| < a_i + a_j (radii [M, N] [m])."""
+    _, _, valid, squared, contact_distance, _ = _candidate_geometry(displacement_fn, position, radius, pairs)
+    return valid & (squared < contact_distance**2)
+
+
+def _running_count(mask, block=16):
+    """Inclusive running count of ``mask`` [M, P] along its last axis (int32).
+
+    ``jnp.cumsum`` lowers to a reduce-window cascade of a dozen kernels that costs ~5 ns an
+    element on a CPU. Here the count inside blocks of 16 is one small matrix product with a
+    triangular matrix of ones (exact: integers below 2^53) and the running count covers only
+    the block totals."""
+    members, length = mask.shape
+    blocks = jnp.pad(mask.astype(float), ((0, 0), (0, (-length) % block))).reshape(members, -1, block)
+    inside = (blocks @ jnp.triu(jnp.ones((block, block)))).astype(jnp.int32)
+    totals = inside[..., -1]
+    before = jnp.cumsum(totals, axis=1, dtype=jnp.int32) - totals
+    return (inside + before[..., None]).reshape(members, -1)[:, :length]
+
+
+def contact_forces(law, displacement_fn, position, velocity, mass, radius, contacts, time_step):
+    """Spring-dashpot forces of an ensemble over its :class:`~granjax.neighbors.ContactList`.
+
+    Every array has the member axis first; the members are stepped as one system of M N
+    particles (each member's pair indices offset by its first particle), so a pair costs one
+    gather and one scatter whatever the ensemble size, where ``vmap`` would make every gather
+    and scatter a batched one, slower per element on a CPU.
+
+    Two passes. All P candidates: their squared distances, which touch (onsets are the touching
+    pairs that did not touch at the last evaluation, so collisions are counted exactly) and
+    which are within reach, ``|r_ij| < a_i + a_j + 2 v_max dt``: the window-averaged force of
+    :meth:`SpringDashpot.normal_force` acts from ``overlap > -|rate| dt / 2`` and
+    ``|rate| <= 2 v_max``, the largest speed in the member (a factor 2 to spare). Then the law on
+    those only, compacted into C slots, and one scatter of their forces. A gas with ~1
+    candidate and ~0.01 contacts per particle thus pays the law, the velocity gathers and the
+    force scatter on a few percent of its pairs. Each particle's force is summed in the order
+    of its member's candidate list, exactly as a member stepped alone; more than C pairs within
+    reach sets ``near_overflow`` (the driver grows the room and redoes the block).
 
     Args:
-      law: a :class:`SpringDashpot`.
+      law: a :class:`SpringDashpot` with leaves [M] (one law per member).
       displacement_fn: ``displacement_fn(Ra, Rb) -> Ra - Rb`` under the boundary's metric.
-      position, velocity: [N, 3] at the time the force acts [m, m/s].
-      mass, radius: [N] [kg, m].
-      pairs: [2, P] candidate pairs, each unordered pair at most once; entries equal to N pad.
-      step_displacement: [N, 3] displacement of each particle over the step that led here [m];
-        a pair whose centres were at least a_i + a_j apart before it and are closer now is an
-        onset, so collisions are counted exactly, not inferred from the overlap.
+      position, velocity: [M, N, 3] at the time the force acts [m, m/s].
+      mass, radius: [M, N] [kg, m].
+      contacts: the ensemble's :class:`~granjax.neighbors.ContactList` (its ``touching`` is the
+        previous evaluation's).
       time_step: the integrator's dt [s] (see :meth:`SpringDashpot.normal_force`).
     """
-    n = position.shape[0]
-    i, j = pairs
-    valid = (i < n) & (j < n)
-    i = jnp.where(valid, i, 0)
-    j = jnp.where(valid, j, 0)
-    separation = space.map_bond(displacement_fn)(position[i], position[j])
-    distance = space.distance(separation)
-    safe_distance = jnp.where(valid & (distance > 0.0), distance, 1.0)
-    normal = separation / safe_distance[:, None]
-    contact_distance = radius[i] + radius[j]
-    overlap = jnp.where(valid, contact_distance - distance, -1.0)
-    overlap_rate = -jnp.sum((velocity[i] - velocity[j]) * normal, axis=1)
-    reduced_mass = mass[i] * mass[j] / (mass[i] + mass[j])
-    magnitude = law.normal_force(overlap, overlap_rate, reduced_mass, time_step)
-    pair_force = magnitude[:, None] * normal
-    force = jax.ops.segment_sum(pair_force, i, n) - jax.ops.segment_sum(pair_force, j, n)
+    members, n = position.shape[:2]
+    capacity, room = contacts.idx.shape[-1], contacts.near.shape[-1]
+    if capacity == 0:  # a lone particle: no pair to gather from
+        nothing = jnp.zeros(members)
+        return ContactResult(jnp.zeros_like(position), nothing.astype(int), nothing, contacts.touching,
+                             contacts.near, contacts.near_overflow)
+    i, j, valid, squared, contact_distance, places = _candidate_geometry(displacement_fn, position, radius, contacts.idx)
+    now = valid & (squared < contact_distance**2)
+    onsets = jnp.sum(now & ~contacts.touching, axis=1)
+    fastest = jnp.sqrt(jnp.max(squared_length(velocity), axis=1))
+    reach = contact_distance + 2.0 * time_step * jax.lax.stop_gradient(fastest)[:, None]
+    within = valid & (squared < reach**2)
+    # compaction: the k-th candidate within reach of member m goes to slot m C + k - 1
+    count = _running_count(within)
+    member = jnp.arange(members, dtype=jnp.int32)[:, None]
+    target = jnp.where(within & (count <= room), member * room + count - 1, members * room).ravel()
+    listed = (member * capacity + jnp.arange(capacity, dtype=jnp.int32)).ravel()
+    slot = jnp.full(members * room, members * capacity, jnp.int32).at[target].set(listed, mode="drop")
+    occupied = slot < members * capacity
+    slot = jnp.where(occupied, slot, 0)
+    a, b = i[slot], j[slot]
 
-    previous_distance = space.distance(separation - (step_displacement[i] - step_displacement[j]))
-    onsets = jnp.sum(valid & (overlap > 0.0) & (previous_distance >= contact_distance))
-    elastic_energy = 0.5 * jnp.sum(jnp.where(overlap > 0.0, law.stiffness(reduced_mass) * overlap**2, 0.0))
-    return ContactResult(force, onsets, elastic_energy)
+    # only C rows are gathered here: separate gathers beat packing all N rows first
+    velocity, mass = velocity.reshape(-1, 3), mass.ravel()
+    place_a, place_b = places[a], places[b]
+    per_slot = jax.tree_util.tree_map(lambda x: jnp.repeat(x, room, total_repeat_length=occupied.size), law)
+    separation = displacement_fn(place_a[:, :3], place_b[:, :3])
+    distance = length(separation)
+    safe_distance = jnp.where(occupied & (distance > 0.0), distance, 1.0)
+    normal = separation / safe_distance[:, None]
+    overlap = jnp.where(occupied, place_a[:, 3] + place_b[:, 3] - distance, -1.0)
+    overlap_rate = -dot(velocity[a] - velocity[b], normal)
+    reduced_mass = mass[a] * mass[b] / (mass[a] + mass[b])
+    magnitude = per_slot.normal_force(overlap, overlap_rate, reduced_mass, time_step)
+    pair_force = magnitude[:, None] * normal
+    # one scatter for both ends: each particle's i-role terms in list order, then its j-role terms
+    force = jax.ops.segment_sum(jnp.concatenate([pair_force, -pair_force]), jnp.concatenate([a, b]), members * n)
+    elastic = jnp.where(overlap > 0.0, per_slot.stiffness(reduced_mass) * overlap**2, 0.0)
+    near = jnp.where(occupied, slot - (member * capacity).repeat(room, total_repeat_length=occupied.size), capacity)
+    return ContactResult(
+        force=force.reshape(members, n, 3),
+        onsets=onsets,
+        elastic_energy=0.5 * jnp.sum(elastic.reshape(members, room), axis=1),
+        touching=now,
+        near=near.reshape(members, room),
+        near_overflow=jnp.sum(within, axis=1) > room,
+    )

@@ -6,8 +6,9 @@ order: after the half kick and drift, the dashpot sees ``v(t+dt) ~ v(t+dt/2) + a
 the second half kick uses the new force. With the onset-weighted dashpot of
 :meth:`granjax.contact.SpringDashpot.normal_force` the restitution error is O(dt^2).
 
-A step is ``drift -> (shared) neighbour check -> force and kick``; the first and last parts are
-vmapped over ensemble members, the neighbour-list rebuild decision is taken once for all.
+A step is ``drift -> (shared) neighbour check -> force and kick``; drift and kick are vmapped
+over ensemble members, the neighbour-list rebuild decision is taken once for all, and the
+force model takes the whole ensemble (its contacts are one gather and one scatter).
 
 Multiple time stepping (impulse r-RESPA; Tuckerman, Berne and Martyna, J. Chem. Phys. 97, 1990
 (1992)): a long-range force that changes slowly next to the contacts can act as a kick of
@@ -37,9 +38,9 @@ class VelocityVerlet:
     Attributes:
       boundary: the :class:`Boundary`.
       search: the :class:`ContactSearch` providing candidate pairs.
-      force_fn: a :class:`granjax.simulation.ForceModel`: ``force_fn(state, neighbors, params,
-        step_displacement, time_step) -> ForceResult`` for one member, with its
-        ``multiple_time_step`` K and ``long_range_term`` for the outer kicks when K > 1.
+      force_fn: a :class:`granjax.simulation.ForceModel`: ``force_fn(states, contacts, params,
+        time_step) -> ForceResult`` for the ensemble, with its
+        ``multiple_time_step`` K and ``long_range_term`` (one member) for the outer kicks when K > 1.
       time_step: dt [s] (the inner step; the outer one is K dt).
     """
 
@@ -52,15 +53,16 @@ class VelocityVerlet:
         dt = self.time_step
         half_velocity = state.velocity + 0.5 * dt * state.force / state.mass[:, None]
         position, half_velocity = self.boundary.drift(state.position, half_velocity, state.radius, half_velocity * dt)
-        moved = jax.vmap(self.boundary.displacement_fn())(position, state.position)
-        return state.set(position=position, velocity=half_velocity), moved
+        return state.set(position=position, velocity=half_velocity)
 
-    def _kick(self, state, moved, neighbors, params):
+    def _kick(self, state, contacts, params):
+        """Second half kick of the whole ensemble with the forces at the drifted positions;
+        returns (states, contacts)."""
         dt = self.time_step
-        predicted = state.velocity + 0.5 * dt * state.force / state.mass[:, None]
-        result = self.force_fn(state.set(velocity=predicted), neighbors, params, moved, dt)
+        predicted = state.velocity + 0.5 * dt * state.force / state.mass[..., None]
+        result = self.force_fn(state.set(velocity=predicted), contacts, params, dt)
         return state.set(
-            velocity=state.velocity + 0.5 * dt * result.force / state.mass[:, None],
+            velocity=state.velocity + 0.5 * dt * result.force / state.mass[..., None],
             force=result.force,
             time=state.time + dt,
             step=state.step + 1,
@@ -70,19 +72,19 @@ class VelocityVerlet:
             potential_energy=result.potential_energy if self.force_fn.multiple_time_step == 1 else state.potential_energy,
             external_energy=result.external_energy,
             overflow=state.overflow | result.overflow,
-        )
+        ), result.contacts
 
-    def initialize(self, states, neighbors, params):
+    def initialize(self, states, contacts, params):
         """Fill ``force`` of an ensemble of states (leading axis = member) at their positions."""
-
-        def one(state, nbrs, p):
-            result = self.force_fn(state, nbrs, p, jnp.zeros_like(state.position), self.time_step)
-            state = state.set(force=result.force, elastic_energy=result.elastic_energy,
-                              potential_energy=result.potential_energy, external_energy=result.external_energy,
-                              overflow=state.overflow | result.overflow)
-            return self._outer_kick(state, p, closing=False) if self.force_fn.multiple_time_step > 1 else state
-
-        return jax.vmap(one)(states, neighbors, params)
+        # room for every candidate: this one evaluation cannot overflow, so no caller has to check it
+        roomy = contacts.set(near=jnp.zeros(contacts.touching.shape, jnp.int32), near_overflow=jnp.zeros_like(contacts.near_overflow))
+        result = self.force_fn(states, roomy, params, self.time_step)
+        states = states.set(force=result.force, elastic_energy=result.elastic_energy,
+                            potential_energy=result.potential_energy, external_energy=result.external_energy,
+                            overflow=states.overflow | result.overflow)
+        if self.force_fn.multiple_time_step > 1:
+            states = jax.vmap(lambda s, p: self._outer_kick(s, p, closing=False))(states, params)
+        return states
 
     def _outer_kick(self, state, params, closing=True):
         """Long-range impulse at an outer-step boundary: the closing half kick K dt / 2 (if
@@ -93,16 +95,18 @@ class VelocityVerlet:
         return state.set(velocity=velocity, force=state.force + every * force, potential_energy=potential,
                          overflow=state.overflow | overflow)
 
-    def step(self, states, neighbors, params):
-        """Advance every member by one time step; returns (states, neighbors)."""
-        states, moved = jax.vmap(self._drift)(states)
-        stale = jnp.any(jax.vmap(self.search.needs_rebuild)(states.position, neighbors))
-        neighbors = jax.lax.cond(stale, jax.vmap(self.search.rebuild), lambda _, n: n, states.position, neighbors)
-        states = jax.vmap(self._kick)(states, moved, neighbors, params)
+    def step(self, states, contacts, params):
+        """Advance every member by one time step; returns (states, contacts)."""
+        previous = states.position
+        states = jax.vmap(self._drift)(states)
+        stale = jnp.any(jax.vmap(self.search.needs_rebuild)(states.position, contacts.candidates))
+        contacts = jax.lax.cond(stale, lambda c: self.search.refresh(c, states.position, previous, states.radius),
+                                lambda c: c, contacts)
+        states, contacts = self._kick(states, contacts, params)
         every = self.force_fn.multiple_time_step
         if every > 1:
             # decided once for the ensemble (members step in lockstep): inside vmap a cond
             # would evaluate the long-range force every step
             states = jax.lax.cond(states.step[0] % every == 0, jax.vmap(self._outer_kick), lambda s, _: s,
                                   states, params)
-        return states, neighbors
+        return states, contacts

@@ -1,11 +1,16 @@
 """Contact candidates from jax-md cell/neighbour lists, with a skin and overflow detection.
 
-The list holds every pair closer than ``cutoff + skin`` (OrderedSparse: each pair once). It is
-rebuilt inside jit when some particle has moved more than ``skin/2`` since the last build; the
-decision is taken once for a whole ensemble, so a vmapped run does not rebuild every member at
-every step (``lax.cond`` under ``vmap`` would). A rebuild that finds more pairs than the fixed
-capacity sets jax-md's overflow flag; :mod:`granjax.simulation` then reallocates outside jit
-and redoes the block, so no contact is ever lost.
+The candidate list holds every pair closer than ``cutoff + skin`` (OrderedSparse: each pair
+once). It is rebuilt inside jit when some particle has moved more than ``skin/2`` since the
+last build; the decision is taken once for a whole ensemble, so a vmapped run does not rebuild
+every member at every step (``lax.cond`` under ``vmap`` would). A rebuild that finds more
+pairs than the fixed capacity sets jax-md's overflow flag; :mod:`granjax.simulation` then
+reallocates outside jit and redoes the block, so no contact is ever lost.
+
+A :class:`ContactList` is what the integrator carries: the candidates, which of them touched at
+the last force evaluation (an onset is a pair that touches now and did not then) and room for
+the few candidates within reach of contact at a step (:func:`granjax.contact.contact_forces`
+evaluates the law on those only; more than the room sets the overflow flag too).
 """
 
 import math
@@ -17,11 +22,46 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax._jax_md import partition
-from granjax.boundary import Boundary
+from granjax._jax_md import dataclasses, partition
+from granjax.boundary import Boundary, squared_length
 from granjax.memory import contact_pairs_per_particle, require_memory, run_bytes
 
 SLOW_ALL_PAIRS = 1000  # N from which an all-pairs rebuild costs more than ~0.1 s on a 2-core CPU
+# Room for candidates within reach of contact, as a fraction of the candidate capacity: in the
+# thesis's gases ~0.5 % of the candidates touch at a time (t_c times the collision rate, over
+# the ~2 neighbours a skin of half a diameter holds); clustering grows the room on overflow.
+NEAR_FRACTION = 1 / 32
+NEAR_MINIMUM = 8
+
+
+@dataclasses.dataclass
+class ContactList:
+    """What the integrator carries for the contacts of an ensemble (member axis first).
+
+    Attributes:
+      candidates: jax-md's neighbour list of pairs within cutoff + skin (``idx`` [M, 2, P]).
+      touching: [M, P] True where a candidate pair overlapped at the last force evaluation.
+      near: [M, C] the candidates within reach of contact at the last evaluation (P pads); its
+        length C is the room the contact law is evaluated in.
+      near_overflow: [M] True once more than C candidates were within reach at a step.
+    """
+
+    candidates: object
+    touching: jax.Array
+    near: jax.Array
+    near_overflow: jax.Array
+
+    @property
+    def idx(self):
+        return self.candidates.idx
+
+    @property
+    def reference_position(self):
+        return self.candidates.reference_position
+
+    @property
+    def did_buffer_overflow(self):
+        return self.candidates.did_buffer_overflow | self.near_overflow
 
 
 @dataclass(frozen=True)
@@ -71,11 +111,33 @@ class ContactSearch:
                 f"slow to rebuild for N = {n}; make that side at least 3 (cutoff + skin)", stacklevel=2)
         return self._fns.allocate(position, extra_capacity=extra_capacity)
 
-    def allocate_ensemble(self, positions, extra_capacity=0):
-        """One list per member of ``positions`` [M, N, 3], all with the largest capacity needed."""
+    def allocate_ensemble(self, positions, radius, extra_capacity=0, near_capacity=None):
+        """:class:`ContactList` of an ensemble at ``positions`` [M, N, 3] with radii [M, N] [m]:
+        one candidate list per member, all with the largest capacity needed (plus
+        ``extra_capacity`` pairs per particle), the pairs touching at ``positions`` and room
+        for ``near_capacity`` pairs within reach of contact (default: a fraction of the
+        candidate capacity)."""
+        from granjax.contact import touching
+
         first = self.allocate(positions[0], extra_capacity)
-        lists = jax.vmap(self.rebuild)(positions, _broadcast(first, len(positions)))
-        return lists
+        candidates = jax.vmap(self.rebuild)(positions, _broadcast(first, len(positions)))
+        capacity = candidates.idx.shape[-1]
+        room = near_capacity or max(NEAR_MINIMUM, math.ceil(NEAR_FRACTION * capacity))
+        return ContactList(
+            candidates=candidates,
+            touching=touching(self.boundary.displacement_fn(), positions, radius, candidates.idx),
+            near=jnp.full((len(positions), room), capacity, jnp.int32),
+            near_overflow=jnp.zeros(len(positions), bool),
+        )
+
+    def refresh(self, contacts, position, previous_position, radius):
+        """``contacts`` with candidates rebuilt at ``position`` [M, N, 3] and their touching flags
+        evaluated at ``previous_position``, where the last force evaluation was (jit-able)."""
+        from granjax.contact import touching
+
+        candidates = jax.vmap(self.rebuild)(position, contacts.candidates)
+        flags = touching(self.boundary.displacement_fn(), previous_position, radius, candidates.idx)
+        return contacts.set(candidates=candidates, touching=flags)
 
     def rebuild(self, position, neighbors):
         """Rebuild ``neighbors`` at ``position`` with the same capacity (jit-able)."""
@@ -86,7 +148,7 @@ class ContactSearch:
     def needs_rebuild(self, position, neighbors):
         """True if some particle moved more than skin/2 since ``neighbors`` was built."""
         moved = jax.vmap(self.boundary.displacement_fn())(position, neighbors.reference_position)
-        return jnp.max(jnp.sum(moved**2, axis=-1)) > (0.5 * self.skin) ** 2
+        return jnp.max(squared_length(moved)) > (0.5 * self.skin) ** 2
 
     @staticmethod
     def pairs(neighbors):
@@ -100,7 +162,26 @@ class ContactSearch:
 
     @staticmethod
     def capacity(neighbors):
+        """Candidate pairs a list has room for."""
         return int(neighbors.idx.shape[-1])
+
+    @staticmethod
+    def near_capacity(contacts):
+        """Candidates within reach of contact a :class:`ContactList` has room for."""
+        return int(contacts.near.shape[-1])
+
+    def grown(self, contacts, positions, radius):
+        """A :class:`ContactList` at ``positions`` with more room where ``contacts`` overflowed:
+        1.5x the candidate capacity, twice the near-contact room (outside jit)."""
+        extra = 0
+        if self.overflowed(contacts.candidates):
+            extra = max(1, int(np.ceil(0.5 * self.capacity(contacts) / positions.shape[1])))
+        near = self.near_capacity(contacts) * (2 if bool(np.any(np.asarray(contacts.near_overflow))) else 1)
+        while True:
+            grown = self.allocate_ensemble(positions, radius, extra_capacity=extra, near_capacity=near)
+            if not self.overflowed(grown.candidates) and (extra == 0 or self.capacity(grown) > self.capacity(contacts)):
+                return grown
+            extra = 2 * max(extra, 1)
 
 
 def _broadcast(tree, members):

@@ -24,6 +24,7 @@ from granjax.integrator import VelocityVerlet
 from granjax.io.checkpoint import restore_run, save_run
 from granjax.io.h5md import H5MDWriter, read_records
 from granjax.neighbors import ContactSearch
+from granjax.sharding import spread_members
 from granjax.simulation import (
     ForceModel,
     LongRange,
@@ -133,10 +134,12 @@ def run(scene, output=None, *, resume=False, progress=False):
         if output is None or not os.path.exists(checkpoint):
             raise FileNotFoundError(f"resume: no checkpoint {checkpoint!r} to resume from")
         states, neighbors, done, integrator = restore_run(checkpoint, integrator, scene_json)
+        states, neighbors = spread_members((states, neighbors), scene.ensemble.members)
         writer = H5MDWriter.reopen(output, members=scene.ensemble.members, number=scene.particles.number)
         writer.truncate(int(states.step[0]))
     else:
-        neighbors = integrator.search.allocate_ensemble(states.position)
+        neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
+        states, neighbors = spread_members((states, neighbors), scene.ensemble.members)
         states, neighbors = _equilibrate(scene, integrator, states, neighbors)
         states = integrator.initialize(states, neighbors, params)
         done = 0

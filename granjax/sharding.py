@@ -18,6 +18,23 @@ def member_mesh(devices=None):
     return Mesh(np.asarray(jax.devices() if devices is None else devices), ("members",))
 
 
+def member_mesh_of(states):
+    """The mesh an ensemble's members are spread over, or None when they sit on one device."""
+    sharding = getattr(states.position, "sharding", None)
+    if isinstance(sharding, NamedSharding) and sharding.mesh.devices.size > 1 and "members" in sharding.mesh.axis_names:
+        return sharding.mesh
+    return None
+
+
+def spread_members(tree, members):
+    """``tree`` with its member axis spread over all devices when ``members`` divides over them
+    (several devices: see granjax's XLA flags), else unchanged."""
+    devices = len(jax.devices())
+    if devices > 1 and members % devices == 0:
+        return shard_members(tree)
+    return tree
+
+
 def shard_members(tree, mesh=None):
     """Place every array leaf of ``tree`` with its leading (member) axis split over ``mesh``.
 
@@ -38,4 +55,4 @@ def shard_members(tree, mesh=None):
     return jax.tree_util.tree_map(place, tree)
 
 
-__all__ = ["member_mesh", "shard_members"]
+__all__ = ["member_mesh", "member_mesh_of", "shard_members", "spread_members"]

@@ -15,12 +15,14 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import PartitionSpec
 
 from granjax import observables
 from granjax._jax_md import dataclasses
 from granjax.contact import SpringDashpot, contact_forces
 from granjax.forces.direct import pair_sum
 from granjax.forces.pme import pme_sum
+from granjax.sharding import member_mesh_of
 
 
 @dataclasses.dataclass
@@ -37,12 +39,16 @@ class Parameters:
 
 
 class ForceResult(NamedTuple):
+    """Forces on an ensemble [M, N, 3] [N], per-member onsets and energies [M] [J], the
+    long-range overflow flags [M] and the contact list as this evaluation leaves it."""
+
     force: jax.Array
     onsets: jax.Array
     elastic_energy: jax.Array
     potential_energy: jax.Array
     external_energy: jax.Array
     overflow: jax.Array
+    contacts: object
 
 
 @dataclass(frozen=True)
@@ -85,12 +91,15 @@ class LongRange:
 
 @dataclass(frozen=True)
 class ForceModel:
-    """Total force on one member: contacts, an optional long-range term and an optional central body.
+    """Total force on an ensemble: contacts, an optional long-range term and an optional central body.
 
-    ``ForceModel(boundary, long_range, central)(state, neighbors, params, moved, dt) -> ForceResult``;
-    ``central`` is a :class:`granjax.forces.central.CentralBody` (its contacts use the same law).
-    ``long_range_every = K > 1`` leaves the long-range term out of the per-step force: the
-    integrator applies it as an impulse every K steps (:meth:`multiple_time_step`).
+    ``ForceModel(boundary, long_range, central)(states, contacts, params, dt) -> ForceResult``
+    takes the whole ensemble (member axis first): the contacts of all members are one gather and
+    one scatter (:func:`granjax.contact.contact_forces`), the long-range and central terms are
+    mapped over the members. ``central`` is a :class:`granjax.forces.central.CentralBody` (its
+    contacts use the same law). ``long_range_every = K > 1`` leaves the long-range term out of
+    the per-step force: the integrator applies it as an impulse every K steps
+    (:meth:`multiple_time_step`).
     """
 
     boundary: object
@@ -112,21 +121,25 @@ class ForceModel:
         """(long-range forces [N, 3], potential energy [J], overflow flag) of one member."""
         return self.long_range(state.position, state.charge, params.strength)
 
-    def __call__(self, state, neighbors, params, moved, time_step):
+    def __call__(self, states, contacts, params, time_step):
         contact = contact_forces(
-            params.contact, self.boundary.displacement_fn(), state.position, state.velocity, state.mass,
-            state.radius, neighbors.idx, moved, time_step,
+            params.contact, self.boundary.displacement_fn(), states.position, states.velocity, states.mass,
+            states.radius, contacts, time_step,
         )
         force, elastic = contact.force, contact.elastic_energy
-        zero = jnp.zeros((), float)
-        potential, external, overflow = zero, zero, jnp.zeros((), bool)
+        zero = jnp.zeros_like(elastic)
+        potential, external, overflow = zero, zero, jnp.zeros(zero.shape, bool)
         if self.multiple_time_step == 1 and self.long_range is not None:
-            long_range, potential, overflow = self.long_range_term(state, params)
+            long_range, potential, overflow = jax.vmap(self.long_range_term)(states, params)
             force = force + long_range
         if self.central is not None:
-            body = self.central(params.contact, state.position, state.velocity, state.mass, state.radius, time_step)
+            body = jax.vmap(lambda s, p: self.central(p.contact, s.position, s.velocity, s.mass, s.radius, time_step))(
+                states, params)
             force, external, elastic = force + body.force, body.potential_energy, elastic + body.elastic_energy
-        return ForceResult(force, contact.onsets, elastic, potential, external, overflow)
+        # the overflow flag accumulates: one step without room spoils the block it is in
+        contacts = contacts.set(touching=contact.touching, near=contact.near,
+                                near_overflow=contacts.near_overflow | contact.near_overflow)
+        return ForceResult(force, contact.onsets, elastic, potential, external, overflow, contacts)
 
     def grown(self):
         return self if self.long_range is None else dataclasses_std.replace(self, long_range=self.long_range.grown())
@@ -189,7 +202,14 @@ class Records:
 
 
 @lru_cache(maxsize=32)
-def _block_fn(integrator, record_every, records):
+def _block_fn(integrator, record_every, records, mesh=None):
+    """Jitted block of ``records`` records, ``record_every`` steps apart.
+
+    With a ``mesh`` (members spread over devices, :func:`granjax.sharding.shard_members`) each
+    device steps its own members as one local ensemble (``shard_map``): every gather and
+    scatter stays on its device and only the record times are shared. Each device then takes
+    its own rebuild decisions, which changes no force (a list holds every pair in reach)."""
+
     def one_record(carry, _):
         states, neighbors, params = carry
         states, neighbors = jax.lax.fori_loop(
@@ -197,12 +217,16 @@ def _block_fn(integrator, record_every, records):
         )
         return (states, neighbors, params), (jax.vmap(observe)(states), states.time[0], states.step[0])
 
-    @jax.jit
     def block(states, neighbors, params):
         (states, neighbors, _), recorded = jax.lax.scan(one_record, (states, neighbors, params), None, length=records)
         return states, neighbors, recorded
 
-    return block
+    if mesh is None:
+        return jax.jit(block)
+    members, shared = PartitionSpec("members"), PartitionSpec()
+    return jax.jit(jax.shard_map(block, mesh=mesh, in_specs=(members, members, members),
+                                 out_specs=(members, members, (PartitionSpec(None, "members"), shared, shared)),
+                                 check_vma=False))
 
 
 class EnergyRunaway(RuntimeError):
@@ -278,10 +302,10 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
     done = 0
     while done < records:
         count = min(records_per_block, records - done)
-        block = _block_fn(integrator, record_every, count)
+        block = _block_fn(integrator, record_every, count, member_mesh_of(states))
         new_states, new_neighbors, (values, time, step) = block(states, neighbors, params)
         if integrator.search.overflowed(new_neighbors):
-            neighbors = grow(integrator.search, states.position, neighbors)
+            neighbors = integrator.search.grown(new_neighbors, states.position, states.radius)
             continue
         if bool(jnp.any(new_states.overflow)):
             integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())
@@ -302,17 +326,6 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
             progress.bar.update(count * record_every)
             progress.bar.set_postfix(T_g=f"{float(np.mean(block_records['temperature'][:, -1])):.3e}")
     return states, neighbors, collected
-
-
-def grow(search, positions, neighbors):
-    """Reallocate an ensemble's lists at ``positions`` with at least 1.5x the capacity."""
-    n = positions.shape[1]
-    extra = max(1, int(np.ceil(0.5 * search.capacity(neighbors) / n)))
-    while True:
-        grown = search.allocate_ensemble(positions, extra_capacity=extra)
-        if not search.overflowed(grown) and search.capacity(grown) > search.capacity(neighbors):
-            return grown
-        extra *= 2
 
 
 def check_finite(states):

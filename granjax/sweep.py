@@ -16,7 +16,7 @@ import numpy as np
 
 from granjax import observables, runner, theory
 from granjax.boundary import Boundary
-from granjax.sharding import shard_members
+from granjax.sharding import shard_members, spread_members
 from granjax.simulation import Parameters, simulate
 
 log = logging.getLogger(__name__)
@@ -62,7 +62,7 @@ def sweep_members(strengths, temperatures, replicas):
 
 def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, production_blocks=8,
                       block_time=None, drift_tolerance=0.02, min_equilibration_blocks=2,
-                      max_equilibration_blocks=20, thermalize=False, strict=True, shard=False):
+                      max_equilibration_blocks=20, thermalize=False, strict=True, shard=None):
     """Run an elastic ensemble over ``strengths`` x ``temperatures`` x ``replicas`` members.
 
     Args:
@@ -87,7 +87,8 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
       strict: raise if equilibrium is not reached within ``max_equilibration_blocks``; with
         False go on to production and leave the verdict per member to ``SweepResult.drift``.
       shard: spread the members over all devices (:func:`granjax.sharding.shard_members`); the
-        member count must divide over them.
+        member count must divide over them. None (default): spread them when it does
+        (granjax makes every CPU core a device), keep them on one device otherwise.
     Raises:
       RuntimeError if ``strict`` and equilibrium is not reached within ``max_equilibration_blocks``
       (naming the member that drifts most).
@@ -153,12 +154,13 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
                        np.asarray(drifts).reshape(len(drifts), strength.size))
 
 
-def prepare_ensemble(scene, strength, temperature, *, shard=False):
+def prepare_ensemble(scene, strength, temperature, *, shard=None):
     """Integrator, initial states, neighbour lists and parameters of one member per strength.
 
     Member k has strength ``strength[k]`` (k of eq 2.1), initial temperature ``temperature[k]``
     (velocities of the seed ``seed + k`` rescaled, so momentum stays zero and T_g exact) and the
-    scene's contact law. The forces of the initial positions are filled in.
+    scene's contact law. The forces of the initial positions are filled in. ``shard``: as in
+    :func:`equilibrium_sweep`.
     """
     strength = np.asarray(strength, float)
     scene = scene.replace(ensemble={"members": int(strength.size)})
@@ -168,9 +170,11 @@ def prepare_ensemble(scene, strength, temperature, *, shard=False):
     states = states.set(velocity=states.velocity * jnp.broadcast_to(scale, strength.shape)[:, None, None])
     _, integrator = runner.build(scene, states.position)
     params = Parameters(contact=runner.parameters(scene).contact, strength=jnp.asarray(strength))
-    neighbors = integrator.search.allocate_ensemble(states.position)
+    neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
     if shard:
         states, neighbors, params = shard_members((states, neighbors, params))
+    elif shard is None:
+        states, neighbors, params = spread_members((states, neighbors, params), strength.size)
     return integrator, integrator.initialize(states, neighbors, params), neighbors, params
 
 

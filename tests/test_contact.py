@@ -30,7 +30,7 @@ def head_on(restitution, steps_per_contact, phase, law=None):
     position = jnp.array([[x, 0.005, 0.005], [0.01 - x, 0.005, 0.005]])
     velocity = jnp.array([[-SPEED, 0.0, 0.0], [SPEED, 0.0, 0.0]])
     states = jax.tree_util.tree_map(lambda a: a[None], ParticleState.create(position, velocity, RADIUS, MASS))
-    neighbors = jax.tree_util.tree_map(lambda a: a[None], search.allocate(position))
+    neighbors = search.allocate_ensemble(states.position, states.radius)
     params = jax.tree_util.tree_map(lambda a: a[None], Parameters(contact=law, strength=jnp.zeros(())))
     states = integrator.initialize(states, neighbors, params)
     steps = int(4 * steps_per_contact)

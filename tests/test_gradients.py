@@ -24,7 +24,7 @@ def test_contact_value_gradient_through_a_simulation_matches_finite_differences(
     boundary = granjax.Boundary("periodic", (p.box_side,) * 3)
     states = runner.initial_states(scene, boundary)
     _, integrator = runner.build(scene, states.position)
-    neighbors = integrator.search.allocate_ensemble(states.position, extra_capacity=8)
+    neighbors = integrator.search.allocate_ensemble(states.position, states.radius, extra_capacity=8)
     base = runner.parameters(scene)
 
     @jax.jit

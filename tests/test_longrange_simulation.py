@@ -29,7 +29,7 @@ def two_body(strength, separation, speed, steps, dt=2e-5):
     position = jnp.array([[0.025 - separation / 2, 0.025, 0.025], [0.025 + separation / 2, 0.025, 0.025]])
     velocity = jnp.array([[speed, 0.0, 0.0], [-speed, 0.0, 0.0]])
     states = jax.tree_util.tree_map(lambda a: a[None], ParticleState.create(position, velocity, RADIUS, MASS))
-    neighbors = search.allocate_ensemble(states.position)
+    neighbors = search.allocate_ensemble(states.position, states.radius)
     params = jax.tree_util.tree_map(lambda a: a[None], Parameters(SpringDashpot.from_restitution(1.0, 1e-3), jnp.asarray(strength)))
     states = integrator.initialize(states, neighbors, params)
 
@@ -103,7 +103,7 @@ def test_hlc_capacity_grows_and_the_run_matches_a_roomy_one():
     boundary = Boundary("periodic", (scene.particles.box_side,) * 3)
     states = runner.initial_states(scene, boundary)
     _, integrator = runner.build(scene, states.position)
-    neighbors = integrator.search.allocate_ensemble(states.position)
+    neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
     params = runner.parameters(scene)
     results = []
     for capacity in (4, 32):  # 32 holds the fullest of the 27 cells (mean 5.6 particles)

@@ -32,7 +32,7 @@ def moons(every, steps_per_orbit=2000):
     search = ContactSearch(boundary, cutoff=0.02, skin=0.01, brute_force=True)
     forces = ForceModel(boundary, LongRange("direct"), BODY, long_range_every=every)
     integrator = VelocityVerlet(boundary, search, forces, 2.0 * np.pi / steps_per_orbit)
-    neighbors = search.allocate_ensemble(states.position)
+    neighbors = search.allocate_ensemble(states.position, states.radius)
     params = Parameters(SpringDashpot.from_restitution(jnp.ones(1), jnp.ones(1)), jnp.full(1, 3e-3))
     return integrator, integrator.initialize(states, neighbors, params), neighbors, params
 

@@ -33,14 +33,14 @@ def run(boundary, states, search, steps=3000, record_every=100):
     dt = 1e-3 / 50
     integrator = VelocityVerlet(boundary, search, ForceModel(boundary), dt)
     params = jax.tree_util.tree_map(lambda a: a[None], Parameters(SpringDashpot.from_restitution(0.8, 1e-3), jnp.zeros(())))
-    neighbors = search.allocate_ensemble(states.position)
-    capacity = search.capacity(neighbors)
+    neighbors = search.allocate_ensemble(states.position, states.radius)
+    capacity, room = search.capacity(neighbors), search.near_capacity(neighbors)
     states = integrator.initialize(states, neighbors, params)
     states, neighbors, records = simulate(
         integrator, states, neighbors, params, records=steps // record_every, record_every=record_every,
         records_per_block=5,
     )
-    return states, records, capacity, search.capacity(neighbors)
+    return states, records, (capacity, room), (search.capacity(neighbors), search.near_capacity(neighbors))
 
 
 def test_overflow_recovers_every_contact():
@@ -49,7 +49,8 @@ def test_overflow_recovers_every_contact():
     brute = ContactSearch(boundary, cutoff=2 * RADIUS, skin=0.5 * RADIUS, brute_force=True)
     final, records, first_capacity, last_capacity = run(boundary, states, listed)
     reference, reference_records, _, _ = run(boundary, states, brute)
-    assert last_capacity > first_capacity  # the compression overflowed the first allocation
+    # the compression overflowed the first candidate list and the first room for pairs near contact
+    assert last_capacity[0] > first_capacity[0] and last_capacity[1] > first_capacity[1]
     np.testing.assert_array_equal(records["collisions"], reference_records["collisions"])
     assert records["collisions"][0, -1] > 100
     np.testing.assert_allclose(final.position, reference.position, rtol=0, atol=1e-12)

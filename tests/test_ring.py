@@ -29,7 +29,7 @@ def one_orbiter(central, distance, time_step, speed_factor=1.0):
     search = ContactSearch(boundary, cutoff=2e-4, skin=1e-4, brute_force=True)
     integrator = VelocityVerlet(boundary, search, ForceModel(boundary, None, central), time_step)
     states = jax.tree_util.tree_map(lambda x: x[None], state)
-    neighbors = search.allocate_ensemble(states.position)
+    neighbors = search.allocate_ensemble(states.position, states.radius)
     params = Parameters(SpringDashpot.from_restitution(jnp.ones(1), jnp.ones(1)), jnp.zeros(1))
     return integrator, integrator.initialize(states, neighbors, params), neighbors, params
 

@@ -16,8 +16,9 @@ def test_sharded_sweep_equals_unsharded():
         integration={"record_every": 50, "records_per_block": 4})
     strengths = [-1e-9, -4e-9]
     args = dict(replicas=1, production_blocks=2, min_equilibration_blocks=1, drift_tolerance=1.0)
-    plain = sweep.equilibrium_sweep(scene, strengths, **args)
+    plain = sweep.equilibrium_sweep(scene, strengths, shard=False, **args)
     sharded = sweep.equilibrium_sweep(scene, strengths, shard=True, **args)
+    assert len(plain.final_states.position.sharding.device_set) == 1
     assert len(sharded.final_states.position.sharding.device_set) == 2
     for name in ("kinetic_energy", "potential_energy", "collisions"):
         np.testing.assert_allclose(sharded.records[name], plain.records[name], rtol=1e-13, atol=0)

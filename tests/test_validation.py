@@ -48,7 +48,7 @@ def test_non_finite_state_stops_the_run():
     boundary, integrator = runner.build(scene)
     states = runner.initial_states(scene, boundary)
     states = states.set(position=states.position.at[0, 3, 1].set(jnp.nan))
-    neighbors = integrator.search.allocate_ensemble(jnp.nan_to_num(states.position))
+    neighbors = integrator.search.allocate_ensemble(jnp.nan_to_num(states.position), states.radius)
     params = runner.parameters(scene)
     with pytest.raises(FloatingPointError, match=r"non-finite position or velocity in ensemble member 0"):
         simulate(integrator, states, neighbors, params, records=1, record_every=10, records_per_block=1)

@@ -17,7 +17,10 @@ def save_checkpoint(path, *, states, neighbors, meta):
     arrays = {f"state/{k}": np.asarray(v) for k, v in _fields(states).items()}
     arrays["neighbors/idx"] = np.asarray(neighbors.idx)
     arrays["neighbors/reference_position"] = np.asarray(neighbors.reference_position)
-    arrays["neighbors/cell_list_capacity"] = np.asarray(-1 if getattr(neighbors, "cell_list_capacity", None) is None else neighbors.cell_list_capacity)
+    candidates = neighbors.candidates
+    arrays["neighbors/cell_list_capacity"] = np.asarray(-1 if getattr(candidates, "cell_list_capacity", None) is None else candidates.cell_list_capacity)
+    arrays["neighbors/touching"] = np.asarray(neighbors.touching)
+    arrays["neighbors/near"] = np.asarray(neighbors.near)
     for key, value in meta.items():
         arrays[f"meta/{key}"] = np.asarray(value)
     temporary = f"{path}.tmp"
@@ -65,16 +68,23 @@ def restore_run(path, integrator, identity):
         raise ValueError(f"resume: checkpoint {path!r} belongs to a different scene; start a new run instead")
     states = ParticleState(**{k: jnp.asarray(v) for k, v in fields.items()})
     search = integrator.search
-    neighbors = search.allocate_ensemble(jnp.asarray(arrays["reference_position"]))
+    if "touching" not in arrays:
+        raise ValueError(f"resume: checkpoint {path!r} was written by an earlier granjax (no contact flags); "
+                         "start a new run instead")
+    neighbors = search.allocate_ensemble(jnp.asarray(arrays["reference_position"]), states.radius,
+                                         near_capacity=int(arrays["near"].shape[-1]))
+    candidates = neighbors.candidates
     if not search.brute_force:
         capacity = int(arrays["cell_list_capacity"])
-        neighbors = dataclasses.replace(
-            neighbors,
+        candidates = dataclasses.replace(
+            candidates,
             idx=jnp.asarray(arrays["idx"]),
             reference_position=jnp.asarray(arrays["reference_position"]),
             max_occupancy=int(arrays["idx"].shape[-1]),
             cell_list_capacity=None if capacity < 0 else capacity,
         )
+    neighbors = neighbors.set(candidates=candidates, touching=jnp.asarray(arrays["touching"]),
+                              near=jnp.asarray(arrays["near"]))
     long_range = integrator.force_fn.long_range
     capacity = int(meta.get("hlc_capacity", 0))
     if capacity and long_range is not None and long_range.structure is not None:

@@ -23,6 +23,7 @@ from granjax.forces.p3m import for_run
 from granjax.initial import keplerian_ring
 from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
+from granjax.sharding import spread_members
 from granjax.rings.scene import RingScene, load_ring, thesis_ring
 from granjax.simulation import (
     EnergyWatchdog,
@@ -79,7 +80,8 @@ def prepare_ring(scene, *, members=1, check_time_step=True, extra=None):
     integrator = VelocityVerlet(boundary, search, forces, scene.time_step)
     params = Parameters(contact=scene.law, strength=jnp.asarray(scene.strength))
     params = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (members,) + jnp.shape(x)), params)
-    neighbors = search.allocate_ensemble(states.position)
+    neighbors = search.allocate_ensemble(states.position, states.radius)
+    states, neighbors, params = spread_members((states, neighbors, params), members)
     if scene.equilibration > 0.0:
         elastic = params.set(contact=SpringDashpot.from_restitution(jnp.ones(members), scene.contact_time),
                              strength=jnp.zeros(members))
@@ -138,6 +140,7 @@ def run_ring(run, duration, *, record_every=100, snapshots=10, watchdog=EnergyWa
         if output is None or not os.path.exists(checkpoint):
             raise FileNotFoundError(f"resume: no checkpoint {checkpoint!r} to resume from")
         states, neighbors, done, integrator = restore_run(checkpoint, run.integrator, identity)
+        states, neighbors = spread_members((states, neighbors), members)
         run = run._replace(integrator=integrator, states=states, neighbors=neighbors)
         writer = H5MDWriter.reopen(output, members=members, number=number)
         writer.truncate(int(states.step[0]))
