@@ -15,11 +15,10 @@ import os
 import pathlib
 import platform
 
-import granjax  # first: it sets XLA flags, which act only before JAX's first computation (jax_md's import runs some)
 import jax
 import jax.numpy as jnp
-from jax_md import partition, space
 
+import granjax
 from benchmarks.timing import median_time, scene_step_time
 
 
@@ -30,6 +29,10 @@ def granjax_step_time(number, steps, repeats):
 
 
 def jax_md_step_time(position, scene, steps, repeats):
+    # imported here: jax-md's full import runs JAX computations, after which granjax's XLA
+    # flags (set at its import) could no longer act on this process
+    from jax_md import partition, space
+
     p = scene.particles
     box = p.box_side
     displacement, shift = space.periodic(box)

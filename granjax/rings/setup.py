@@ -23,8 +23,8 @@ from granjax.forces.p3m import for_run
 from granjax.initial import keplerian_ring
 from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
-from granjax.sharding import spread_members
 from granjax.rings.scene import RingScene, load_ring, thesis_ring
+from granjax.sharding import spread_members
 from granjax.simulation import (
     EnergyWatchdog,
     ForceModel,
