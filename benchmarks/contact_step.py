@@ -1,12 +1,17 @@
-"""Time per step of the contact-only gas against a plain jax-md spring-dashpot step.
+"""Time per step of the contact-only gas against a plain jax-md step and LAMMPS.
 
-Both step the same configuration (nu = 0.076, periodic, r = 0.9, dt = t_c/50) with jax-md cell
-lists; the baseline is what a jax-md user writes: ``partition.neighbor_list`` (Sparse,
-``dr_threshold`` = skin), ``nbrs.update`` every step, a dashpot force from the half-step
-velocity, velocity Verlet. Medians over repeats after jit warm-up; particle-steps per second
-and the ratio to the baseline go to ``benchmarks/out/contact_step.json`` and a PNG.
+All step the same configuration (nu = 0.076, periodic, r = 0.9, dt = t_c/50, skin d/2).
+Peers, timed in the same process:
+- jax-md: what a jax-md user writes, ``partition.neighbor_list`` (Sparse, ``dr_threshold`` =
+  skin), ``nbrs.update`` every step, a dashpot force from the half-step velocity, velocity Verlet;
+- LAMMPS (``--lammps``, the ``peers`` extra): pair gran/hooke with granjax's k and gamma, the same
+  positions and velocities, one MPI rank (benchmarks/lammps_peer.py). Its physics is checked
+  against granjax's over the timed steps: collisions (LAMMPS's estimated from the contact time)
+  and kinetic-energy loss, each with its Poisson error.
+Medians over repeats after jit warm-up; particle-steps per second and the ratios go to
+``benchmarks/out/contact_step.json`` and a PNG.
 
-    python -m benchmarks.contact_step [--sizes 1000 10000 100000] [--steps 200] [--repeats 5]
+    python -m benchmarks.contact_step [--sizes 1000 10000 100000] [--steps 200] [--repeats 5] [--lammps]
 """
 
 import argparse
@@ -17,15 +22,53 @@ import platform
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 import granjax
-from benchmarks.timing import median_time, scene_step_time
+from benchmarks.timing import median_time, scene_step_run
 
 
 def granjax_step_time(number, steps, repeats):
+    """(seconds per step, start states, end states, scene) of the demo gas with ``number`` particles."""
     scene = granjax.demo_scene().replace(particles={"number": number})
-    seconds, position = scene_step_time(scene, steps, repeats)
-    return seconds, position, scene
+    seconds, start, end, _ = scene_step_run(scene, steps, repeats)
+    return seconds, start, end, scene
+
+
+def law_coefficients(scene):
+    """(k [N/m], gamma [kg/s]) of the scene's calibrated law for a pair of equal spheres."""
+    p = scene.particles
+    law = granjax.SpringDashpot.from_restitution(scene.contact.restitution, scene.contact.contact_time)
+    return float(law.stiffness(p.mass / 2)), float(law.damping(p.mass / 2))
+
+
+def lammps_row(start, end, scene, steps, repeats):
+    """LAMMPS's seconds per step (median of ``repeats`` runs from granjax's start) and the
+    physics of both over the timed steps."""
+    import statistics
+
+    from benchmarks import lammps_peer
+
+    p = scene.particles
+    stiffness, damping = law_coefficients(scene)
+    runs = [lammps_peer.contact_run(start.position[0], start.velocity[0], box=p.box_side, radius=p.radius,
+                                    mass=p.mass, stiffness=stiffness, damping=damping, time_step=scene.time_step,
+                                    skin=scene.integration.skin * 2 * p.radius, steps=steps,
+                                    contact_time=scene.contact.contact_time) for _ in range(repeats)]
+    ours_before = float(granjax.observables.kinetic_energy(start.velocity[0], start.mass[0]))
+    ours_after = float(granjax.observables.kinetic_energy(end.velocity[0], end.mass[0]))
+    theirs = runs[0]
+    collisions = int(end.collisions[0] - start.collisions[0])
+    return {
+        "lammps_s_per_step": statistics.median(r["seconds"] for r in runs) / steps,
+        "granjax_collisions": collisions,
+        "lammps_collisions_from_contact_time": theirs["collisions"],
+        # Poisson error of the difference of two counts of about this size
+        "collisions_sigma": float(np.sqrt(collisions + theirs["collisions"])),
+        "granjax_energy_loss": 1.0 - ours_after / ours_before,
+        "lammps_energy_loss": 1.0 - theirs["kinetic_energy_after"] / theirs["kinetic_energy_before"],
+        "lammps_energy_before_over_granjax": theirs["kinetic_energy_before"] / ours_before,
+    }
 
 
 def jax_md_step_time(position, scene, steps, repeats):
@@ -37,9 +80,7 @@ def jax_md_step_time(position, scene, steps, repeats):
     box = p.box_side
     displacement, shift = space.periodic(box)
     diameter = 2 * p.radius
-    law = granjax.SpringDashpot.from_restitution(scene.contact.restitution, scene.contact.contact_time)
-    m_red = p.mass / 2
-    k, gamma = float(law.stiffness(m_red)), float(law.damping(m_red))
+    k, gamma = law_coefficients(scene)
     dt = scene.time_step
     neighbor_fn = partition.neighbor_list(displacement, box, diameter, dr_threshold=scene.integration.skin * diameter,
                                           format=partition.Sparse)
@@ -79,16 +120,22 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--out", default="benchmarks/out")
+    parser.add_argument("--lammps", action="store_true", help="time LAMMPS too (the peers extra)")
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for number in args.sizes:
-        ours, position, scene = granjax_step_time(number, args.steps, args.repeats)
-        base, overflow = jax_md_step_time(position, scene, args.steps, args.repeats)
-        rows.append({"N": number, "granjax_s_per_step": ours, "jax_md_s_per_step": base,
-                     "granjax_particle_steps_per_s": number / ours, "jax_md_particle_steps_per_s": number / base,
-                     "speedup_vs_jax_md": base / ours, "jax_md_overflowed": overflow})
+        ours, start, end, scene = granjax_step_time(number, args.steps, args.repeats)
+        base, overflow = jax_md_step_time(start.position[0], scene, args.steps, args.repeats)
+        row = {"N": number, "granjax_s_per_step": ours, "jax_md_s_per_step": base,
+               "granjax_particle_steps_per_s": number / ours, "jax_md_particle_steps_per_s": number / base,
+               "speedup_vs_jax_md": base / ours, "jax_md_overflowed": overflow}
+        if args.lammps:
+            row.update(lammps_row(start, end, scene, args.steps, args.repeats))
+            row["lammps_particle_steps_per_s"] = number / row["lammps_s_per_step"]
+            row["speed_vs_lammps"] = row["lammps_s_per_step"] / ours
+        rows.append(row)
         print(json.dumps(rows[-1]))
     report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__,
                           "device": str(jax.devices()[0])},
@@ -102,6 +149,8 @@ def main(argv=None):
     n = [r["N"] for r in rows]
     plt.loglog(n, [r["granjax_particle_steps_per_s"] for r in rows], "o-", label="granjax")
     plt.loglog(n, [r["jax_md_particle_steps_per_s"] for r in rows], "s--", label="plain jax-md step")
+    if args.lammps:
+        plt.loglog(n, [r["lammps_particle_steps_per_s"] for r in rows], "^:", label="LAMMPS gran/hooke, 1 rank")
     plt.xlabel("N")
     plt.ylabel("particle-steps / s")
     plt.legend()

@@ -34,24 +34,36 @@ def median_time(fn, repeats):
     return statistics.median(samples), result
 
 
-def scene_step_time(scene, steps, repeats):
-    """Median seconds per step of a scene's jitted block of ``steps`` steps, and its initial positions.
+def scene_step_run(scene, steps, repeats, spread=True):
+    """Median seconds per step of a scene's jitted block of ``steps`` steps, with the states it
+    started from and ended at and the integrator (their physics can then be compared).
 
-    A neighbour list that overflows while timing is grown (as a run would) and the timing redone,
-    so the figure is always that of a correct run.
+    A list that overflows while timing is grown (as a run would) and the timing redone, so the
+    figure is always that of a correct run. ``spread=False`` keeps every member on one device.
     """
-    import granjax
     from granjax import runner, simulation
+    from granjax.boundary import Boundary
+    from granjax.sharding import member_mesh_of, spread_members
 
-    boundary = granjax.Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
+    boundary = Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
     states = runner.initial_states(scene, boundary)
     _, integrator = runner.build(scene, states.position)
     neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
     params = runner.parameters(scene)
     states = integrator.initialize(states, neighbors, params)
-    block = simulation._block_fn(integrator, steps, 1)
+    # as granjax.run does: members spread over the devices (cores) when they divide evenly
+    if spread:
+        states, neighbors, params = spread_members((states, neighbors, params), scene.ensemble.members)
+    block = simulation._block_fn(integrator, steps, 1, member_mesh_of(states))
     while True:
         seconds, out = median_time(lambda: block(states, neighbors, params), repeats)
         if not integrator.search.overflowed(out[1]):
-            return seconds / steps, states.position[0]
+            return seconds / steps, states, out[0], integrator
         neighbors = integrator.search.grown(out[1], states.position, states.radius)
+
+
+def scene_step_time(scene, steps, repeats, spread=True):
+    """Median seconds per step of a scene's jitted block (:func:`scene_step_run`) and its
+    initial positions of member 0."""
+    seconds, states, _, _ = scene_step_run(scene, steps, repeats, spread)
+    return seconds, states.position[0]

@@ -264,38 +264,43 @@ def contact_forces(law, displacement_fn, position, velocity, mass, radius, conta
         nothing = jnp.zeros(members)
         return ContactResult(jnp.zeros_like(position), nothing.astype(int), nothing, contacts.touching,
                              contacts.near, contacts.near_overflow)
-    i, j, valid, squared, contact_distance, places = _candidate_geometry(displacement_fn, position, radius, contacts.idx)
-    now = valid & (squared < contact_distance**2)
-    onsets = jnp.sum(now & ~contacts.touching, axis=1)
-    fastest = jnp.sqrt(jnp.max(squared_length(velocity), axis=1))
-    reach = contact_distance + 2.0 * time_step * jax.lax.stop_gradient(fastest)[:, None]
-    within = valid & (squared < reach**2)
-    # compaction: the k-th candidate within reach of member m goes to slot m C + k - 1
-    count = _running_count(within)
-    member = jnp.arange(members, dtype=jnp.int32)[:, None]
-    target = jnp.where(within & (count <= room), member * room + count - 1, members * room).ravel()
-    listed = (member * capacity + jnp.arange(capacity, dtype=jnp.int32)).ravel()
-    slot = jnp.full(members * room, members * capacity, jnp.int32).at[target].set(listed, mode="drop")
-    occupied = slot < members * capacity
-    slot = jnp.where(occupied, slot, 0)
-    a, b = i[slot], j[slot]
-
-    # only C rows are gathered here: separate gathers beat packing all N rows first
-    velocity, mass = velocity.reshape(-1, 3), mass.ravel()
-    place_a, place_b = places[a], places[b]
-    per_slot = jax.tree_util.tree_map(lambda x: jnp.repeat(x, room, total_repeat_length=occupied.size), law)
-    separation = displacement_fn(place_a[:, :3], place_b[:, :3])
-    distance = length(separation)
-    safe_distance = jnp.where(occupied & (distance > 0.0), distance, 1.0)
-    normal = separation / safe_distance[:, None]
-    overlap = jnp.where(occupied, place_a[:, 3] + place_b[:, 3] - distance, -1.0)
-    overlap_rate = -dot(velocity[a] - velocity[b], normal)
-    reduced_mass = mass[a] * mass[b] / (mass[a] + mass[b])
-    magnitude = per_slot.normal_force(overlap, overlap_rate, reduced_mass, time_step)
-    pair_force = magnitude[:, None] * normal
-    # one scatter for both ends: each particle's i-role terms in list order, then its j-role terms
-    force = jax.ops.segment_sum(jnp.concatenate([pair_force, -pair_force]), jnp.concatenate([a, b]), members * n)
-    elastic = jnp.where(overlap > 0.0, per_slot.stiffness(reduced_mass) * overlap**2, 0.0)
+    # the scopes name the phases in a profile (benchmarks/profile_step.py)
+    with jax.named_scope("candidates"):
+        i, j, valid, squared, contact_distance, places = _candidate_geometry(displacement_fn, position, radius,
+                                                                            contacts.idx)
+        now = valid & (squared < contact_distance**2)
+        onsets = jnp.sum(now & ~contacts.touching, axis=1)
+        fastest = jnp.sqrt(jnp.max(squared_length(velocity), axis=1))
+        reach = contact_distance + 2.0 * time_step * jax.lax.stop_gradient(fastest)[:, None]
+        within = valid & (squared < reach**2)
+    with jax.named_scope("compaction"):
+        # the k-th candidate within reach of member m goes to slot m C + k - 1
+        count = _running_count(within)
+        member = jnp.arange(members, dtype=jnp.int32)[:, None]
+        target = jnp.where(within & (count <= room), member * room + count - 1, members * room).ravel()
+        listed = (member * capacity + jnp.arange(capacity, dtype=jnp.int32)).ravel()
+        slot = jnp.full(members * room, members * capacity, jnp.int32).at[target].set(listed, mode="drop")
+        occupied = slot < members * capacity
+        slot = jnp.where(occupied, slot, 0)
+        a, b = i[slot], j[slot]
+    with jax.named_scope("law"):
+        # only C rows are gathered here: separate gathers beat packing all N rows first
+        velocity, mass = velocity.reshape(-1, 3), mass.ravel()
+        place_a, place_b = places[a], places[b]
+        per_slot = jax.tree_util.tree_map(lambda x: jnp.repeat(x, room, total_repeat_length=occupied.size), law)
+        separation = displacement_fn(place_a[:, :3], place_b[:, :3])
+        distance = length(separation)
+        safe_distance = jnp.where(occupied & (distance > 0.0), distance, 1.0)
+        normal = separation / safe_distance[:, None]
+        overlap = jnp.where(occupied, place_a[:, 3] + place_b[:, 3] - distance, -1.0)
+        overlap_rate = -dot(velocity[a] - velocity[b], normal)
+        reduced_mass = mass[a] * mass[b] / (mass[a] + mass[b])
+        magnitude = per_slot.normal_force(overlap, overlap_rate, reduced_mass, time_step)
+        pair_force = magnitude[:, None] * normal
+        elastic = jnp.where(overlap > 0.0, per_slot.stiffness(reduced_mass) * overlap**2, 0.0)
+    with jax.named_scope("scatter"):
+        # one scatter for both ends: each particle's i-role terms in list order, then its j-role terms
+        force = jax.ops.segment_sum(jnp.concatenate([pair_force, -pair_force]), jnp.concatenate([a, b]), members * n)
     near = jnp.where(occupied, slot - (member * capacity).repeat(room, total_repeat_length=occupied.size), capacity)
     return ContactResult(
         force=force.reshape(members, n, 3),

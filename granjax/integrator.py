@@ -98,11 +98,15 @@ class VelocityVerlet:
     def step(self, states, contacts, params):
         """Advance every member by one time step; returns (states, contacts)."""
         previous = states.position
-        states = jax.vmap(self._drift)(states)
-        stale = jnp.any(jax.vmap(self.search.needs_rebuild)(states.position, contacts.candidates))
-        contacts = jax.lax.cond(stale, lambda c: self.search.refresh(c, states.position, previous, states.radius),
-                                lambda c: c, contacts)
-        states, contacts = self._kick(states, contacts, params)
+        with jax.named_scope("drift"):
+            states = jax.vmap(self._drift)(states)
+        with jax.named_scope("rebuild_check"):
+            stale = jnp.any(jax.vmap(self.search.needs_rebuild)(states.position, contacts.candidates))
+        with jax.named_scope("rebuild"):
+            contacts = jax.lax.cond(stale, lambda c: self.search.refresh(c, states.position, previous, states.radius),
+                                    lambda c: c, contacts)
+        with jax.named_scope("kick"):
+            states, contacts = self._kick(states, contacts, params)
         every = self.force_fn.multiple_time_step
         if every > 1:
             # decided once for the ensemble (members step in lockstep): inside vmap a cond

@@ -148,7 +148,7 @@ class ContactSearch:
     def needs_rebuild(self, position, neighbors):
         """True if some particle moved more than skin/2 since ``neighbors`` was built."""
         moved = jax.vmap(self.boundary.displacement_fn())(position, neighbors.reference_position)
-        return jnp.max(squared_length(moved)) > (0.5 * self.skin) ** 2
+        return jnp.any(squared_length(moved) > (0.5 * self.skin) ** 2)
 
     @staticmethod
     def pairs(neighbors):

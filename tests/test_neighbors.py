@@ -58,13 +58,16 @@ def test_overflow_recovers_every_contact():
 
 
 def test_vmapped_members_match_single_runs():
-    """Members of an ensemble evolve exactly as they would alone (one shared rebuild decision)."""
+    """Members of an ensemble evolve as they would alone: 4 members spread over the 2 test devices,
+    so each device steps 2 of them as one flat system with a shared rebuild decision. The
+    collision counts are equal and the energies agree to rounding (1e-12): a shared rebuild
+    orders a list differently, which changes a sum only for a sphere touching three others."""
     scene = granjax.demo_scene().replace(
         particles={"number": 200}, integration={"duration": 0.02, "equilibration": 0.0, "record_every": 100},
-        ensemble={"members": 2},
+        ensemble={"members": 4},
     )
     both = granjax.run(scene)
-    for member in range(2):
+    for member in range(4):
         alone = granjax.run(scene.replace(particles={"seed": member}, ensemble={"members": 1}))
         np.testing.assert_array_equal(both["collisions"][member], alone["collisions"][0])
         np.testing.assert_allclose(both["kinetic_energy"][member], alone["kinetic_energy"][0], rtol=1e-12)

@@ -1,0 +1,65 @@
+"""LAMMPS as a peer for the contact step: the same gas, pair gran/hooke, one MPI rank.
+
+The ``lammps`` wheel (with GRANULAR) needs MPICH's ``libmpi.so.12``, which the ``mpich`` wheel
+puts in the environment's ``lib/``; it is loaded here before LAMMPS, so no ``LD_LIBRARY_PATH`` is
+needed. Both come with granjax's ``peers`` extra.
+
+The configuration is granjax's: SI units, a periodic cube, spheres of one diameter and mass,
+the same positions and velocities, the normal spring k and dashpot gamma of granjax's
+calibrated law (LAMMPS takes gamma / m_eff), no tangential force, velocity Verlet
+(``fix nve/sphere``) with the same time step and a neighbour list with the same skin, checked
+every step. LAMMPS's Hooke law has no clamp (eq 3.10) and no window average, so its
+restitution differs slightly (at r = 0.9 by less than 1 %).
+"""
+
+import ctypes
+import glob
+import sys
+import time
+
+
+def _lammps():
+    for library in glob.glob(f"{sys.prefix}/lib/libmpi.so.12*"):
+        ctypes.CDLL(library, mode=ctypes.RTLD_GLOBAL)
+        break
+    import lammps
+
+    return lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+
+
+def contact_run(position, velocity, *, box, radius, mass, stiffness, damping, time_step, skin, steps,
+                contact_time):
+    """Run ``steps`` steps in LAMMPS; returns a dict with the wall time of the run [s], the
+    kinetic energy before and after [J] and the collisions estimated from the contact time,
+    sum over steps of the pairs in contact x dt / t_c (LAMMPS counts no onsets)."""
+    import numpy as np
+
+    position, velocity = np.asarray(position, float), np.asarray(velocity, float)
+    n = len(position)
+    lmp = _lammps()
+    density = mass / (4.0 / 3.0 * np.pi * radius**3)
+    for line in [
+        "units si", "atom_style sphere", "boundary p p p", "comm_modify vel yes",
+        f"region box block 0 {box} 0 {box} 0 {box}", "create_box 1 box",
+    ]:
+        lmp.command(line)
+    lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, position.ravel().tolist(), velocity.ravel().tolist())
+    for line in [
+        f"set group all diameter {2 * radius!r}", f"set group all density {density!r}",
+        f"pair_style gran/hooke {stiffness!r} 0.0 {damping / (0.5 * mass)!r} 0.0 0.0 0",
+        "pair_coeff * *", f"neighbor {skin!r} bin", "neigh_modify delay 0 every 1 check yes",
+        "fix integrate all nve/sphere", f"timestep {time_step!r}",
+        "compute touching all contact/atom", "compute pairs all reduce sum c_touching",
+        f"fix mean all ave/time 1 {steps} {steps} c_pairs", "thermo_style custom step ke f_mean",
+        f"thermo {steps}", "run 0",
+    ]:
+        lmp.command(line)
+    before = lmp.get_thermo("ke")
+    start = time.perf_counter()
+    lmp.command(f"run {steps}")
+    seconds = time.perf_counter() - start
+    after = lmp.get_thermo("ke")
+    touching_pairs = 0.5 * lmp.extract_fix("mean", 0, 0)  # contact/atom counts each pair twice
+    lmp.close()
+    return {"seconds": seconds, "kinetic_energy_before": before, "kinetic_energy_after": after,
+            "collisions": touching_pairs * steps * time_step / contact_time}

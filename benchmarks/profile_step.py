@@ -1,0 +1,133 @@
+"""Where a contact step's time goes, and the floor the memory bandwidth sets.
+
+For each configuration (members x N, the demo gas: nu = 0.076, skin d/2) one jitted block of
+steps is traced with ``jax.profiler`` (a Perfetto trace, no TensorBoard needed) and every
+XLA kernel is put in the phase whose ``jax.named_scope`` it carries: drift, rebuild_check,
+rebuild (the jax-md cell list, taken when some particle moved skin/2), candidates (all candidate
+pairs: squared distances, touching, within reach), compaction, law (on the pairs within
+reach), scatter, kick (the rest of the second half kick) and loop (records, loop control).
+The tracer adds a fixed cost to every kernel, so the shares are of the traced kernel time;
+the wall time per step is measured untraced.
+
+The floor: the bytes one step must move at least (per particle: read position, velocity,
+force, mass, radius and the list's reference position, write position, velocity and force;
+per candidate pair: its two indices, the two gathered rows of position and radius, its
+touching flag) over the memory bandwidth measured here (a large a*x + y, read 2, write 1).
+
+    python -m benchmarks.profile_step [--configs 16x200 1x1000 1x10000 1x100000] [--steps 200]
+"""
+
+import argparse
+import collections
+import glob
+import gzip
+import json
+import os
+import pathlib
+import platform
+import re
+import shutil
+import tempfile
+
+import jax
+import jax.numpy as jnp
+
+import granjax
+from benchmarks.timing import median_time, scene_step_run
+
+PHASES = ("rebuild_check", "rebuild", "drift", "candidates", "compaction", "law", "scatter", "kick")
+BYTES_PER_PARTICLE = 8 * (3 + 3 + 3 + 1 + 1 + 3) + 8 * (3 + 3 + 3)
+BYTES_PER_PAIR = 2 * 4 + 2 * 8 * 4 + 1
+
+
+def bandwidth(repeats=5):
+    """Sustained memory bandwidth [B/s] of a large a*x + y (2 reads, 1 write per element)."""
+    x, y = jnp.ones(2**25), jnp.ones(2**25)
+    fn = jax.jit(lambda x, y: 1.0000001 * x + y)
+    seconds, _ = median_time(lambda: fn(x, y), repeats)
+    return 3 * x.nbytes / seconds
+
+
+def phase_of(op_name):
+    """The innermost of granjax's named scopes in a kernel's ``op_name`` ("loop" if none)."""
+    parts = op_name.split("/")
+    for phase in ("candidates", "compaction", "law", "scatter", "rebuild_check", "rebuild", "drift", "kick"):
+        if phase in parts:
+            return phase
+    return "loop"
+
+
+def profile(members, number, steps):
+    scene = granjax.demo_scene().replace(particles={"number": number}, ensemble={"members": members})
+    seconds, states, _, integrator = scene_step_run(scene, steps, 3)
+    from granjax import runner, simulation
+    from granjax.sharding import member_mesh_of
+
+    neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
+    params = runner.parameters(scene)
+    block = simulation._block_fn(integrator, steps, 1, member_mesh_of(states))
+    jax.block_until_ready(block(states, neighbors, params))
+    folder = tempfile.mkdtemp(prefix="granjax-profile-")
+    with jax.profiler.trace(folder, create_perfetto_trace=True):
+        jax.block_until_ready(block(states, neighbors, params))
+    trace = json.load(gzip.open(sorted(glob.glob(f"{folder}/**/*perfetto_trace.json.gz", recursive=True))[-1]))
+    shutil.rmtree(folder, ignore_errors=True)
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    names = {}
+    for line in block.lower(states, neighbors, params).compile().as_text().splitlines():
+        found = re.match(r'\s*(?:ROOT )?%([\w.\-]+) = .*?op_name="([^"]*)"', line)
+        if found:
+            names[found.group(1)] = found.group(2)
+    by_phase = collections.Counter()
+    kernels = 0
+    for event in events:
+        name = event.get("name", "")
+        if event.get("ph") != "X" or name.startswith(("$", "Thunk", "Pjit", "end: ", "CommonPjRt")):
+            continue
+        by_phase[phase_of(names.get(name, ""))] += event.get("dur", 0)
+        kernels += 1
+    total = sum(by_phase.values())
+    particles = members * number
+    pairs = integrator.search.capacity(neighbors) * members
+    return {
+        "members": members, "N": number, "seconds_per_step": seconds,
+        "ns_per_particle_step": 1e9 * seconds / particles,
+        "kernels_per_step": kernels / steps,
+        "share": {phase: by_phase[phase] / total for phase in (*PHASES, "loop")},
+        "bytes_per_step_floor": BYTES_PER_PARTICLE * particles + BYTES_PER_PAIR * pairs,
+    }
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--configs", nargs="+", default=["16x200", "1x1000", "1x10000", "1x100000"])
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--out", default="benchmarks/out")
+    args = parser.parse_args(argv)
+    rate = bandwidth()
+    rows = []
+    for config in args.configs:
+        members, number = map(int, config.split("x"))
+        row = profile(members, number, args.steps)
+        row["floor_seconds_per_step"] = row["bytes_per_step_floor"] / rate
+        row["over_floor"] = row["seconds_per_step"] / row["floor_seconds_per_step"]
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__,
+                          "devices": len(jax.devices())}, "bandwidth_bytes_per_s": rate, "rows": rows}
+    (out / "profile_step.json").write_text(json.dumps(report, indent=2))
+    header = "| members x N | ns / particle-step | kernels / step | " + " | ".join((*PHASES, "loop")) + " | floor ns | x floor |"
+    lines = [header, "|" + "---|" * (len(PHASES) + 6)]
+    for r in rows:
+        shares = " | ".join(f"{100 * r['share'][p]:.0f} %" for p in (*PHASES, "loop"))
+        floor = 1e9 * r["floor_seconds_per_step"] / (r["members"] * r["N"])
+        lines.append(f"| {r['members']} x {r['N']} | {r['ns_per_particle_step']:.1f} | {r['kernels_per_step']:.0f} | "
+                     f"{shares} | {floor:.1f} | {r['over_floor']:.0f} |")
+    (out / "profile_step.md").write_text(f"bandwidth {rate / 1e9:.1f} GB/s\n\n" + "\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
