@@ -30,8 +30,11 @@ def _lammps():
 def contact_run(position, velocity, *, box, radius, mass, stiffness, damping, time_step, skin, steps,
                 contact_time):
     """Run ``steps`` steps in LAMMPS; returns a dict with the wall time of the run [s], the
-    kinetic energy before and after [J] and the collisions estimated from the contact time,
-    sum over steps of the pairs in contact x dt / t_c (LAMMPS counts no onsets)."""
+    kinetic energy before and after [J] and the collisions estimated from the contact time
+    (LAMMPS counts no onsets): the sum over steps of the pairs in contact times dt, over
+    t_c (1 - t_c / 2T). The factor is the edge of a run of length T that starts without
+    contacts: a collision that begins within t_c of its end is counted as an onset but holds
+    only part of its t_c inside the run (at a steady rate, on average t_c^2 / 2 of the T t_c)."""
     import numpy as np
 
     position, velocity = np.asarray(position, float), np.asarray(velocity, float)
@@ -62,4 +65,4 @@ def contact_run(position, velocity, *, box, radius, mass, stiffness, damping, ti
     touching_pairs = 0.5 * lmp.extract_fix("mean", 0, 0)  # contact/atom counts each pair twice
     lmp.close()
     return {"seconds": seconds, "kinetic_energy_before": before, "kinetic_energy_after": after,
-            "collisions": touching_pairs * steps * time_step / contact_time}
+            "collisions": touching_pairs * steps * time_step / (contact_time * (1.0 - contact_time / (2.0 * steps * time_step)))}
