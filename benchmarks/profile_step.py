@@ -124,7 +124,7 @@ def main(argv=None):
         shares = " | ".join(f"{100 * r['share'][p]:.0f} %" for p in (*PHASES, "loop"))
         floor = 1e9 * r["floor_seconds_per_step"] / (r["members"] * r["N"])
         lines.append(f"| {r['members']} x {r['N']} | {r['ns_per_particle_step']:.1f} | {r['kernels_per_step']:.0f} | "
-                     f"{shares} | {floor:.1f} | {r["over_floor"]:.1f} |")
+                     f"{shares} | {floor:.1f} | {r['over_floor']:.1f} |")
     (out / "profile_step.md").write_text(f"bandwidth {rate / 1e9:.1f} GB/s\n\n" + "\n".join(lines) + "\n")
     print("\n".join(lines))
 
