@@ -145,6 +145,8 @@ class ForceModel:
         return self if self.long_range is None else dataclasses_std.replace(self, long_range=self.long_range.grown())
 
 
+
+
 OBSERVABLES = {
     "kinetic_energy": "J",
     "temperature": "m2 s-2",
@@ -210,10 +212,16 @@ def _block_fn(integrator, record_every, records, mesh=None):
     scatter stays on its device and only the record times are shared. Each device then takes
     its own rebuild decisions, which changes no force (a list holds every pair in reach)."""
 
+    # a contact-only step is cheap enough for the loop's own cost per iteration to show (~25 %
+    # of a step at N = 200, ~20 % at N = 1000, measured); four steps per iteration hide most of
+    # it, at four times the compile time, which long-range terms would make costly
+    forces = integrator.force_fn
+    unroll = 4 if forces.long_range is None and forces.central is None else 1
+
     def one_record(carry, _):
         states, neighbors, params = carry
         states, neighbors = jax.lax.fori_loop(
-            0, record_every, lambda _, c: integrator.step(c[0], c[1], params), (states, neighbors)
+            0, record_every, lambda _, c: integrator.step(c[0], c[1], params), (states, neighbors), unroll=unroll
         )
         return (states, neighbors, params), (jax.vmap(observe)(states), states.time[0], states.step[0])
 
