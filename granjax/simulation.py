@@ -214,9 +214,10 @@ def _block_fn(integrator, record_every, records, mesh=None):
 
     # a contact-only step is cheap enough for the loop's own cost per iteration to show (~25 %
     # of a step at N = 200, ~20 % at N = 1000, measured); four steps per iteration hide most of
-    # it, at four times the compile time, which long-range terms would make costly
+    # it, at four times the compile time, which long-range terms would make costly. Under
+    # shard_map the unrolled body ran ~15 % slower (measured), so spread ensembles keep one.
     forces = integrator.force_fn
-    unroll = 4 if forces.long_range is None and forces.central is None else 1
+    unroll = 4 if forces.long_range is None and forces.central is None and mesh is None else 1
 
     def one_record(carry, _):
         states, neighbors, params = carry
