@@ -36,6 +36,7 @@ import granjax
 from benchmarks.timing import median_time, scene_step_run
 
 PHASES = ("rebuild_check", "rebuild", "drift", "candidates", "compaction", "law", "scatter", "kick")
+INNERMOST_FIRST = ("candidates", "compaction", "law", "scatter", *PHASES[:3], "kick")  # scopes nest in kick
 BYTES_PER_PARTICLE = 8 * (3 + 3 + 3 + 1 + 1 + 3) + 8 * (3 + 3 + 3)
 BYTES_PER_PAIR = 2 * 4 + 2 * 8 * 4 + 1
 
@@ -51,7 +52,7 @@ def bandwidth(repeats=5):
 def phase_of(op_name):
     """The innermost of granjax's named scopes in a kernel's ``op_name`` ("loop" if none)."""
     parts = op_name.split("/")
-    for phase in ("candidates", "compaction", "law", "scatter", "rebuild_check", "rebuild", "drift", "kick"):
+    for phase in INNERMOST_FIRST:
         if phase in parts:
             return phase
     return "loop"

@@ -301,12 +301,13 @@ def contact_forces(law, displacement_fn, position, velocity, mass, radius, conta
     with jax.named_scope("scatter"):
         # one scatter for both ends: each particle's i-role terms in list order, then its j-role terms
         force = jax.ops.segment_sum(jnp.concatenate([pair_force, -pair_force]), jnp.concatenate([a, b]), members * n)
-    near = jnp.where(occupied, slot - (member * capacity).repeat(room, total_repeat_length=occupied.size), capacity)
+    # the slots as member-local candidate indices, P where empty
+    near = jnp.where(occupied.reshape(members, room), slot.reshape(members, room) - member * capacity, capacity)
     return ContactResult(
         force=force.reshape(members, n, 3),
         onsets=onsets,
         elastic_energy=0.5 * jnp.sum(elastic.reshape(members, room), axis=1),
         touching=now,
-        near=near.reshape(members, room),
-        near_overflow=jnp.sum(within, axis=1) > room,
+        near=near,
+        near_overflow=count[:, -1] > room,
     )
