@@ -66,7 +66,8 @@ def long_range_term(scene, boundary, positions=None):
         if positions is None:
             raise ValueError("long_range.method = 'p3m' chooses its mesh from the initial positions: pass them")
         charges = np.full(scene.particles.number, scene.particles.mass)
-        return LongRange("p3m", structure=for_run(positions, charges, box=boundary.box, tolerance=lr.tolerance))
+        structure = for_run(positions, charges, box=boundary.box, tolerance=lr.tolerance, periodic=periodic)
+        return LongRange("p3m", structure=structure)
     levels = lr.levels or choose_levels(scene.particles.number)
     while levels > 1 and min(boundary.box) / 3**levels < 2.0 * scene.particles.radius:
         levels -= 1  # automatic choice: never cells narrower than a particle

@@ -63,7 +63,7 @@ class ContactSection:
 
 @dataclass(frozen=True)
 class LongRangeSection:
-    method: str = "none"               # "none" | "direct" | "pme" (periodic) | "hlc" | "p3m" (walls)
+    method: str = "none"               # "none" | "direct" | "pme" (periodic) | "hlc" | "p3m"
     strength: float = 0.0              # k of eq 2.1 [m^3 kg^-1 s^-2]; k > 0 attracts (c_i = m_i)
     thesis_c: float = 0.0              # alternative: k = -c G (c_b > 0 repulsive, c_e < 0 attractive)
     images: str = "minimum_image"      # direct, periodic: "minimum_image" | "sphere" | "shifted"
@@ -72,7 +72,7 @@ class LongRangeSection:
     near_field: str = "sphere"         # HLC: "sphere" (inner cut-off) | "cells"
     background: bool = True            # HLC, periodic: neutralising background correction
     cover: str = "full"                # HLC, walls/open: "full" | "thesis"
-    tolerance: float = 1e-3            # P3M: relative RMS force error to meet
+    tolerance: float = 1e-3            # P3M: relative RMS force error to meet (periodic: vs Ewald)
     every: int = 1                     # steps between long-range kicks (impulse multiple time stepping)
     during_equilibration: bool = False # thesis ch 4: long-range forces start with dissipation
 
@@ -149,9 +149,6 @@ class Scene:
             getattr(self, section).validate()
         if self.long_range.method == "pme" and self.boundary.kind != "periodic":
             raise ValueError(f"long_range.method = 'pme' needs boundary.kind = 'periodic', got {self.boundary.kind!r}")
-        if self.long_range.method == "p3m" and self.boundary.kind == "periodic":
-            raise ValueError("long_range.method = 'p3m' needs boundary.kind = 'walls' (open/wall-bounded boxes); "
-                             "for the periodic sum use 'pme'")
         if self.long_range.method == "hlc":
             levels = self.long_range.levels
             if levels:

@@ -7,16 +7,7 @@ import pytest
 
 from granjax import forces, multipole
 from granjax.forces.hlc import HLC, hlc
-
-
-def numpy_forces(positions, charges, strength, separation, exponent=1.0, mask=None):
-    """Independent reference: F_i = -s k c_i sum_j c_j d_ij / |d_ij|^(s+2) over all given pairs."""
-    r = np.linalg.norm(separation, axis=-1)
-    np.fill_diagonal(r, np.inf)
-    if mask is not None:
-        r = np.where(mask, r, np.inf)
-    coupling = strength * charges[:, None, None] * charges[None, :, None]
-    return -(exponent * coupling * separation / r[..., None] ** (exponent + 2)).sum(axis=1)
+from tests.reference import numpy_forces, rel_rms
 
 
 def cell_image_separation(positions, box, levels, flat=False):
@@ -28,10 +19,6 @@ def cell_image_separation(positions, box, levels, flat=False):
     half = (cells - 1) // 2
     wrapped = np.mod(offset + half, cells) - half
     return positions[:, None] - positions[None] - (offset - wrapped) * width, offset
-
-
-def rel_rms(a, b):
-    return float(np.sqrt(np.sum((np.asarray(a) - b) ** 2) / np.sum(b**2)))
 
 
 def awkward_configuration(seed, n, box, levels, flat=False):

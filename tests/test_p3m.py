@@ -9,7 +9,7 @@ import granjax
 from granjax import forces
 from granjax.forces.p3m import P3M, cheapest, compiled, p3m
 from granjax.scene import Scene
-from tests.test_longrange import numpy_forces, rel_rms
+from tests.reference import numpy_forces, rel_rms
 
 
 def open_cube(n, seed=0, mixed=False):
@@ -71,14 +71,14 @@ def test_p3m_rejects_what_it_cannot_do():
     positions, charges, box = open_cube(50)
     with pytest.raises(ValueError, match=r"tolerance = 1e-05 is out of range; allowed: \[0.0001, 1\]"):
         p3m(positions, charges, 1.0, box=box, tolerance=1e-5)
-    with pytest.raises(ValueError, match="for the true periodic sum use granjax.forces.pme"):
-        forces.hlc(positions, charges, 1.0, box=box, periodic=True, tolerance=1e-3)
+    with pytest.raises(ValueError, match=r"cutoff = 0.012 m is out of range .* allowed: \(0, 0.01\] m"):
+        P3M(tuple(box), 0.002, 0.003, 0.012, capacity=4, periodic=True)
+    with pytest.raises(ValueError, match=r"order = 4 is not allowed; allowed: \[3, 5, 7\]"):
+        P3M(tuple(box), 0.002, 0.003, 0.009, capacity=4, order=4)
     with pytest.raises(ValueError, match="exponent = 2.0 is not allowed"):
         forces.hlc(positions, charges, 1.0, box=box, periodic=False, tolerance=1e-3, exponent=2.0)
     with pytest.raises(ValueError, match="lies outside the box"):
         p3m(positions + 0.03, charges, 1.0, box=box, tolerance=1e-3)
-    with pytest.raises(ValueError, match="'p3m' needs boundary.kind = 'walls'"):
-        Scene.from_dict({"long_range": {"method": "p3m"}, "boundary": {"kind": "periodic"}})
 
 
 def test_elastic_walled_gas_with_p3m_conserves_energy():

@@ -3,38 +3,7 @@
 import numpy as np
 
 from granjax import forces
-
-
-def numpy_ewald(positions, charges, strength, box, alpha, n_max=10):
-    """Classic Ewald forces and energy (neutralising background), Gaussian units times -k."""
-    from scipy.special import erfc
-
-    d = positions[:, None] - positions[None]
-    d -= box * np.round(d / box)
-    r = np.linalg.norm(d, axis=-1)
-    np.fill_diagonal(r, np.inf)
-    qq = charges[:, None] * charges[None]
-    radial = qq * (erfc(alpha * r) / r**2 + 2 * alpha / np.sqrt(np.pi) * np.exp(-(alpha * r) ** 2) / r)
-    real_force = np.sum((radial / r)[..., None] * d, axis=1)
-    real_energy = 0.5 * np.sum(qq * erfc(alpha * r) / r)
-    n = np.arange(-n_max, n_max + 1)
-    k = 2 * np.pi / box * np.stack(np.meshgrid(n, n, n, indexing="ij"), -1).reshape(-1, 3)
-    k = k[np.any(k != 0, axis=1)]
-    k2 = np.sum(k**2, axis=1)
-    weight = np.exp(-k2 / (4 * alpha**2)) / k2
-    phase = positions @ k.T  # [N, K]
-    structure = np.sum(charges[:, None] * np.exp(1j * phase), axis=0)
-    volume = box**3
-    recip_energy = 2 * np.pi / volume * np.sum(weight * np.abs(structure) ** 2)
-    recip_force = 4 * np.pi / volume * charges[:, None] * np.imag(
-        np.exp(1j * phase) * np.conj(structure)[None, :] * weight[None, :]) @ k
-    energy = real_energy + recip_energy - alpha / np.sqrt(np.pi) * np.sum(charges**2) \
-        - np.pi * np.sum(charges) ** 2 / (2 * volume * alpha**2)
-    return -strength * (real_force + recip_force), -strength * energy
-
-
-def rel_rms(a, b):
-    return float(np.sqrt(np.sum((np.asarray(a) - b) ** 2) / np.sum(b**2)))
+from tests.reference import numpy_ewald, rel_rms
 
 
 def test_pme_matches_numpy_ewald():

@@ -402,20 +402,17 @@ def hlc(positions, charges, strength, *, box, periodic, levels=None, order="m+q"
 
     ``levels`` defaults to the smallest H with <= 10 particles per cell (the thesis keeps ~10).
     Positions must lie in [0, box). With ``tolerance`` (on the relative RMS force error) the
-    accuracy-controlled method is used instead: P3M (:func:`granjax.forces.p3m.p3m`, open and
-    wall-bounded boxes, s = 1), which chooses its own parameters and checks them against the
-    direct sum; ``levels`` and ``order`` are then ignored.
+    accuracy-controlled method is used instead: P3M (:func:`granjax.forces.p3m.p3m`, s = 1;
+    periodic boxes get its neutralised periodic sum), which chooses its own parameters and
+    checks them against the direct or Ewald sum; ``levels`` and ``order`` are then ignored.
     """
     if tolerance is not None:
-        if periodic:
-            raise ValueError("hlc(tolerance=...) with periodic = True: the accuracy-controlled method covers open and "
-                             "wall-bounded boxes; for the true periodic sum use granjax.forces.pme")
         if exponent != 1.0:
             raise ValueError(f"hlc(tolerance=...): exponent = {exponent!r} is not allowed; the accuracy-controlled "
                              "method is for s = 1")
         from granjax.forces.p3m import p3m
 
-        return p3m(positions, charges, strength, box=box, tolerance=tolerance)
+        return p3m(positions, charges, strength, box=box, tolerance=tolerance, periodic=periodic)
     require_finite("positions", positions)
     require_finite("charges", charges)
     positions = np.asarray(positions, dtype=float)

@@ -34,19 +34,60 @@ import numpy as np
 
 from granjax._validation import require_in_range
 from granjax.constants import P3M_REACHABLE_TOLERANCE
-from granjax.forces.cells import cell_table
+from granjax.forces.screened import ScreenedPairs
 from granjax.memory import FLOAT, require_memory
 
-_STENCIL = np.array([-1, 0, 1])
+ORDERS = (3, 5, 7)
 
 
-def _erfc(x, gauss):
-    """erfc(x) for x >= 0 from exp(-x^2), Abramowitz & Stegun 7.1.26 (absolute error < 1.5e-7).
+def _assignment_function(x, order):
+    """The charge-assignment function of ``order`` p (Hockney & Eastwood eq 5-97: the cardinal
+    B-spline of degree p - 1 centred on 0; p = 3 is TSC) at x in node units (numpy).
 
-    Cheaper than jax.scipy.special.erfc inside the pair loop, where exp(-x^2) is needed anyway.
+    Truncated-power form ``sum_k (-1)^k C(p, k) (x + p/2 - k)_+^(p-1) / (p-1)!``.
     """
-    t = 1.0 / (1.0 + 0.3275911 * x)
-    return t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429)))) * gauss
+    return sum((-1) ** k * math.comb(order, k) * np.maximum(x + 0.5 * order - k, 0.0) ** (order - 1)
+               for k in range(order + 1)) / math.factorial(order - 1)
+
+
+@lru_cache(maxsize=None)
+def _assignment_coefficients(order):
+    """[p powers, p nodes]: the weight W(delta - j) of cloud node j as a polynomial in the offset
+    delta in [-1/2, 1/2] from the nearest node (one piece of the spline for each j)."""
+    offsets = np.arange(order) - (order - 1) // 2
+    sample = 0.5 * np.cos(np.pi * (np.arange(order) + 0.5) / order)  # Chebyshev nodes in [-1/2, 1/2]
+    powers = sample[:, None] ** np.arange(order)
+    return np.linalg.solve(powers, _assignment_function(sample[:, None] - offsets, order))
+
+
+def _assignment(delta, order):
+    """Weights [..., p] and their derivatives d/d(delta) of the p cloud nodes around the nearest one.
+
+    A matrix product with the polynomial coefficients: evaluated once and stored, where an
+    elementwise formula was fused into every cloud node by XLA (16 ms of 26 at order 5, N = 5832).
+    """
+    coefficients = _assignment_coefficients(order)
+    powers = delta[..., None] ** np.arange(order)
+    slopes = np.arange(1, order)[:, None] * coefficients[1:]
+    return powers @ coefficients, powers[..., :-1] @ slopes
+
+
+def _autocorrelation(weight, slope):
+    """A(o) = sum_j w_j w_(j+o) for o = -(p-1) .. p-1 and its derivative, over the last axis."""
+    order = weight.shape[-1]
+    values, slopes = [], []
+    for o in range(-(order - 1), order):
+        low, high = max(0, -o), min(order, order - o)
+        a, b = weight[..., low:high], weight[..., low + o:high + o]
+        values.append(jnp.sum(a * b, axis=-1))
+        slopes.append(jnp.sum(slope[..., low:high] * b + a * slope[..., low + o:high + o], axis=-1))
+    return jnp.stack(values, axis=-1), jnp.stack(slopes, axis=-1)
+
+
+def _window_squared(frequency, order):
+    """W(k)^2 = sinc^(2p) of one axis and its alias sum sum_m sinc^(2p)(f + m), f in cycles per node."""
+    aliases = sum(np.sinc(frequency + m) ** (2 * order) for m in range(-30, 31))
+    return np.sinc(frequency) ** (2 * order), aliases
 
 
 def _fft_size(n):
@@ -71,6 +112,8 @@ class P3M:
       split: Gaussian split scale r_s [m].
       cutoff: short-range cut-off r_c [m].
       capacity: particle slots per short-range cell.
+      periodic: the periodic sum of a neutralised system (Ewald) instead of open boundaries.
+      order: charge-assignment order p (3: TSC; 5, 7: smoother clouds of p^3 nodes).
     """
 
     box: tuple
@@ -78,6 +121,8 @@ class P3M:
     split: float
     cutoff: float
     capacity: int
+    periodic: bool = False
+    order: int = 3
 
     def __post_init__(self):
         object.__setattr__(self, "box", tuple(float(x) for x in np.broadcast_to(np.asarray(self.box, float), (3,))))
@@ -88,6 +133,10 @@ class P3M:
         require_in_range("split", self.split, 0.0, low_open=True)
         require_in_range("cutoff", self.cutoff, 0.0, low_open=True)
         require_in_range("capacity", self.capacity, 1)
+        object.__setattr__(self, "periodic", bool(self.periodic))
+        if self.order not in ORDERS:
+            raise ValueError(f"order = {self.order!r} is not allowed; allowed: {list(ORDERS)}")
+        _ = self.pairs  # validates the short-range cells
         require_memory(f"P3M mesh spacing = {self.spacing:.3g} m (FFT grid {self.fft_shape}) with capacity = "
                        f"{self.capacity} per cell", self.memory_estimate(),
                        "ask for a looser tolerance (a coarser mesh) or a smaller box")
@@ -101,27 +150,48 @@ class P3M:
     # geometry --------------------------------------------------------------------------------
     @property
     def nodes(self):
-        """Mesh nodes per axis, an odd number centred on the box centre, reaching a node past each face.
+        """Mesh nodes per axis. Periodic: a fast FFT length covering the box at no more than the
+        spacing. Open: an odd number centred on the box centre, reaching a node past each face.
 
         Centring matters for thin boxes: particles near the mid-plane then sit near a node plane,
         where the TSC cloud is mirror-symmetric and gives no spurious normal force (particles all
         a quarter cell off a node plane got a coherent z-force 40 % of the in-plane RMS).
         """
-        return tuple(2 * int(math.ceil(0.5 * b / self.spacing)) + 3 for b in self.box)
+        if self.periodic:
+            return tuple(_fft_size(int(math.ceil(b / self.spacing - 1e-9))) for b in self.box)
+        return tuple(2 * (int(math.ceil(0.5 * b / self.spacing)) + (self.order - 1) // 2) + 1 for b in self.box)
+
+    @property
+    def stencil(self):
+        """Node offsets per axis of one particle's cloud, around its nearest node."""
+        half = (self.order - 1) // 2
+        return np.arange(-half, half + 1)
+
+    @property
+    def cloud(self):
+        """Nodes per particle cloud, p^3."""
+        return self.order**3
+
+    @property
+    def node_spacing(self):
+        """Mesh spacing per axis [m]: ``box / nodes`` when periodic (the mesh tiles the box), h when open."""
+        if self.periodic:
+            return tuple(b / g for b, g in zip(self.box, self.nodes))
+        return (self.spacing,) * 3
 
     @property
     def fft_shape(self):
-        """Zero-padded FFT grid: every node separation -(G-1) .. G-1 is represented once."""
+        """The FFT grid: the periodic mesh itself, or for open boundaries the zero-padded one in
+        which every node separation -(G-1) .. G-1 is represented once."""
+        if self.periodic:
+            return self.nodes
         return tuple(_fft_size(2 * g - 1) for g in self.nodes)
-
-    @property
-    def cells(self):
-        """Short-range linked cells per axis, each at least r_c wide."""
-        return tuple(max(1, int(b // self.cutoff)) for b in self.box)
 
     @cached_property
     def kernel(self):
-        """Transform of erf(r/2r_s)/r on the padded grid, divided by the TSC window squared [rfft shape]."""
+        """Transform of erf(r/2r_s)/r on the FFT grid, with the TSC assignment deconvolved [rfft shape]."""
+        if self.periodic:
+            return self._periodic_kernel()
         axes = [np.where(np.arange(p) < (p + 1) // 2, np.arange(p), np.arange(p) - p) * self.spacing
                 for p in self.fft_shape]
         x, y, z = np.meshgrid(*axes, indexing="ij", sparse=True)
@@ -130,122 +200,124 @@ class P3M:
             smooth = jnp.where(r > 0, jax.scipy.special.erf(r / (2 * self.split)) / jnp.where(r > 0, r, 1.0),
                                1.0 / (math.sqrt(math.pi) * self.split))
             transform = np.asarray(jnp.fft.rfftn(smooth).real)
-        window = [np.sinc(np.fft.fftfreq(p)) ** 3 for p in self.fft_shape[:2]]
-        window.append(np.sinc(np.fft.rfftfreq(self.fft_shape[2])) ** 3)
-        tsc = window[0][:, None, None] * window[1][None, :, None] * window[2][None, None, :]
-        return transform / tsc**2
+        frequencies = [np.fft.fftfreq(p) for p in self.fft_shape[:2]] + [np.fft.rfftfreq(self.fft_shape[2])]
+        window = [_window_squared(f, self.order)[0] for f in frequencies]
+        return transform / (window[0][:, None, None] * window[1][None, :, None] * window[2][None, None, :])
+
+    def _periodic_kernel(self):
+        """Ewald's reciprocal Green's function 4 pi exp(-k^2 r_s^2)/k^2 (k = 0 left out: the
+        neutralising background) per node volume, times Hockney & Eastwood's optimal factor
+        ``W^2 / (sum_m W(k + 2 pi m/h)^2)^2`` (eq 8-22 with the aliases kept in the
+        denominator only; W = sinc^p per axis)."""
+        frequencies = [np.fft.fftfreq(p) for p in self.fft_shape[:2]] + [np.fft.rfftfreq(self.fft_shape[2])]
+        wave = [2 * np.pi * f / h for f, h in zip(frequencies, self.node_spacing)]
+        kx, ky, kz = np.meshgrid(*wave, indexing="ij", sparse=True)
+        k2 = kx**2 + ky**2 + kz**2
+        green = np.where(k2 > 0, 4 * np.pi * np.exp(-k2 * self.split**2) / np.where(k2 > 0, k2, 1.0), 0.0)
+        window, aliases = 1.0, 1.0
+        for axis, f in enumerate(frequencies):
+            shape = [1, 1, 1]
+            shape[axis] = -1
+            squared, alias_sum = _window_squared(f, self.order)
+            window, aliases = window * squared.reshape(shape), aliases * alias_sum.reshape(shape)
+        return green * window / aliases**2 / math.prod(self.node_spacing)
+
+    @cached_property
+    def self_potential(self):
+        """Ewald's self energy per unit charge squared, put back as a constant because the mesh
+        drops each particle's own cloud: ``psi(0) - 2/(sqrt(pi) 2 r_s)`` with
+        ``psi(0) = (1/V) sum_{k != 0} 4 pi exp(-k^2 r_s^2)/k^2`` (its images and the background's
+        share). Zero for open boundaries."""
+        if not self.periodic:
+            return 0.0
+        reach = [int(math.ceil(7.0 / self.split * b / (2 * np.pi))) for b in self.box]
+        wave = [2 * np.pi * np.arange(-m, m + 1) / b for m, b in zip(reach, self.box)]
+        kx, ky, kz = np.meshgrid(*wave, indexing="ij", sparse=True)
+        k2 = kx**2 + ky**2 + kz**2
+        psi = np.sum(np.where(k2 > 0, 4 * np.pi * np.exp(-k2 * self.split**2) / np.where(k2 > 0, k2, 1.0), 0.0))
+        return float(psi / math.prod(self.box) - 1.0 / (math.sqrt(math.pi) * self.split))
 
     @cached_property
     def self_kernel(self):
-        """[27, 27] mesh interaction between the TSC stencil nodes of one particle (its self term)."""
+        """[2p-1]^3 mesh interaction between two nodes of one particle's cloud, by their offset."""
         with jax.ensure_compile_time_eval():
             local = np.asarray(jnp.fft.irfftn(jnp.asarray(self.kernel), s=self.fft_shape))
-        stencil = np.stack(np.meshgrid(_STENCIL, _STENCIL, _STENCIL, indexing="ij"), -1).reshape(-1, 3)
-        offset = stencil[:, None, :] - stencil[None, :, :]
-        return local[offset[..., 0], offset[..., 1], offset[..., 2]]
+        offsets = np.arange(-(self.order - 1), self.order)
+        return local[np.ix_(offsets, offsets, offsets)]
 
     # short range ------------------------------------------------------------------------------
-    def _cell(self, positions):
-        width = jnp.asarray(self.box) / jnp.asarray(self.cells)
-        return jnp.clip(jnp.floor(positions / width).astype(jnp.int32), 0, jnp.asarray(self.cells) - 1)
+    @cached_property
+    def pairs(self):
+        """The exact short-range part: erfc(r/2r_s)/r over pairs closer than r_c."""
+        return ScreenedPairs(self.box, self.split, self.cutoff, self.capacity, self.periodic)
 
-    def _flat_id(self, cell):
-        _, ny, nz = self.cells
-        return (cell[..., 0] * ny + cell[..., 1]) * nz + cell[..., 2]
+    @property
+    def cells(self):
+        """Short-range linked cells per axis."""
+        return self.pairs.cells
 
     def cell_table(self, positions):
-        """[cells, capacity] particle indices per short-range cell (N pads) and the fullest count."""
-        return cell_table(self._flat_id(self._cell(positions)), int(np.prod(self.cells)), self.capacity)
-
-    @cached_property
-    def neighbour_cells(self):
-        """[cells, 27] flat ids of each short-range cell's neighbours; outside the box: the empty cell ``cells``."""
-        grid = np.stack(np.meshgrid(*[np.arange(c) for c in self.cells], indexing="ij"), -1).reshape(-1, 1, 3)
-        relative = np.stack(np.meshgrid(_STENCIL, _STENCIL, _STENCIL, indexing="ij"), -1).reshape(1, -1, 3)
-        target = grid + relative
-        inside = np.all((target >= 0) & (target < np.asarray(self.cells)), axis=-1)
-        return np.where(inside, np.asarray(self._flat_id(target)), int(np.prod(self.cells)))
-
-    def _short(self, positions, charges, strength, table, tile=128):
-        """Exact erfc-screened forces [N, 3] and potentials [N] of all pairs closer than r_c.
-
-        Targets in cell order (neighbouring targets read the same source blocks), each against
-        the ``27 x capacity`` slots of its neighbour cells gathered as contiguous blocks;
-        coordinates split into components. This beat cell-against-cell blocks, which pay for the
-        empty slots of the target cells too (1.9 s against 3.7 s at N = 1e5, 20 slots per cell).
-        """
-        n = positions.shape[0]
-        cells, capacity = table.shape
-        # slot N (and the extra empty cell) holds a zero charge far from everything
-        slots = jnp.concatenate([table, jnp.full((1, capacity), n, jnp.int32)])
-        ext_positions = jnp.concatenate([positions, jnp.full((1, 3), 1e3 * max(self.box))])
-        ext_charges = jnp.concatenate([charges, jnp.zeros((1,))])
-        cell_positions, cell_charges = ext_positions[slots], ext_charges[slots]  # [cells + 1, capacity, (3)]
-        ids = self._flat_id(self._cell(positions))
-        order = jnp.argsort(ids)
-        padded = -(-n // tile) * tile
-        targets = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
-        target_cells = jnp.concatenate([ids, jnp.full((1,), cells)])[targets]
-        neighbours = jnp.asarray(np.concatenate([self.neighbour_cells, np.full((1, 27), cells)]))
-        split = 2.0 * self.split
-        # phi_s shifted to vanish at r_c: a pair crossing the cut-off leaves the energy continuous
-        edge = math.erfc(self.cutoff / split) / self.cutoff
-
-        def one(i, cell):
-            source = cell_positions[neighbours[cell]].reshape(-1, 3)
-            d = [ext_positions[i, a] - source[:, a] for a in range(3)]
-            r2 = d[0] ** 2 + d[1] ** 2 + d[2] ** 2
-            use = (r2 < self.cutoff**2) & (r2 > 0.0)
-            inverse = jax.lax.rsqrt(jnp.where(use, r2, 1.0))
-            scaled = r2 * inverse / split
-            gauss = jnp.exp(-scaled * scaled)
-            coupling = jnp.where(use, strength * ext_charges[i] * cell_charges[neighbours[cell]].reshape(-1), 0.0)
-            screened = -coupling * _erfc(scaled, gauss) * inverse  # phi_s = erfc(r/2r_s)/r
-            # F_i = k c_i c_j phi_s'(r) d/r
-            g = (screened - coupling * gauss * (2.0 / (math.sqrt(math.pi) * split))) * inverse**2
-            return jnp.stack([jnp.sum(g * component) for component in d]), jnp.sum(screened + coupling * edge)
-
-        force, potential = jax.lax.map(lambda x: jax.vmap(one)(*x), (targets, target_cells))
-        index = targets.reshape(-1)
-        forces = jnp.zeros((n + 1, 3)).at[index].set(force.reshape(-1, 3))[:n]
-        potentials = jnp.zeros((n + 1,)).at[index].set(potential.reshape(-1))[:n]
-        return forces, potentials
+        """The short-range cell table and the fullest count (:meth:`ScreenedPairs.cell_table`)."""
+        return self.pairs.cell_table(positions)
 
     # long range -------------------------------------------------------------------------------
     def _mesh(self, positions, charges, strength):
         """Mesh forces [N, 3] and potentials [N] of the smooth erf part (self term removed)."""
-        h = self.spacing
-        centre = 0.5 * jnp.asarray(self.box)
-        u = (positions - centre) / h + jnp.asarray([(g - 1) // 2 for g in self.nodes])
+        h = jnp.asarray(self.node_spacing)
+        if self.periodic:
+            u = positions / h  # node j at j h
+        else:
+            u = (positions - 0.5 * jnp.asarray(self.box)) / h + jnp.asarray([(g - 1) // 2 for g in self.nodes])
         nearest = jnp.round(u).astype(jnp.int32)
         delta = u - nearest
-        weight = jnp.stack([0.5 * (0.5 - delta) ** 2, 0.75 - delta**2, 0.5 * (0.5 + delta) ** 2], axis=-1)
-        slope = jnp.stack([-(0.5 - delta), -2.0 * delta, 0.5 + delta], axis=-1) / h
-        index = nearest[..., None] + jnp.asarray(_STENCIL)  # [N, axis, stencil]
+        # node j of the cloud sits at x = nearest + j: its weight is W(delta - j), d/dx W'(delta - j)/h
+        weight, slope = _assignment(delta, self.order)  # [N, axis, stencil]
+        slope = slope / h[:, None]
+        index = nearest[..., None] + jnp.asarray(self.stencil)
+        if self.periodic:
+            index = jnp.mod(index, jnp.asarray(self.nodes)[:, None])
         px, py, pz = self.fft_shape
-        flat = (index[:, 0, :, None, None] * py + index[:, 1, None, :, None]) * pz + index[:, 2, None, None, :]
-        wx, wy, wz = weight[:, 0, :, None, None], weight[:, 1, None, :, None], weight[:, 2, None, None, :]
-        cloud = (wx * wy * wz).reshape(-1, 27)
-        gradients = jnp.stack([(slope[:, 0, :, None, None] * wy * wz).reshape(-1, 27),
-                               (wx * slope[:, 1, None, :, None] * wz).reshape(-1, 27),
-                               (wx * wy * slope[:, 2, None, None, :]).reshape(-1, 27)], axis=1)  # [N, 3, 27]
-        density = jax.ops.segment_sum((charges[:, None] * cloud).ravel(), flat.ravel(), px * py * pz)
+        size = self.cloud
+        flat = ((index[:, 0, :, None, None] * py + index[:, 1, None, :, None]) * pz
+                + index[:, 2, None, None, :]).reshape(-1, size)
+        wx, wy, wz = weight[:, 0], weight[:, 1], weight[:, 2]
+        sx, sy, sz = slope[:, 0], slope[:, 1], slope[:, 2]
+        cloud = (charges[:, None, None, None] * wx[:, :, None, None] * wy[:, None, :, None] * wz[:, None, None, :])
+        density = jax.ops.segment_sum(cloud.ravel(), flat.ravel(), px * py * pz)
         potential_grid = jnp.fft.irfftn(jnp.fft.rfftn(density.reshape(self.fft_shape)) * self.kernel, s=self.fft_shape)
+        at_cloud = potential_grid.ravel()[flat].reshape(-1, *(self.order,) * 3)
+        # interpolation and its gradient as separable contractions over the cloud's three axes
+        field = jnp.stack([jnp.einsum("nijk,ni,nj,nk->n", at_cloud, sx, wy, wz),
+                           jnp.einsum("nijk,ni,nj,nk->n", at_cloud, wx, sy, wz),
+                           jnp.einsum("nijk,ni,nj,nk->n", at_cloud, wx, wy, sz)], axis=1)
+        interpolated = jnp.einsum("nijk,ni,nj,nk->n", at_cloud, wx, wy, wz)
         # a particle's own cloud acts on it through the mesh (a position-dependent self-force and
-        # self-energy, ~0.3 % of 1/r_s^2 at r_s = h: as large as the pair force at 8 r_s); removed exactly
-        others = potential_grid.ravel()[flat.reshape(-1, 27)] - charges[:, None] * (cloud @ jnp.asarray(self.self_kernel))
-        field = jnp.einsum("nak,nk->na", gradients, others)
-        interpolated = jnp.sum(cloud * others, axis=1)
+        # self-energy, ~0.3 % of 1/r_s^2 at r_s = h for TSC: as large as the pair force at 8 r_s);
+        # removed exactly. Its energy c^T S c = sum_o S(o) A_x(o_x) A_y(o_y) A_z(o_z) goes through the
+        # separable autocorrelations A(o) = sum_j w_j w_(j+o) of the cloud weights: O(p^3) per
+        # particle where the [p^3, p^3] product cost O(p^6) (26 ms of 125 at order 5, N = 5832).
+        own, own_slope = _autocorrelation(weight, slope)  # [N, axis, 2p - 1]
+        ox, oy, oz = own[:, 0], own[:, 1], own[:, 2]
+        kernel = jnp.asarray(self.self_kernel)
+        self_field = 0.5 * jnp.stack([jnp.einsum("ijk,ni,nj,nk->n", kernel, own_slope[:, 0], oy, oz),
+                                      jnp.einsum("ijk,ni,nj,nk->n", kernel, ox, own_slope[:, 1], oz),
+                                      jnp.einsum("ijk,ni,nj,nk->n", kernel, ox, oy, own_slope[:, 2])], axis=1)
+        field = field - charges[:, None] * self_field
+        interpolated = interpolated - charges * jnp.einsum("ijk,ni,nj,nk->n", kernel, ox, oy, oz)
+        if self.periodic:
+            # Ewald's self and background terms: -alpha/sqrt(pi) sum c^2 - pi Q^2/(2 V alpha^2)
+            # with alpha = 1/(2 r_s), shared out per particle (the energy is half the sum)
+            background = 4.0 * math.pi * self.split**2 / math.prod(self.box) * jnp.sum(charges)
+            interpolated = interpolated + charges * self.self_potential - background
         return strength * charges[:, None] * field, -strength * charges * interpolated
 
     def __call__(self, positions, charges, strength):
         """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag."""
         positions = jnp.asarray(positions, dtype=float)
         charges = jnp.asarray(charges, dtype=float)
-        table, occupancy = self.cell_table(positions)
-        short_force, short_potential = self._short(positions, charges, strength, table)
+        short_force, short_potential, overflow = self.pairs(positions, charges, strength)
         mesh_force, mesh_potential = self._mesh(positions, charges, strength)
-        return short_force + mesh_force, short_potential + mesh_potential, occupancy > self.capacity
+        return short_force + mesh_force, short_potential + mesh_potential, overflow
 
 
 # (a = r_s/h, kappa = r_c/r_s) from cheap to accurate, with the relative RMS force error measured
@@ -259,64 +331,105 @@ SETTINGS = (
     (3.0, 6.0, 5e-4),
     (4.0, 6.0, 4e-4),
 )
+# Periodic boxes (order p, a, kappa, error): charge assignment of order 5 and 7 with the optimal
+# influence function, the worse relative RMS force error of two hard-sphere gases at nu = 0.076
+# (N = 1000 and 5832, like and mixed charges, 3 .. 12 cells per axis) against the Ewald sum
+# (benchmarks/p3m_periodic.py). TSC reached only 6e-3 at a = 1 and 8e-4 at a = 3: its mesh error
+# falls like a^-2, order 5's like a^-4.5.
+PERIODIC_SETTINGS = (
+    (5, 0.75, 4.0, 5.4e-3),
+    (5, 1.0, 5.0, 9.6e-4),
+    (5, 1.0, 6.0, 3.0e-4),
+    (5, 1.25, 6.0, 1.2e-4),
+    (7, 1.0, 6.0, 5.2e-5),
+    (7, 1.25, 7.0, 3.0e-5),
+)
 _PAIR_SECONDS = 15e-9  # per candidate pair, f64, this 2-core CPU (benchmarks/p3m.py)
 _MESH_SECONDS = 60e-9  # per point of the padded FFT grid, assignment and interpolation included
+_FFT_SECONDS = 16e-9  # per point of the periodic grid, forward and inverse transform
+_CLOUD_SECONDS = 13e-9  # per cloud node of a particle, assignment and interpolation
 _MAX_MESH_POINTS = 2**25
 
 
-def _occupancy(structure, positions):
-    cell = np.clip(np.floor(positions / (np.asarray(structure.box) / np.asarray(structure.cells))).astype(int),
-                   0, np.asarray(structure.cells) - 1)
-    return int(np.bincount(np.ravel_multi_index(cell.T, structure.cells)).max())
+def _modelled_seconds(structure, n):
+    pairs = _PAIR_SECONDS * 27 * n * structure.capacity
+    points = math.prod(structure.fft_shape)
+    if structure.periodic:
+        return pairs + _FFT_SECONDS * points + _CLOUD_SECONDS * n * structure.cloud
+    return pairs + _MESH_SECONDS * points
 
 
-def candidates(positions, box, split_ratio, cutoff_ratio):
-    """P3M structures with ``a = split_ratio`` and ``kappa = cutoff_ratio`` for a range of spacings h,
-    as (modelled seconds, structure) from cheap to dear: pair work ``27 N capacity`` against mesh
-    work ``prod(fft_shape)``, each with the capacity these positions need."""
-    positions = np.asarray(positions, dtype=float)
-    n = len(positions)
-    found = []
+def _trials(box, split_ratio, cutoff_ratio, periodic, order):
+    """P3M structures (capacity 1) over a range of spacings: open boxes by mesh divisions of the
+    longest edge; periodic ones by short-range cells per axis of the shortest, from 3 up."""
+    if periodic:
+        for cells in range(3, 257):
+            cutoff = min(box) / cells * (1 - 1e-9)
+            split = cutoff / cutoff_ratio
+            yield P3M(box, split / split_ratio, split, cutoff, capacity=1, periodic=True, order=order)
+        return
     for divisions in np.unique(np.geomspace(4, 1024, 40).astype(int)):
         h = max(box) / divisions
-        trial = P3M(tuple(box), h, split_ratio * h, cutoff_ratio * split_ratio * h, capacity=1)
-        points = int(np.prod(trial.fft_shape))
-        if points > _MAX_MESH_POINTS:
+        yield P3M(box, h, split_ratio * h, cutoff_ratio * split_ratio * h, capacity=1)
+
+
+def candidates(positions, box, split_ratio, cutoff_ratio, *, periodic=False, order=3):
+    """P3M structures with ``a = split_ratio`` and ``kappa = cutoff_ratio`` for a range of spacings h,
+    as (modelled seconds, structure) from cheap to dear: pair work ``27 N capacity`` against mesh
+    work (FFT points and, periodic, cloud nodes), each with the capacity these positions need."""
+    positions = np.asarray(positions, dtype=float)
+    found = []
+    for trial in _trials(tuple(box), split_ratio, cutoff_ratio, periodic, order):
+        if math.prod(trial.fft_shape) > _MAX_MESH_POINTS:
             break
-        capacity = _occupancy(trial, positions)
-        found.append((_PAIR_SECONDS * 27 * n * capacity + _MESH_SECONDS * points,
-                      dataclasses.replace(trial, capacity=capacity)))
+        structure = dataclasses.replace(trial, capacity=trial.pairs.occupancy(positions))
+        found.append((_modelled_seconds(structure, len(positions)), structure))
     return sorted(found, key=lambda c: c[0])
 
 
-def cheapest(positions, box, split_ratio, cutoff_ratio):
+def cheapest(positions, box, split_ratio, cutoff_ratio, *, periodic=False, order=3):
     """The structure of :func:`candidates` with the smallest modelled time."""
-    return candidates(positions, box, split_ratio, cutoff_ratio)[0][1]
+    return candidates(positions, box, split_ratio, cutoff_ratio, periodic=periodic, order=order)[0][1]
 
 
-def sampled_error(structure, positions, charges, strength, samples=1024, seed=0):
-    """Relative RMS force error of ``structure``: the RMS error against the open direct sum on
-    ``samples`` random targets over the RMS of its own forces on all targets.
+def _targets(n, samples, seed):
+    return np.sort(np.random.default_rng(seed).choice(n, min(samples, n), replace=False))
+
+
+def exact_on(targets, positions, charges, strength, *, box, periodic):
+    """The exact forces [M, 3] on ``targets``: the open direct sum, or the Ewald sum when periodic."""
+    if periodic:
+        from granjax.forces.ewald import ewald_on
+
+        return np.asarray(ewald_on(jnp.asarray(targets), positions, charges, strength, box=box))
+    from granjax.forces.direct import direct_on
+
+    return np.asarray(direct_on(jnp.asarray(targets), positions, charges, strength))
+
+
+def sampled_error(structure, positions, charges, strength, samples=1024, seed=0, exact=None):
+    """Relative RMS force error of ``structure``: the RMS error against the exact sum (open direct
+    or periodic Ewald, :func:`exact_on`) on ``samples`` random targets over the RMS of its own
+    forces on all targets. ``exact`` passes those reference forces when already known.
 
     The denominator uses every particle because the RMS force is dominated by the few particles
     with a close partner (exact in P3M's short range): a sample that misses them overstated the
     error 2.8x in a ring of 1e4 particles (2.5e-3 against 9.1e-4 over all targets).
     """
-    from granjax.forces.direct import direct_on
-
-    n = len(positions)
-    targets = np.sort(np.random.default_rng(seed).choice(n, min(samples, n), replace=False))
+    targets = _targets(len(positions), samples, seed)
     force = np.asarray(compiled(structure)(jnp.asarray(positions), jnp.asarray(charges), strength)[0])
-    exact = np.asarray(direct_on(jnp.asarray(targets), positions, charges, strength))
+    if exact is None:
+        exact = exact_on(targets, positions, charges, strength, box=structure.box, periodic=structure.periodic)
     return float(np.sqrt(np.mean(np.sum((force[targets] - exact) ** 2, axis=1)) / np.mean(np.sum(force**2, axis=1))))
 
 
-def for_tolerance(positions, charges, strength, *, box, tolerance, checks=8):
+def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=False, checks=8):
     """(structure, measured error): the cheapest P3M found to meet ``tolerance`` on the RMS force error.
 
-    Candidates are the three cheapest spacings of every setting (:data:`SETTINGS`) from the
-    first whose tabulated error is within the tolerance on, tried in order of modelled time;
-    each is checked against the direct sum on 1024 random targets and accepted when the
+    Candidates are the three cheapest spacings of every setting (:data:`SETTINGS`, or
+    :data:`PERIODIC_SETTINGS` with its assignment orders) from the first whose tabulated error
+    is within the tolerance on, tried in order of modelled time; each is checked against the
+    exact sum (direct, or Ewald when periodic) on 1024 random targets and accepted when the
     sampled error is at most 0.7 of the tolerance (the margin covers the sampling scatter of
     the RMS and configurations less favourable than the one checked as particles move). Trying
     other spacings and not only finer settings matters in thin boxes: in a ring 1 mm thick the
@@ -324,12 +437,15 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, checks=8):
     """
     require_in_range("tolerance", tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
     box = tuple(float(x) for x in np.broadcast_to(np.asarray(box, float), (3,)))
-    first = next((k for k, (_, _, error) in enumerate(SETTINGS) if error <= tolerance), len(SETTINGS) - 1)
-    pool = sorted((c for a, kappa, _ in SETTINGS[first:] for c in candidates(positions, box, a, kappa)[:3]),
+    settings = PERIODIC_SETTINGS if periodic else tuple((3, *row) for row in SETTINGS)
+    first = next((k for k, row in enumerate(settings) if row[-1] <= tolerance), len(settings) - 1)
+    pool = sorted((c for order, a, kappa, _ in settings[first:]
+                   for c in candidates(positions, box, a, kappa, periodic=periodic, order=order)[:3]),
                   key=lambda c: c[0])
+    exact = exact_on(_targets(len(positions), 1024, 0), positions, charges, strength, box=box, periodic=periodic)
     best = None
     for _, structure in pool[:checks]:
-        error = sampled_error(structure, positions, charges, strength)
+        error = sampled_error(structure, positions, charges, strength, exact=exact)
         if error <= 0.7 * tolerance:
             return structure, error
         best = error if best is None else min(best, error)
@@ -338,13 +454,13 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, checks=8):
                      f"allowed: tolerances above ~{best / 0.7:.2g}")
 
 
-def for_run(positions, charges, *, box, tolerance, headroom=1.5):
+def for_run(positions, charges, *, box, tolerance, periodic=False, headroom=1.5):
     """The structure :func:`for_tolerance` picks on ``positions[0]`` ([M, N, 3]: ensemble members),
     with ``headroom`` times the fullest short-range cell of any member as its capacity (it grows on
     overflow during a run, see :class:`granjax.simulation.LongRange`)."""
     positions = np.asarray(positions, dtype=float)
-    structure, _ = for_tolerance(positions[0], charges, 1.0, box=box, tolerance=tolerance)
-    occupancy = max(_occupancy(structure, x) for x in positions)
+    structure, _ = for_tolerance(positions[0], charges, 1.0, box=box, tolerance=tolerance, periodic=periodic)
+    occupancy = max(structure.pairs.occupancy(x) for x in positions)
     return dataclasses.replace(structure, capacity=max(2, int(headroom * occupancy) + 1))
 
 
@@ -354,13 +470,16 @@ def compiled(structure):
     return jax.jit(structure.__call__)
 
 
-def p3m(positions, charges, strength, *, box, tolerance=1e-3):
-    """Open/wall-bounded long-range forces [N, 3] meeting a relative RMS force error ``tolerance``.
+def p3m(positions, charges, strength, *, box, tolerance=1e-3, periodic=False):
+    """Long-range forces [N, 3] meeting a relative RMS force error ``tolerance``.
 
     ``phi_ij = -k c_i c_j / r`` (k = ``strength`` > 0 attracts); positions in [0, box).
+    ``periodic=False``: open or wall-bounded boxes (no images). ``periodic=True``: the periodic
+    sum of the system with a uniform neutralising background (Ewald's, as
+    :func:`granjax.forces.pme`), checked against the Ewald sum on sampled targets.
     """
     from granjax.forces.direct import _check
 
-    _check(positions, charges, box, False)
-    structure, _ = for_tolerance(positions, charges, strength, box=box, tolerance=tolerance)
+    _check(positions, charges, box, periodic)
+    structure, _ = for_tolerance(positions, charges, strength, box=box, tolerance=tolerance, periodic=periodic)
     return compiled(structure)(jnp.asarray(positions, dtype=float), jnp.asarray(charges, dtype=float), strength)[0]
