@@ -1,26 +1,29 @@
-"""P3M for open and wall-bounded boxes: the accuracy-controlled long-range method (issue 3, item 4).
+"""P3M: the accuracy-controlled long-range method, for open, wall-bounded and periodic boxes.
 
 The 1/r kernel is split with a Gaussian of scale r_s (Ewald; Hockney & Eastwood 1988, ch. 7;
 the TreePM split of GADGET-2): ``1/r = erfc(r/2r_s)/r + erf(r/2r_s)/r``.
 
-* Short range: every pair closer than the cut-off r_c acts exactly through erfc(r/2r_s)/r (its
-  potential shifted by a constant to vanish at r_c, so that pairs crossing it conserve energy). Pairs
-  are found in a linked-cell table with cells at least r_c wide (27 neighbour cells); a cell
-  fuller than the table's capacity raises the overflow flag, so no pair is lost silently.
+* Short range: every pair closer than the cut-off r_c acts exactly through erfc(r/2r_s)/r
+  (:mod:`granjax.forces.screened`: a linked-cell table, the nearest image when periodic, the
+  potential shifted to vanish at r_c, overflow flagged, never a pair lost).
 * Long range: the smooth erf(r/2r_s)/r acts through a mesh of spacing h. Charges are assigned
-  to the nodes by the triangular-shaped cloud (TSC), convolved by FFT with the kernel sampled on
-  a zero-padded grid at least twice the mesh (no periodic images: open boundaries are exact,
-  Hockney & Eastwood sec 6-5-4), whose transform is divided by the TSC window squared
-  (deconvolution of assignment and interpolation). The potential is interpolated back by TSC
-  and the force is its gradient, which is the exact negative gradient of the mesh energy
-  ``E = -k/2 rho^T K rho``: an elastic run conserves the method's own energy.
+  to the nodes by a cloud of order p (3: TSC; 5, 7: the smoother B-spline clouds), convolved by
+  FFT, interpolated back with the same cloud; the force is the gradient of the interpolation,
+  the exact negative gradient of the mesh energy ``E = -k/2 rho^T K rho``, so an elastic run
+  conserves the method's own energy. Each particle's own cloud is removed exactly.
+  Open boxes: the kernel sampled on a zero-padded grid at least twice the mesh (no images,
+  Hockney & Eastwood sec 6-5-4), divided by the window squared. Periodic boxes: the mesh tiles
+  the box and the kernel is Ewald's reciprocal Green's function with Hockney & Eastwood's
+  optimal factor for the cloud; k = 0 is left out (a uniform neutralising background), and
+  Ewald's self and background energies are added, as in :func:`granjax.forces.pme`.
 
 Errors come from cutting the short part at r_c (the pair force left out decays like
-``exp(-(r_c/2r_s)^2)``) and from the mesh (aliasing and the anisotropy of the TSC cloud), set
-by r_s/h. Both depend only on ``a = r_s/h`` and ``kappa = r_c/r_s``; the spacing h then only
-trades mesh work (FFTs of ~(2L/h)^3 points) against pair work (~27 n r_c^3 pairs per particle).
-:func:`for_tolerance` chooses a and kappa from a measured error table and h from a cost model,
-and checks each candidate against the direct sum on a sample of targets. Exponent s = 1 only.
+``exp(-(r_c/2r_s)^2)``) and from the mesh (aliasing and the anisotropy of the cloud), set by
+the order and r_s/h. Both depend only on ``(p, a = r_s/h, kappa = r_c/r_s)``; the spacing h
+then only trades mesh work against pair work (~27 n r_c^3 pairs per particle).
+:func:`for_tolerance` chooses them from a measured error table and a cost model and checks each
+candidate against the exact sum on a sample of targets (the direct sum, or the Ewald sum of
+:mod:`granjax.forces.ewald` when periodic). Exponent s = 1 only.
 """
 
 import dataclasses

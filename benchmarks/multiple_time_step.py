@@ -1,0 +1,96 @@
+"""Multiple time stepping with the fast periodic method: energy error and cost per step against K.
+
+The ch. 4 periodic scene with the thesis's repulsion (c_b = 2e8, nu = 0.076), the long-range
+force from P3M at tolerance 1e-3 applied as an impulse every K steps (r-RESPA, the scene's
+``long_range.every``), contacts every step (dt = t_c/50):
+
+* energy: an elastic run (r = 1) of N = 1000 over ``--duration`` seconds; the largest relative
+  deviation of the total energy (kinetic + elastic + long-range) from its start, for each K,
+  beside the same run with the direct (minimum-image) sum at K = 1, whose deviation is velocity
+  Verlet's own;
+* cost: seconds per step at the thesis's N = 5832 for each K (medians of ``--repeats`` blocks of
+  ``lcm(K) `` steps after warm-up), as a ratio to the contact-only step timed in the same process,
+  and the days a 9e6-step thesis run would take.
+
+    python -m benchmarks.multiple_time_step [--duration 0.1] [--repeats 3]
+"""
+
+import argparse
+import json
+import math
+import os
+import pathlib
+import platform
+
+import jax
+import numpy as np
+
+import granjax
+from benchmarks.timing import scene_step_time
+
+EVERY = (1, 5, 10, 25, 50, 125, 250)
+
+
+def energy_error(scene):
+    records = granjax.run(scene)
+    energy = records["kinetic_energy"][0] + records["elastic_energy"][0] + records["potential_energy"][0]
+    return float(np.max(np.abs(energy / energy[0] - 1.0)))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--duration", type=float, default=0.1)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--out", default="benchmarks/out")
+    args = parser.parse_args(argv)
+    base = granjax.demo_scene()
+    long_range = {"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-3, "during_equilibration": True}
+    elastic = base.replace(contact={"restitution": 1.0},
+                           integration={"duration": args.duration, "equilibration": 0.0, "record_every": 250,
+                                        "records_per_block": 10})
+    rows = {"direct K=1": {"energy_error": energy_error(elastic.replace(
+        long_range={**long_range, "method": "direct"}))}}
+    print(rows, flush=True)
+    for every in EVERY:
+        rows[f"p3m K={every}"] = {"every": every,
+                                  "energy_error": energy_error(elastic.replace(long_range={**long_range, "every": every}))}
+        print(every, rows[f"p3m K={every}"], flush=True)
+    thesis = base.replace(particles={"number": 5832}, contact={"restitution": 0.85})
+    steps = math.lcm(*EVERY)  # every K sees the same number of outer steps per block
+    contact = scene_step_time(thesis, steps, args.repeats)[0]
+    rows["contacts only"] = {"seconds_per_step": contact}
+    for every in EVERY:
+        seconds = scene_step_time(thesis.replace(long_range={**long_range, "every": every}), steps, args.repeats)[0]
+        rows[f"p3m K={every}"].update(seconds_per_step=seconds, ratio_to_contacts_only=seconds / contact,
+                                      days_for_9e6_steps=seconds * 9e6 / 86400)
+        print(every, rows[f"p3m K={every}"], flush=True)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__},
+              "duration": args.duration, "rows": rows}
+    (out / "multiple_time_step.json").write_text(json.dumps(report, indent=2))
+    plot(rows, out / "multiple_time_step.png")
+
+
+def plot(rows, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    every = [rows[f"p3m K={k}"]["every"] for k in EVERY]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.6))
+    left.loglog(every, [rows[f"p3m K={k}"]["energy_error"] for k in EVERY], "o-", label="P3M tol 1e-3")
+    left.axhline(rows["direct K=1"]["energy_error"], color="gray", ls="--", label="direct, K = 1")
+    left.set(xlabel="K (steps per long-range kick)", ylabel="max |E/E0 - 1|", title="elastic, N = 1000")
+    left.legend()
+    right.loglog(every, [rows[f"p3m K={k}"]["seconds_per_step"] * 1e3 for k in EVERY], "o-", label="P3M tol 1e-3")
+    right.axhline(rows["contacts only"]["seconds_per_step"] * 1e3, color="gray", ls="--", label="contacts only")
+    right.set(xlabel="K", ylabel="ms per step", title="N = 5832 (thesis size)")
+    right.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,138 @@
+"""Periodic P3M: where its error table comes from, and its speed against error beside PME and direct.
+
+Configurations are what the simulator runs: hard-sphere gases (non-overlapping spheres of
+a = 0.5 mm at nu = 0.076 in a periodic cube), like charges (the gravity and charged-powder
+scenes: the net force is a small residue of the neutralised sum) and mixed charges.
+
+* ``settings``: for each (order, a = r_s/h, kappa = r_c/r_s) and a range of short-range cells
+  per axis, the relative RMS force error over all particles against the Ewald sum
+  (:func:`granjax.forces.ewald.ewald_on`, converged to 1e-9) at N = 1000 and 5832.
+  :data:`granjax.forces.p3m.PERIODIC_SETTINGS` lists the worst of these per setting.
+* ``speed``: at each N, seconds per force evaluation of the minimum-image direct sum (the
+  baseline, timed in the same process), PME (:func:`granjax.forces.pme`) and P3M at tolerances
+  1e-2, 1e-3, 1e-4 (the structure ``for_tolerance`` chose), each with its error against the
+  Ewald sum on 1024 sampled targets over the RMS force of all particles.
+
+    python -m benchmarks.p3m_periodic [--sizes 5832 10000] [--repeats 3] [--skip-settings]
+"""
+
+import json
+import os
+import platform
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from benchmarks.timing import arguments, median_time
+from granjax.boundary import Boundary
+from granjax.forces.direct import pair_sum
+from granjax.forces.ewald import ewald_on
+from granjax.forces.p3m import P3M, PERIODIC_SETTINGS, compiled, for_tolerance
+from granjax.forces.pme import pme_sum
+from granjax.initial import box_side, random_gas
+
+TOLERANCES = (1e-2, 1e-3, 1e-4)
+TSC_SETTINGS = ((3, 1.0, 5.0), (3, 2.0, 6.0), (3, 3.0, 6.0))
+
+
+def gas(number, mixed, seed=0):
+    """(positions, charges, box edge) of a periodic hard-sphere gas at nu = 0.076."""
+    side = box_side(number, 5e-4, 0.076)
+    positions = np.asarray(random_gas(jax.random.PRNGKey(seed), jnp.full(number, 5e-4), Boundary("periodic", (side,) * 3)))
+    rng = np.random.default_rng(seed)
+    charges = rng.choice([-1.0, 1.0], number) if mixed else np.ones(number)
+    return positions, charges, side
+
+
+def relative_error(force, targets, reference):
+    force = np.asarray(force)
+    return float(np.sqrt(np.mean(np.sum((force[targets] - reference) ** 2, axis=1)) / np.mean(np.sum(force**2, axis=1))))
+
+
+def settings_map(sizes=(1000, 5832), cells=(3, 5, 8, 12)):
+    rows = []
+    for number in sizes:
+        for mixed in (False, True):
+            positions, charges, side = gas(number, mixed)
+            targets = np.arange(number)
+            exact = np.asarray(ewald_on(jnp.asarray(targets), positions, charges, 1.0, box=side))
+            for order, a, kappa, *_ in PERIODIC_SETTINGS + TSC_SETTINGS:
+                for count in cells:
+                    cutoff = side / count * (1 - 1e-9)
+                    trial = P3M((side,) * 3, cutoff / kappa / a, cutoff / kappa, cutoff, capacity=1, periodic=True, order=order)
+                    if np.prod(trial.fft_shape) > 2**23:
+                        continue
+                    structure = P3M(trial.box, trial.spacing, trial.split, trial.cutoff,
+                                    capacity=trial.pairs.occupancy(positions), periodic=True, order=order)
+                    force = compiled(structure)(jnp.asarray(positions), jnp.asarray(charges), 1.0)[0]
+                    rows.append({"N": number, "mixed": mixed, "order": order, "a": a, "kappa": kappa, "cells": count,
+                                 "mesh": structure.fft_shape[0], "error": relative_error(force, targets, exact)})
+                    print(json.dumps(rows[-1]), flush=True)
+            compiled.cache_clear()
+    return rows
+
+
+def speed(sizes, repeats):
+    rows = []
+    for number in sizes:
+        positions, charges, side = gas(number, mixed=False)
+        x, c = jnp.asarray(positions), jnp.asarray(charges)
+        targets = np.sort(np.random.default_rng(1).choice(number, 1024, replace=False))
+        exact = np.asarray(ewald_on(jnp.asarray(targets), positions, charges, 1.0, box=side))
+        direct = jax.jit(lambda x: pair_sum(x, c, 1.0, box=(side,) * 3, images="minimum_image")[0])
+        baseline, force = median_time(lambda: direct(x), repeats)
+        row = {"N": number, "direct": {"seconds": baseline, "error": relative_error(force, targets, exact)}}
+        pme = jax.jit(lambda x: pme_sum(x, c, 1.0, box=side)[0])
+        seconds, force = median_time(lambda: pme(x), repeats)
+        row["pme"] = {"seconds": seconds, "ratio_to_direct": seconds / baseline,
+                      "error": relative_error(force, targets, exact)}
+        for tolerance in TOLERANCES:
+            structure, sampled = for_tolerance(positions, charges, 1.0, box=side, tolerance=tolerance, periodic=True)
+            evaluate = compiled(structure)
+            seconds, result = median_time(lambda: evaluate(x, c, 1.0), repeats)
+            row[f"p3m tol={tolerance:g}"] = {
+                "seconds": seconds, "ratio_to_direct": seconds / baseline, "sampled_error": sampled,
+                "error": relative_error(result[0], targets, exact), "order": structure.order,
+                "cells": structure.cells[0], "mesh": structure.fft_shape[0], "capacity": structure.capacity}
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+        compiled.cache_clear()
+    return rows
+
+
+def plot(rows, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for row in rows:
+        names = [k for k in row if k != "N" and k != "direct"]
+        ax.plot([row[k]["ratio_to_direct"] for k in names], [row[k]["error"] for k in names], "o-",
+                label=f"N = {row['N']}")
+        for k in names:
+            ax.annotate(k.replace("p3m ", ""), (row[k]["ratio_to_direct"], row[k]["error"]), fontsize=7)
+    ax.set(xscale="log", yscale="log", xlabel="time / minimum-image direct sum (same process)",
+           ylabel="relative RMS force error vs Ewald", title="periodic hard-sphere gas, nu = 0.076")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main(argv=None):
+    def extra(parser):
+        parser.add_argument("--skip-settings", action="store_true")
+
+    args, out = arguments(__doc__, [5832, 10000], argv, extra=extra)
+    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__}}
+    if not args.skip_settings:
+        report["settings"] = settings_map()
+    report["speed"] = speed(args.sizes, args.repeats)
+    (out / "p3m_periodic.json").write_text(json.dumps(report, indent=2))
+    plot(report["speed"], out / "p3m_periodic.png")
+
+
+if __name__ == "__main__":
+    main()
