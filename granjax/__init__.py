@@ -9,11 +9,16 @@ Importing granjax also tunes XLA's CPU backend, unless ``GRANJAX_KEEP_XLA_FLAGS`
   unless ``XLA_FLAGS`` already names that flag): they hand small reductions (a max over
   particles, a sum over three components) to a library call costing 10-20 ns an element, and
   a contact step at N = 1e5 runs ~1.6x faster without them;
+- it lets XLA reassociate floating-point sums (``--xla_cpu_enable_fast_math=true`` with every
+  ``--xla_cpu_fast_math_honor_*`` flag on, unless ``XLA_FLAGS`` already names fast math), so
+  that reductions over many pairs run vectorised: the direct sum goes from 3.7 to 0.7 ns per
+  pair at N = 5832. NaN and infinity keep their IEEE meaning (the non-finite checks hold),
+  divisions and library functions stay exact; only the order in which sums are added changes;
 - it makes every core a JAX CPU device (``JAX_NUM_CPU_DEVICES``, unless set), so that an
   ensemble whose member count divides over them runs each core's members on that core
   (:mod:`granjax.sharding`); a single run is unaffected.
 
-Both act on the first computation of the process, so import granjax before running any JAX
+All act on the first computation of the process, so import granjax before running any JAX
 code (jax-md's full import runs some); docs/performance.md has the measurements.
 
 The names below load on first use (PEP 562), so ``import granjax`` and the command line's
@@ -35,6 +40,9 @@ _CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else o
 if "GRANJAX_KEEP_XLA_FLAGS" not in os.environ:
     if "ynn_fusion_type" not in os.environ.get("XLA_FLAGS", ""):
         os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_cpu_experimental_ynn_fusion_type=".strip()
+    if "fast_math" not in os.environ.get("XLA_FLAGS", ""):
+        honoured = " ".join(f"--xla_cpu_fast_math_honor_{kind}=true" for kind in ("nans", "infs", "division", "functions"))
+        os.environ["XLA_FLAGS"] = f"{os.environ['XLA_FLAGS']} --xla_cpu_enable_fast_math=true {honoured}"
     if "jax" in sys.modules:
         if sys.modules["jax"].config.jax_num_cpu_devices < 0:
             try:

@@ -18,6 +18,7 @@ import numpy as np
 from granjax._validation import require_in_range
 from granjax.boundary import minimum_image
 from granjax.forces.cells import cell_table
+from granjax.forces.direct import _sum_rows
 
 _STENCIL = np.array([-1, 0, 1])
 
@@ -133,9 +134,15 @@ class ScreenedPairs:
             screened = -coupling * _erfc(scaled, gauss) * inverse  # phi_s = erfc(r/2r_s)/r
             # F_i = k c_i c_j phi_s'(r) d/r
             g = (screened - coupling * gauss * (2.0 / (math.sqrt(math.pi) * split))) * inverse**2
-            return jnp.stack([jnp.sum(g * component) for component in d]), jnp.sum(screened + coupling * edge)
+            return g * d[0], g * d[1], g * d[2], screened + coupling * edge
 
-        force, potential = jax.lax.map(lambda x: jax.vmap(one)(*x), (targets, target_cells))
+        def block(x):
+            # one variadic reduction of the four sums (3.5x faster with granjax's XLA flags than
+            # four sums, each of which recomputed the pair terms)
+            *force, potential = _sum_rows(jax.vmap(one)(*x))
+            return jnp.stack(force, axis=1), potential
+
+        force, potential = jax.lax.map(block, (targets, target_cells))
         index = targets.reshape(-1)
         forces = jnp.zeros((n + 1, 3)).at[index].set(force.reshape(-1, 3))[:n]
         potentials = jnp.zeros((n + 1,)).at[index].set(potential.reshape(-1))[:n]
