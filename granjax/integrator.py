@@ -29,6 +29,7 @@ import jax.numpy as jnp
 
 from granjax.boundary import Boundary
 from granjax.neighbors import ContactSearch
+from granjax.sharding import member_by_member
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ class VelocityVerlet:
                             potential_energy=result.potential_energy, external_energy=result.external_energy,
                             overflow=states.overflow | result.overflow)
         if self.force_fn.multiple_time_step > 1:
-            states = jax.vmap(lambda s, p: self._outer_kick(s, p, closing=False))(states, params)
+            states = member_by_member(lambda s, p: self._outer_kick(s, p, closing=False), states, params)
         return states
 
     def _outer_kick(self, state, params, closing=True):
@@ -111,6 +112,6 @@ class VelocityVerlet:
         if every > 1:
             # decided once for the ensemble (members step in lockstep): inside vmap a cond
             # would evaluate the long-range force every step
-            states = jax.lax.cond(states.step[0] % every == 0, jax.vmap(self._outer_kick), lambda s, _: s,
-                                  states, params)
+            states = jax.lax.cond(states.step[0] % every == 0, lambda s, p: member_by_member(self._outer_kick, s, p),
+                                  lambda s, _: s, states, params)
         return states, contacts

@@ -55,4 +55,12 @@ def shard_members(tree, mesh=None):
     return jax.tree_util.tree_map(place, tree)
 
 
-__all__ = ["member_mesh", "member_mesh_of", "shard_members", "spread_members"]
+def member_by_member(fn, *trees):
+    """``fn`` of one member mapped over the leading (member) axis of ``trees`` one member after
+    another (``lax.map``). For the long-range terms: under ``vmap`` even one member's pair sum
+    gains a batch axis and loses its vectorised reduction (direct sum at N = 5832: 78 ms a
+    step vmapped, 34 ms mapped); a long-range term has nothing to gain from batching members."""
+    return jax.lax.map(lambda args: fn(*args), trees)
+
+
+__all__ = ["member_by_member", "member_mesh", "member_mesh_of", "shard_members", "spread_members"]

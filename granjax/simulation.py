@@ -22,7 +22,7 @@ from granjax._jax_md import dataclasses
 from granjax.contact import SpringDashpot, contact_forces
 from granjax.forces.direct import pair_sum
 from granjax.forces.pme import pme_sum
-from granjax.sharding import member_mesh_of
+from granjax.sharding import member_by_member, member_mesh_of
 
 
 @dataclasses.dataclass
@@ -130,7 +130,7 @@ class ForceModel:
         zero = jnp.zeros_like(elastic)
         potential, external, overflow = zero, zero, jnp.zeros(zero.shape, bool)
         if self.multiple_time_step == 1 and self.long_range is not None:
-            long_range, potential, overflow = jax.vmap(self.long_range_term)(states, params)
+            long_range, potential, overflow = member_by_member(self.long_range_term, states, params)
             force = force + long_range
         if self.central is not None:
             body = jax.vmap(lambda s, p: self.central(p.contact, s.position, s.velocity, s.mass, s.radius, time_step))(

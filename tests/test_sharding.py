@@ -20,9 +20,12 @@ def test_sharded_sweep_equals_unsharded():
     sharded = sweep.equilibrium_sweep(scene, strengths, shard=True, **args)
     assert len(plain.final_states.position.sharding.device_set) == 1
     assert len(sharded.final_states.position.sharding.device_set) == 2
+    # XLA may reassociate a member's sums differently in the one- and two-member programs (fast
+    # math, docs/long_range.md): last-bit differences, grown through the collisions to 7e-13 in
+    # the positions (measured); a sharding error would show at the size of the forces
     for name in ("kinetic_energy", "potential_energy", "collisions"):
-        np.testing.assert_allclose(sharded.records[name], plain.records[name], rtol=1e-13, atol=0)
-    np.testing.assert_allclose(sharded.final_states.position, plain.final_states.position, rtol=1e-13)
+        np.testing.assert_allclose(sharded.records[name], plain.records[name], rtol=1e-10, atol=0)
+    np.testing.assert_allclose(sharded.final_states.position, plain.final_states.position, rtol=1e-10)
     assert np.any(plain.records["collisions"][:, -1] > 0)  # the comparison covers contacts too
 
 

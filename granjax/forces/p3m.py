@@ -347,7 +347,7 @@ PERIODIC_SETTINGS = (
     (7, 1.0, 6.0, 5.2e-5),
     (7, 1.25, 7.0, 3.0e-5),
 )
-_PAIR_SECONDS = 15e-9  # per candidate pair, f64, this 2-core CPU (benchmarks/p3m.py)
+_PAIR_SECONDS = 7e-9  # per short-range slot, f64, this 2-core CPU (6.6 ns at N = 5832, granjax's XLA flags)
 _MESH_SECONDS = 60e-9  # per point of the padded FFT grid, assignment and interpolation included
 _FFT_SECONDS = 16e-9  # per point of the periodic grid, forward and inverse transform
 _CLOUD_SECONDS = 13e-9  # per cloud node of a particle, assignment and interpolation
