@@ -15,18 +15,13 @@ force from P3M at tolerance 1e-3 applied as an impulse every K steps (r-RESPA, t
     python -m benchmarks.multiple_time_step [--duration 0.1] [--repeats 3]
 """
 
-import argparse
 import json
 import math
-import os
-import pathlib
-import platform
 
-import jax
 import numpy as np
 
 import granjax
-from benchmarks.timing import scene_step_time
+from benchmarks.timing import arguments, machine, scene_step_time
 
 EVERY = (1, 5, 10, 25, 50, 125, 250)
 
@@ -38,11 +33,8 @@ def energy_error(scene):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--duration", type=float, default=0.1)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--out", default="benchmarks/out")
-    args = parser.parse_args(argv)
+    args, out = arguments(__doc__, None, argv, extra=lambda parser: parser.add_argument("--duration", type=float,
+                                                                                        default=0.1))
     base = granjax.demo_scene()
     long_range = {"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-3, "during_equilibration": True}
     elastic = base.replace(contact={"restitution": 1.0},
@@ -64,10 +56,7 @@ def main(argv=None):
         rows[f"p3m K={every}"].update(seconds_per_step=seconds, ratio_to_contacts_only=seconds / contact,
                                       days_for_9e6_steps=seconds * 9e6 / 86400)
         print(every, rows[f"p3m K={every}"], flush=True)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__},
-              "duration": args.duration, "rows": rows}
+    report = {"machine": machine(), "duration": args.duration, "rows": rows}
     (out / "multiple_time_step.json").write_text(json.dumps(report, indent=2))
     plot(rows, out / "multiple_time_step.png")
 

@@ -17,14 +17,12 @@ scenes: the net force is a small residue of the neutralised sum) and mixed charg
 """
 
 import json
-import os
-import platform
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from benchmarks.timing import arguments, median_time
+from benchmarks.timing import arguments, machine, median_time
 from granjax.boundary import Boundary
 from granjax.forces.direct import pair_sum
 from granjax.forces.ewald import ewald_on
@@ -126,7 +124,7 @@ def main(argv=None):
         parser.add_argument("--skip-settings", action="store_true")
 
     args, out = arguments(__doc__, [5832, 10000], argv, extra=extra)
-    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__}}
+    report = {"machine": machine()}
     if not args.skip_settings:
         report["settings"] = settings_map()
     report["speed"] = speed(args.sizes, args.repeats)

@@ -1,7 +1,9 @@
 """Timing helper shared by the benchmarks: median wall time after a jit warm-up call."""
 
 import argparse
+import os
 import pathlib
+import platform
 import statistics
 import time
 
@@ -9,10 +11,11 @@ import jax
 
 
 def arguments(doc, sizes, argv=None, extra=None):
-    """Parse a size benchmark's command line (``--sizes``, ``--repeats``, ``--out``, plus ``extra(parser)``);
-    returns (args, output folder, created)."""
+    """Parse a benchmark's command line (``--sizes`` unless ``sizes`` is None, ``--repeats``,
+    ``--out``, plus ``extra(parser)``); returns (args, output folder, created)."""
     parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--sizes", type=int, nargs="+", default=list(sizes))
+    if sizes is not None:
+        parser.add_argument("--sizes", type=int, nargs="+", default=list(sizes))
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default="benchmarks/out")
     if extra is not None:
@@ -21,6 +24,11 @@ def arguments(doc, sizes, argv=None, extra=None):
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     return args, out
+
+
+def machine():
+    """The machine line every benchmark report carries."""
+    return {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__}
 
 
 def median_time(fn, repeats):

@@ -347,7 +347,9 @@ PERIODIC_SETTINGS = (
     (7, 1.0, 6.0, 5.2e-5),
     (7, 1.25, 7.0, 3.0e-5),
 )
-_PAIR_SECONDS = 7e-9  # per short-range slot, f64, this 2-core CPU (6.6 ns at N = 5832, granjax's XLA flags)
+# per short-range slot: an effective weight, above the 6.6 ns a slot measured at N = 5832 (its
+# gathers and the cell table grow with the capacity), which chose structures 1.6x faster there
+_PAIR_SECONDS = 15e-9
 _MESH_SECONDS = 60e-9  # per point of the padded FFT grid, assignment and interpolation included
 _FFT_SECONDS = 16e-9  # per point of the periodic grid, forward and inverse transform
 _CLOUD_SECONDS = 13e-9  # per cloud node of a particle, assignment and interpolation
