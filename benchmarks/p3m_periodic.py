@@ -16,6 +16,7 @@ scenes: the net force is a small residue of the neutralised sum) and mixed charg
     python -m benchmarks.p3m_periodic [--sizes 5832 10000] [--repeats 3] [--skip-settings]
 """
 
+import dataclasses
 import json
 
 import jax
@@ -61,8 +62,7 @@ def settings_map(sizes=(1000, 5832), cells=(3, 5, 8, 12)):
                     trial = P3M((side,) * 3, cutoff / kappa / a, cutoff / kappa, cutoff, capacity=1, periodic=True, order=order)
                     if np.prod(trial.fft_shape) > 2**23:
                         continue
-                    structure = P3M(trial.box, trial.spacing, trial.split, trial.cutoff,
-                                    capacity=trial.pairs.occupancy(positions), periodic=True, order=order)
+                    structure = dataclasses.replace(trial, capacity=trial.pairs.occupancy(positions))
                     force = compiled(structure)(jnp.asarray(positions), jnp.asarray(charges), 1.0)[0]
                     rows.append({"N": number, "mixed": mixed, "order": order, "a": a, "kappa": kappa, "cells": count,
                                  "mesh": structure.fft_shape[0], "error": relative_error(force, targets, exact)})

@@ -42,7 +42,7 @@ if "GRANJAX_KEEP_XLA_FLAGS" not in os.environ:
         os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_cpu_experimental_ynn_fusion_type=".strip()
     if "fast_math" not in os.environ.get("XLA_FLAGS", ""):
         honoured = " ".join(f"--xla_cpu_fast_math_honor_{kind}=true" for kind in ("nans", "infs", "division", "functions"))
-        os.environ["XLA_FLAGS"] = f"{os.environ['XLA_FLAGS']} --xla_cpu_enable_fast_math=true {honoured}"
+        os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_cpu_enable_fast_math=true {honoured}".strip()
     if "jax" in sys.modules:
         if sys.modules["jax"].config.jax_num_cpu_devices < 0:
             try:

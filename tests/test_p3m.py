@@ -8,7 +8,6 @@ import pytest
 import granjax
 from granjax import forces
 from granjax.forces.p3m import P3M, cheapest, compiled, p3m
-from granjax.scene import Scene
 from tests.reference import numpy_forces, rel_rms
 
 

@@ -16,14 +16,15 @@ def test_ideal_gas_pair_distribution_is_one():
 
 
 def test_contact_value_of_an_elastic_gas_is_g0():
-    """g(2a) at nu = 0.076 from equilibrated elastic MD within 4.5 % of eq 4.8 (1.219), both routes.
+    """g(2a) at nu = 0.076 from equilibrated elastic MD near eq 4.8 (1.219) by both routes.
 
     N = 1000, contacts only, T_g set so that f0_E t_c = 0.03 (overlaps ~3 % of a radius); four
     replicas, eight records of 2000 steps after 5 blocks (~6 collisions per particle) of
     equilibration, 16 snapshots each, pooled. Measured over 14 single-member runs (seeds 5-11,
     two XLA flag settings): g(2a)/g0 - 1 = -0.9 % on average with a 2.2 % scatter from seed to
     seed, and the rate route -1.5 % (soft spheres meet a little less than hard ones); four
-    replicas halve the scatter, so the bound is the mean offset plus 3 sigma.
+    replicas halve the scatter, so the snapshot route's bound is the mean offset plus 3 sigma
+    (4.5 %); the rate route, with ~0.5 % Poisson error over four members, keeps 3 %.
     """
     nu, radius, contact_time = 0.076, 5e-4, 1e-3
     scene = granjax.Scene().replace(particles={"number": 1000, "volume_fraction": nu, "seed": 5},
@@ -38,4 +39,4 @@ def test_contact_value_of_an_elastic_gas_is_g0():
     assert abs(value / g0 - 1.0) < 0.045, value
     # eq 4.23's other route: the collision rate over Enskog's (its Poisson error is ~1 % a member)
     rate = sweep.collision_ratio(scene, result)
-    assert abs(np.mean(rate.ratio) - 1.0) < 0.045, rate.ratio
+    assert abs(np.mean(rate.ratio) - 1.0) < 0.03, rate.ratio

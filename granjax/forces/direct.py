@@ -171,11 +171,14 @@ def direct_energy(positions, charges, strength, *, box=None, periodic=False, ima
     return 0.5 * jnp.sum(pair_sum(positions, charges, strength, box=box, images=images, exponent=exponent)[1])
 
 
-def direct_on(targets, positions, charges, strength, *, exponent=1.0, tile=16):
-    """Open-boundary direct forces [M, 3] on the particles ``targets`` [M] from all others.
+def direct_on(targets, positions, charges, strength, *, exponent=1.0, tile=16, box=None, screening=0.0):
+    """Direct forces [M, 3] on the particles ``targets`` [M] from all others: open boundaries, or
+    through the nearest image when ``box`` is given (``screening`` > 0: the erfc-screened
+    real-space part of an Ewald sum, as in :func:`pair_sum`).
 
     O(M N): the exact reference for a sample of targets where the full sum is too slow (the
-    accuracy check of :func:`granjax.forces.p3m.for_tolerance`, benchmarks at N = 1e5).
+    accuracy check of :func:`granjax.forces.p3m.for_tolerance`, benchmarks at N = 1e5, the real
+    space of :func:`granjax.forces.ewald.ewald_on`).
     """
     positions = jnp.asarray(positions, dtype=float)
     charges = jnp.asarray(charges, dtype=float)
@@ -184,10 +187,15 @@ def direct_on(targets, positions, charges, strength, *, exponent=1.0, tile=16):
     padded = -(-m // tile) * tile
     index = jnp.concatenate([targets, jnp.full((padded - m,), targets[0])]).reshape(-1, tile)
     valid = jnp.ones(positions.shape[0], bool)
+    side = None if box is None else jnp.broadcast_to(jnp.asarray(box, dtype=float), (3,))
+    images = "open" if box is None else "minimum_image"
 
     def chunk(ti):
         d = [positions[ti, a][:, None] - positions[None, :, a] for a in range(3)]
-        g, _ = _pair_terms(d, charges[ti][:, None], charges[None, :], strength, exponent, valid[None, :], "open", None)
+        if side is not None:
+            d = [x - side[a] * jnp.round(x / side[a]) for a, x in enumerate(d)]
+        g, _ = _pair_terms(d, charges[ti][:, None], charges[None, :], strength, exponent, valid[None, :], images, None,
+                           screening)
         return jnp.stack(_sum_rows((g * d[0], g * d[1], g * d[2])), axis=1)
 
     return jax.lax.map(chunk, index).reshape(-1, 3)[:m]

@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax.forces.direct import _pair_terms, _sum_rows
+from granjax.forces.direct import direct_on
 
 # alpha L_min/2 = 4.5: the real-space terms past L/2 are below erfc(4.5) ~ 2e-10 of a pair at L/2,
 # and the reciprocal sum stops where exp(-k^2/4 alpha^2) < exp(-4.5^2)
@@ -34,25 +34,8 @@ def ewald_on(targets, positions, charges, strength, *, box, tile=64):
     charges = jnp.asarray(charges, dtype=float)
     targets = jnp.asarray(targets)
     alpha = 2.0 * REACH / float(np.min(box))
-    real = _real_space(targets, positions, charges, strength, box, alpha, tile)
+    real = direct_on(targets, positions, charges, strength, tile=tile, box=box, screening=alpha)
     return real + _reciprocal(targets, positions, charges, strength, box, alpha)
-
-
-def _real_space(targets, positions, charges, strength, box, alpha, tile):
-    m = targets.shape[0]
-    padded = -(-m // tile) * tile
-    index = jnp.concatenate([targets, jnp.full((padded - m,), targets[0])]).reshape(-1, tile)
-    side = jnp.asarray(box)
-    valid = jnp.ones((1, positions.shape[0]), bool)
-
-    def chunk(ti):
-        d = [positions[ti, a][:, None] - positions[None, :, a] for a in range(3)]
-        d = [x - side[a] * jnp.round(x / side[a]) for a, x in enumerate(d)]
-        g, _ = _pair_terms(d, charges[ti][:, None], charges[None, :], strength, 1.0, valid, "minimum_image",
-                           0.5 * float(np.min(box)), screening=alpha)
-        return jnp.stack(_sum_rows((g * d[0], g * d[1], g * d[2])), axis=1)
-
-    return jax.lax.map(chunk, index).reshape(-1, 3)[:m]
 
 
 def _wave_vectors(box, alpha):

@@ -87,6 +87,11 @@ def _autocorrelation(weight, slope):
     return jnp.stack(values, axis=-1), jnp.stack(slopes, axis=-1)
 
 
+def _green(k2, split):
+    """Ewald's reciprocal Green's function ``4 pi exp(-k^2 r_s^2)/k^2``, with k = 0 left out."""
+    return np.where(k2 > 0, 4 * np.pi * np.exp(-k2 * split**2) / np.where(k2 > 0, k2, 1.0), 0.0)
+
+
 def _window_squared(frequency, order):
     """W(k)^2 = sinc^(2p) of one axis and its alias sum sum_m sinc^(2p)(f + m), f in cycles per node."""
     aliases = sum(np.sinc(frequency + m) ** (2 * order) for m in range(-30, 31))
@@ -190,9 +195,14 @@ class P3M:
             return self.nodes
         return tuple(_fft_size(2 * g - 1) for g in self.nodes)
 
+    @property
+    def frequencies(self):
+        """Frequencies of the rfft grid per axis, in cycles per node."""
+        return [np.fft.fftfreq(p) for p in self.fft_shape[:2]] + [np.fft.rfftfreq(self.fft_shape[2])]
+
     @cached_property
     def kernel(self):
-        """Transform of erf(r/2r_s)/r on the FFT grid, with the TSC assignment deconvolved [rfft shape]."""
+        """Transform of erf(r/2r_s)/r on the FFT grid, with the cloud's assignment deconvolved [rfft shape]."""
         if self.periodic:
             return self._periodic_kernel()
         axes = [np.where(np.arange(p) < (p + 1) // 2, np.arange(p), np.arange(p) - p) * self.spacing
@@ -203,8 +213,7 @@ class P3M:
             smooth = jnp.where(r > 0, jax.scipy.special.erf(r / (2 * self.split)) / jnp.where(r > 0, r, 1.0),
                                1.0 / (math.sqrt(math.pi) * self.split))
             transform = np.asarray(jnp.fft.rfftn(smooth).real)
-        frequencies = [np.fft.fftfreq(p) for p in self.fft_shape[:2]] + [np.fft.rfftfreq(self.fft_shape[2])]
-        window = [_window_squared(f, self.order)[0] for f in frequencies]
+        window = [_window_squared(f, self.order)[0] for f in self.frequencies]
         return transform / (window[0][:, None, None] * window[1][None, :, None] * window[2][None, None, :])
 
     def _periodic_kernel(self):
@@ -212,13 +221,12 @@ class P3M:
         neutralising background) per node volume, times Hockney & Eastwood's optimal factor
         ``W^2 / (sum_m W(k + 2 pi m/h)^2)^2`` (eq 8-22 with the aliases kept in the
         denominator only; W = sinc^p per axis)."""
-        frequencies = [np.fft.fftfreq(p) for p in self.fft_shape[:2]] + [np.fft.rfftfreq(self.fft_shape[2])]
-        wave = [2 * np.pi * f / h for f, h in zip(frequencies, self.node_spacing)]
+        wave = [2 * np.pi * f / h for f, h in zip(self.frequencies, self.node_spacing)]
         kx, ky, kz = np.meshgrid(*wave, indexing="ij", sparse=True)
         k2 = kx**2 + ky**2 + kz**2
-        green = np.where(k2 > 0, 4 * np.pi * np.exp(-k2 * self.split**2) / np.where(k2 > 0, k2, 1.0), 0.0)
+        green = _green(k2, self.split)
         window, aliases = 1.0, 1.0
-        for axis, f in enumerate(frequencies):
+        for axis, f in enumerate(self.frequencies):
             shape = [1, 1, 1]
             shape[axis] = -1
             squared, alias_sum = _window_squared(f, self.order)
@@ -237,7 +245,7 @@ class P3M:
         wave = [2 * np.pi * np.arange(-m, m + 1) / b for m, b in zip(reach, self.box)]
         kx, ky, kz = np.meshgrid(*wave, indexing="ij", sparse=True)
         k2 = kx**2 + ky**2 + kz**2
-        psi = np.sum(np.where(k2 > 0, 4 * np.pi * np.exp(-k2 * self.split**2) / np.where(k2 > 0, k2, 1.0), 0.0))
+        psi = np.sum(_green(k2, self.split))
         return float(psi / math.prod(self.box) - 1.0 / (math.sqrt(math.pi) * self.split))
 
     @cached_property
