@@ -50,12 +50,10 @@ def scene_step_run(scene, steps, repeats, spread=True):
     figure is always that of a correct run. ``spread=False`` keeps every member on one device.
     """
     from granjax import runner, simulation
-    from granjax.boundary import Boundary
     from granjax.sharding import member_mesh_of, spread_members
 
-    boundary = Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
-    states = runner.initial_states(scene, boundary)
-    _, integrator = runner.build(scene, states.position)
+    states = runner.initial_states(scene)
+    integrator = runner.build(scene, states.position)
     neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
     params = runner.parameters(scene)
     states = integrator.initialize(states, neighbors, params)

@@ -17,7 +17,7 @@ import numpy as np
 
 import granjax
 from granjax import theory
-from granjax.observables import collision_frequency, dissipation_rate
+from granjax.observables import haff_comparison
 
 
 def scene_for(restitution, members, collision_times, quick):
@@ -34,41 +34,6 @@ def scene_for(restitution, members, collision_times, quick):
     ), f0
 
 
-def analyse(scene, records, windows=8):
-    """Energy ratio to Haff and collision frequency ratio to Enskog, ensemble averaged.
-
-    The frequency is measured over ``windows`` equal stretches of the run (each holds ~1/8 of
-    all collisions, so its Poisson error is sqrt(8/C_total)), against eq 4.12 at the stretch's
-    mean sqrt(T_g); ``collision_ratio`` compares the total count with the integral of f_E.
-    """
-    p = scene.particles
-    n = p.number / p.box_side**3
-    t = records.time
-    energy = records.mean("kinetic_energy")
-    temperature = records.mean("temperature")
-    f0 = float(theory.enskog_frequency(n, p.radius, temperature[0], p.volume_fraction))
-    r = scene.contact.restitution
-    haff = np.asarray(theory.haff_energy(t, energy[0], f0, r))
-    thesis_printed = energy[0] / (1 + 0.5 * f0 * (1 - r**2) * t) ** 2  # eq 4.14 exactly as printed
-    idx = np.linspace(0, len(t) - 1, windows + 1).round().astype(int)
-    tw, f = collision_frequency(t[idx], records.mean("collisions")[idx], p.number)
-    root_t = np.sqrt(temperature)
-    mean_root = np.array([root_t[a:b + 1].mean() for a, b in zip(idx[:-1], idx[1:])])
-    enskog = np.asarray(theory.enskog_frequency(n, p.radius, mean_root**2, p.volume_fraction))
-    collisions = records.mean("collisions")
-    predicted = 0.5 * p.number * np.trapezoid(
-        np.asarray(theory.enskog_frequency(n, p.radius, temperature, p.volume_fraction)), t)
-    _, dissipation = dissipation_rate(t[idx], energy[idx])
-    mid_t = 0.5 * (temperature[idx][1:] + temperature[idx][:-1])
-    i0 = -0.5 * p.number * np.asarray(theory.enskog_frequency(n, p.radius, mid_t, p.volume_fraction)) * (1 - r**2) * p.mass * mid_t
-    return {
-        "time": t, "collision_times": f0 * t, "energy_ratio": energy / energy[0], "haff_ratio": haff / energy[0],
-        "thesis_printed_ratio": thesis_printed / energy[0], "window_time": tw, "frequency": f, "enskog": enskog,
-        "dissipation": dissipation, "dissipation_theory": i0, "window_temperature": mid_t, "f0": f0,
-        "collision_ratio": collisions[-1] / predicted, "collisions_total": collisions[-1] * records["collisions"].shape[0],
-    }
-
-
 def run(out, quick=False):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -80,7 +45,7 @@ def run(out, quick=False):
         scene, _ = scene_for(r, members, horizon, quick)
         start = time.perf_counter()
         records = granjax.run(scene, str(out / f"haff_r{r:.2f}.h5"), progress=not quick)
-        a = analyse(scene, records)
+        a = haff_comparison(scene, records)
         a["wall_seconds"] = time.perf_counter() - start
         a["members"] = members
         results[r] = a

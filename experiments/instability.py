@@ -38,7 +38,8 @@ import granjax
 from experiments.common import main_for, save_figure
 from granjax import structure, sweep, theory
 from granjax.contact import SpringDashpot
-from granjax.simulation import Parameters, simulate
+from granjax.forces.model import Parameters
+from granjax.simulation import simulate
 
 SEGMENT = 500  # steps between rescalings (~0.5 collisions per particle at f0_E t_c = 0.05)
 FREQUENCY_TIMES_CONTACT = 0.05  # f0_E t_c: collisions stay binary (5 % of the time in contact)

@@ -28,7 +28,8 @@ from experiments.barrier_sweep import recorded_fit
 from experiments.common import main_for, save_figure
 from granjax import fitting, sweep, theory
 from granjax.contact import SpringDashpot
-from granjax.simulation import Parameters, Progress, simulate
+from granjax.forces.model import Parameters
+from granjax.simulation import Progress, simulate
 
 THESIS_STRENGTHS = (0.0, 2e7, 2e8, 2e9)  # c_b of Figs 4.7-4.9
 THESIS_MT0 = 1e-10  # J
@@ -72,8 +73,7 @@ def simulate_cooling(scene, strength, haff_times, *, restitution=None, on_block=
     equilibration = max(1, round(3.0 / f0 / integrator.time_step / every))  # ~3 collisions per particle
     states, neighbors, _ = simulate(integrator, states, neighbors, params, records=equilibration, record_every=every,
                                     records_per_block=scene.integration.records_per_block)
-    states = states.set(time=jnp.zeros_like(states.time), step=jnp.zeros_like(states.step),
-                        collisions=jnp.zeros_like(states.collisions))
+    states = granjax.runner.reset_clocks(states)
     c = scene.contact
     if restitution is None:
         contact = granjax.runner.parameters(scene.replace(ensemble={"members": strength.size})).contact

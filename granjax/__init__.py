@@ -58,7 +58,7 @@ _SUBMODULES = {"contact", "forces", "initial", "multipole", "observables", "theo
 _NAMES = {
     "Boundary": "granjax.boundary",
     "ParticleState": "granjax.state",
-    "Records": "granjax.simulation",
+    "Records": "granjax.records",
     "Scene": "granjax.scene",
     "SpringDashpot": "granjax.contact",
     "advise_time_step": "granjax.timestep",

@@ -2,7 +2,7 @@
 
     granjax run SCENE.toml [-o OUT.h5] [--resume] [--no-progress]
     granjax demo [-o OUT.h5] [--resume] [--no-progress]
-    granjax ring RING.toml [-o OUT.h5] [--resume] [--no-progress]
+    granjax ring RING.toml [-o OUT.h5] [--resume] [--no-progress]     (an alias of run)
     granjax export RUN.h5 --format xyz|vtu|lammps-dump -o OUT [--member K] [--frames SPEC]
     granjax plot RUN.h5 [-o OUT.png] [--frame K]
 
@@ -15,6 +15,8 @@ import os
 import sys
 import time
 
+from granjax.timestep import EnergyRunaway
+
 
 def _parser():
     parser = argparse.ArgumentParser(prog="granjax", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -24,7 +26,7 @@ def _parser():
     run_parser.add_argument("-o", "--output", help="H5MD output file (default: SCENE.h5)")
     demo_parser = commands.add_parser("demo", help="run the embedded homogeneous cooling scene")
     demo_parser.add_argument("-o", "--output", default="demo.h5", help="H5MD output file (default: demo.h5)")
-    ring_parser = commands.add_parser("ring", help="run a ring scene ([ring] and [run] tables)")
+    ring_parser = commands.add_parser("ring", help="run a ring scene (an alias of run)")
     ring_parser.add_argument("scene", help="path of the TOML ring scene")
     ring_parser.add_argument("-o", "--output", help="H5MD output file (default: SCENE.h5)")
     for sub in (run_parser, demo_parser, ring_parser):
@@ -60,9 +62,7 @@ def main(argv=None):
 
             print(f"wrote {plot_run(args.run, args.output, frame=args.frame)}")
             return 0
-        if args.command == "ring":
-            return _ring(args)
-        if args.command == "run":
+        if args.command in ("run", "ring"):
             from granjax.scene import load_scene
 
             scene = load_scene(args.scene)
@@ -74,15 +74,15 @@ def main(argv=None):
             output = args.output
         _check_output(output, args.resume)
         from granjax import compilation_cache
-        from granjax.runner import run, summary
+        from granjax.runner import run_scene, summary
 
         compilation_cache.enable()
         start = time.perf_counter()
-        records = run(scene, output, resume=args.resume, progress=not args.no_progress)
-    except (ValueError, FileNotFoundError, FloatingPointError) as error:  # MemoryLimitError is a ValueError
+        result = run_scene(scene, output, resume=args.resume, progress=not args.no_progress)
+    except (ValueError, FileNotFoundError, FloatingPointError, EnergyRunaway) as error:  # MemoryLimitError: a ValueError
         print(f"granjax: error: {error}", file=sys.stderr)
         return 2
-    print(summary(scene, records))
+    print(summary(scene, result.records, result.snapshots))
     print(f"wall time {time.perf_counter() - start:.1f} s; output {output}")
     return 0
 
@@ -94,34 +94,6 @@ def _check_output(output, resume):
         raise ValueError(f"output {output!r}: folder {folder!r} does not exist; create it or choose another path")
     if resume and not os.path.exists(output):
         raise FileNotFoundError(f"resume: no output file {output!r} to continue")
-
-
-def _ring(args):
-    from granjax.rings.scene import load_ring
-
-    scene, settings = load_ring(args.scene)
-    output = args.output or args.scene.removesuffix(".toml") + ".h5"
-    _check_output(output, args.resume)
-    from tqdm.auto import tqdm
-
-    from granjax import compilation_cache
-    from granjax.rings.setup import prepare_ring, ring_summary, run_ring
-    from granjax.simulation import EnergyRunaway
-
-    compilation_cache.enable()
-    start = time.perf_counter()
-    try:
-        duration = settings["orbits"] * scene.kepler_period
-        with tqdm(total=round(duration / scene.time_step), unit="step", disable=args.no_progress) as bar:
-            records, snapshots, _ = run_ring(prepare_ring(scene), duration, record_every=settings["record_every"],
-                                             snapshots=settings["snapshots"], progress=bar, output=output,
-                                             resume=args.resume)
-    except EnergyRunaway as error:
-        print(f"granjax: error: {error}", file=sys.stderr)
-        return 2
-    print(ring_summary(scene, records, snapshots))
-    print(f"wall time {time.perf_counter() - start:.1f} s; output {output}")
-    return 0
 
 
 if __name__ == "__main__":

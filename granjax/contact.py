@@ -194,7 +194,7 @@ class ContactResult(NamedTuple):
 
 def _candidate_geometry(displacement_fn, position, radius, pairs):
     """Flat particle indices [M P] of both ends of every candidate pair (padding -> particle 0),
-    validity [M, P], squared distance [M, P] [m^2] and contact distance a_i + a_j [M, P] [m]."""
+    validity [M, P], squared distance [M, P] in [m^2] and contact distance a_i + a_j [M, P] in [m]."""
     members, n = position.shape[:2]
     i, j = pairs[:, 0], pairs[:, 1]
     valid = (i < n) & (j < n)
@@ -210,7 +210,7 @@ def _candidate_geometry(displacement_fn, position, radius, pairs):
 
 def touching(displacement_fn, position, radius, pairs):
     """[M, P] True where candidate ``pairs`` [M, 2, P] of an ensemble at ``position`` [M, N, 3]
-    overlap, |r_ij| < a_i + a_j (radii [M, N] [m])."""
+    overlap, |r_ij| < a_i + a_j (radii [M, N] in [m])."""
     _, _, valid, squared, contact_distance, _ = _candidate_geometry(displacement_fn, position, radius, pairs)
     return valid & (squared < contact_distance**2)
 
@@ -253,7 +253,7 @@ def contact_forces(law, displacement_fn, position, velocity, mass, radius, conta
       law: a :class:`SpringDashpot` with leaves [M] (one law per member).
       displacement_fn: ``displacement_fn(Ra, Rb) -> Ra - Rb`` under the boundary's metric.
       position, velocity: [M, N, 3] at the time the force acts [m, m/s].
-      mass, radius: [M, N] [kg, m].
+      mass, radius: [M, N] in [kg, m].
       contacts: the ensemble's :class:`~granjax.neighbors.ContactList` (its ``touching`` is the
         previous evaluation's).
       time_step: the integrator's dt [s] (see :meth:`SpringDashpot.normal_force`).

@@ -39,7 +39,7 @@ class VelocityVerlet:
     Attributes:
       boundary: the :class:`Boundary`.
       search: the :class:`ContactSearch` providing candidate pairs.
-      force_fn: a :class:`granjax.simulation.ForceModel`: ``force_fn(states, contacts, params,
+      force_fn: a :class:`granjax.forces.model.ForceModel`: ``force_fn(states, contacts, params,
         time_step) -> ForceResult`` for the ensemble, with its
         ``multiple_time_step`` K and ``long_range_term`` (one member) for the outer kicks when K > 1.
       time_step: dt [s] (the inner step; the outer one is K dt).

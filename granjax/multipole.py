@@ -93,7 +93,7 @@ def terms(target, target_charge, positions, charges, strength, *, center=None, e
       center: expansion point P; default the centre of |c| (eq 2.13).
       exponent: s of eq 2.1.
     Returns:
-      dict with "monopole", "dipole", "quadrupole" forces [3] [N], their sum "total", and the
+      dict with "monopole", "dipole", "quadrupole" forces [3] in [N], their sum "total", and the
       matching potential energies under "potential_monopole", ... [J].
     """
     group = moments(positions, charges, center)

@@ -112,7 +112,7 @@ class ContactSearch:
         return self._fns.allocate(position, extra_capacity=extra_capacity)
 
     def allocate_ensemble(self, positions, radius, extra_capacity=0, near_capacity=None):
-        """:class:`ContactList` of an ensemble at ``positions`` [M, N, 3] with radii [M, N] [m]:
+        """:class:`ContactList` of an ensemble at ``positions`` [M, N, 3] with radii [M, N] in [m]:
         one candidate list per member, all with the largest capacity needed (plus
         ``extra_capacity`` pairs per particle), the pairs touching at ``positions`` and room
         for ``near_capacity`` pairs within reach of contact (default: a fraction of the

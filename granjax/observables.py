@@ -15,7 +15,7 @@ def kinetic_energy(velocity, mass):
 
 
 def momentum(velocity, mass):
-    """Total momentum sum_i m_i v_i, shape [3] [kg m/s]."""
+    """Total momentum sum_i m_i v_i, shape [3] in [kg m/s]."""
     return jnp.sum(mass[:, None] * velocity, axis=0)
 
 
@@ -54,6 +54,52 @@ def dissipation_rate(time, kinetic_energy):
     time = np.asarray(time, float)
     energy = np.asarray(kinetic_energy, float)
     return 0.5 * (time[1:] + time[:-1]), np.diff(energy, axis=-1) / np.diff(time)
+
+
+def haff_comparison(scene, records, windows=8):
+    """A cooling run beside Haff's law and the Enskog frequency, ensemble averaged (thesis ch. 4).
+
+    Haff's law is the solution of the energy balance eq 4.16 / A.26,
+    ``E(t) = E(0) / (1 + (1 - r^2) f0_E(0) t / 6)^2`` (eq 4.14 prints 1/2 for the 1/6; that form
+    is returned too, as ``thesis_printed_ratio``). The collision frequency is measured over
+    ``windows`` equal stretches of the run (eq 4.13; each holds ~1/windows of all collisions, so
+    its Poisson error is sqrt(windows / C_total)) against eq 4.12 at the stretch's mean
+    sqrt(T_g); ``collision_ratio`` compares the total count with (N/2) int f_E dt.
+
+    Returns a dict of arrays: time [s], collision_times f0_E(0) t, energy_ratio and haff_ratio
+    E/E(0), thesis_printed_ratio, window_time [s], frequency and enskog [1/s] per window,
+    dissipation and dissipation_theory [W] (eqs 4.16, 4.18), window_temperature [m^2/s^2], f0 [1/s],
+    collision_ratio and collisions_total (over all members).
+    """
+    from granjax import theory
+
+    p = scene.particles
+    n, nu = scene.number_density, scene.volume_fraction
+    t = records.time
+    energy = records.mean("kinetic_energy")
+    temperature = records.mean("temperature")
+    collisions = records.mean("collisions")
+    f0 = float(theory.enskog_frequency(n, p.radius, temperature[0], nu))
+    r = scene.contact.restitution
+    idx = np.linspace(0, len(t) - 1, windows + 1).round().astype(int)
+    window_time, frequency = collision_frequency(t[idx], collisions[idx], p.number)
+    root = np.sqrt(temperature)
+    mean_root = np.array([root[a:b + 1].mean() for a, b in zip(idx[:-1], idx[1:])])
+    predicted = 0.5 * p.number * np.trapezoid(np.asarray(theory.enskog_frequency(n, p.radius, temperature, nu)), t)
+    _, dissipation = dissipation_rate(t[idx], energy[idx])
+    middle = 0.5 * (temperature[idx][1:] + temperature[idx][:-1])
+    return {
+        "time": t, "collision_times": f0 * t, "energy_ratio": energy / energy[0],
+        "haff_ratio": np.asarray(theory.haff_energy(t, energy[0], f0, r)) / energy[0],
+        "thesis_printed_ratio": 1.0 / (1.0 + 0.5 * f0 * (1.0 - r**2) * t) ** 2,
+        "window_time": window_time, "frequency": frequency,
+        "enskog": np.asarray(theory.enskog_frequency(n, p.radius, mean_root**2, nu)),
+        "dissipation": dissipation,
+        "dissipation_theory": -0.5 * p.number * np.asarray(theory.enskog_frequency(n, p.radius, middle, nu))
+        * (1.0 - r**2) * p.mass * middle,
+        "window_temperature": middle, "f0": f0, "collision_ratio": collisions[-1] / predicted,
+        "collisions_total": collisions[-1] * records["collisions"].shape[0],
+    }
 
 
 def pair_distribution(positions, box, edges, *, block=256):

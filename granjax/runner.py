@@ -1,14 +1,23 @@
-"""From a :class:`~granjax.scene.Scene` to records and an H5MD file: the driver behind the CLI.
+"""From a :class:`~granjax.scene.Scene` to records and an H5MD file: the one run pipeline.
 
-``run(scene)`` places the particles, equilibrates elastically (thesis ch 4, footnote 4), then
-switches dissipation on, resets time and the collision count to zero and records the
-production phase. With an output path it writes H5MD and a checkpoint after every block;
-``resume=True`` continues from that checkpoint to the same numbers, bit for bit.
+Every run, whether a cooling gas, a sweep member or a planetary ring, goes through the same
+explicit phases:
+
+1. :func:`prepare`: place the particles (:func:`initial_states`), build the integrator and its
+   force model (:func:`build`), then **equilibrate** elastically (r = 1, long-range forces off
+   unless ``long_range.during_equilibration``; thesis ch. 4, footnote 4), **reset** the clocks
+   (:func:`reset_clocks`) and fill in the production forces;
+2. :func:`produce`: record the production phase in blocks, writing H5MD, snapshots and a
+   checkpoint after every block when given an output path; ``resume=True`` continues from that
+   checkpoint (:func:`resume_from`) to the same numbers, bit for bit.
+
+:func:`run` does both and returns the records; :func:`run_scene` also returns the snapshots and
+the final state.
 """
 
-import dataclasses
 import json
 import os
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -17,81 +26,101 @@ from tqdm.auto import tqdm
 
 from granjax import initial
 from granjax.boundary import Boundary
+from granjax.constants import GRAVITATIONAL_CONSTANT
 from granjax.contact import SpringDashpot
-from granjax.forces.hlc import HLC, choose_levels
-from granjax.forces.p3m import for_run
+from granjax.forces.model import ForceModel, Parameters
 from granjax.integrator import VelocityVerlet
-from granjax.io.checkpoint import restore_run, save_run
-from granjax.io.h5md import H5MDWriter, read_records
+from granjax.io.checkpoint import load_checkpoint, restore_run, save_run
+from granjax.io.h5md import H5MDWriter, read_records, read_snapshots
 from granjax.neighbors import ContactSearch
+from granjax.records import Records
+from granjax.registry import long_range_class
 from granjax.sharding import spread_members
-from granjax.simulation import (
-    ForceModel,
-    LongRange,
-    Parameters,
-    Progress,
-    Records,
-    simulate,
-)
+from granjax.simulation import EnergyWatchdog, Progress, simulate
 from granjax.state import ParticleState
-from granjax.timestep import advise_time_step
 
 
-def build(scene, positions=None):
-    """Static pieces of a scene: (boundary, integrator).
+class Prepared(NamedTuple):
+    """A run ready to produce: the scene, its integrator, the ensemble's states and contact
+    lists (member axis first) and the production :class:`Parameters`."""
 
-    ``positions`` [M, N, 3] size the HLC cell capacity (1.5x the fullest cell); without them a
-    capacity of 4x the mean occupancy is allocated (it grows on overflow either way).
+    scene: object
+    integrator: VelocityVerlet
+    states: ParticleState
+    neighbors: object
+    params: Parameters
+
+
+class RunResult(NamedTuple):
+    """What :func:`run_scene` returns: the production records from t = 0, the snapshots
+    [(time [s], positions [M, N, 3], velocities [M, N, 3])] from t = 0, and the final run."""
+
+    records: Records
+    snapshots: list
+    final: Prepared
+
+
+def boundary_of(scene):
+    """The scene's :class:`~granjax.boundary.Boundary`."""
+    return Boundary(scene.boundary.kind, scene.box)
+
+
+def build(scene, positions, masses=None, *, check_time_step=True):
+    """The integrator of a scene, its long-range term sized on ``positions`` [M, N, 3].
+
+    ``masses`` [N] are the long-range charges (c_i = m_i; default the scene's N equal masses).
+    ``check_time_step`` runs :meth:`Scene.advise` (False reproduces an unsafe run on purpose).
     """
     p = scene.particles
-    boundary = Boundary(scene.boundary.kind, (p.box_side,) * 3)
+    boundary = boundary_of(scene)
     diameter = 2.0 * p.radius
-    search = ContactSearch(boundary, cutoff=diameter, skin=scene.integration.skin * diameter)
-    time_step = advise_time_step(scene.contact.contact_time, scene.time_step)
-    forces = ForceModel(boundary, long_range_term(scene, boundary, positions), long_range_every=scene.long_range.every)
-    return boundary, VelocityVerlet(boundary, search, forces, time_step)
+    search = ContactSearch(boundary, cutoff=diameter, skin=scene.integration.skin * diameter,
+                           brute_force=scene.integration.contact_search == "all_pairs")
+    time_step = scene.advise() if check_time_step else scene.time_step
+    masses = np.full(np.shape(positions)[1], p.mass) if masses is None else np.asarray(masses)
+    forces = ForceModel(boundary, long_range_term(scene, positions, masses), scene.central_body,
+                        long_range_every=scene.long_range.every)
+    return VelocityVerlet(boundary, search, forces, time_step)
 
 
-def long_range_term(scene, boundary, positions=None):
-    """The :class:`LongRange` term a scene asks for, or None."""
-    lr = scene.long_range
-    if lr.method == "none":
+def long_range_term(scene, positions, masses):
+    """The :class:`~granjax.forces.term.LongRangeTerm` a scene asks for (or None), from the
+    registry :data:`granjax.registry.LONG_RANGE_METHODS`."""
+    settings = scene.long_range
+    if settings.method == "none":
         return None
-    periodic = boundary.kind == "periodic"
-    if lr.method == "direct":
-        return LongRange("direct", images=lr.images if periodic else "open", box=boundary.box)
-    if lr.method == "pme":
-        return LongRange("pme", box=boundary.box)
-    if lr.method == "p3m":
-        if positions is None:
-            raise ValueError("long_range.method = 'p3m' chooses its mesh from the initial positions: pass them")
-        charges = np.full(scene.particles.number, scene.particles.mass)
-        structure = for_run(positions, charges, box=boundary.box, tolerance=lr.tolerance, periodic=periodic)
-        return LongRange("p3m", structure=structure)
-    levels = lr.levels or choose_levels(scene.particles.number)
-    while levels > 1 and min(boundary.box) / 3**levels < 2.0 * scene.particles.radius:
-        levels -= 1  # automatic choice: never cells narrower than a particle
-    structure = HLC(boundary.box, levels, periodic, capacity=1, order=lr.order, near_field=lr.near_field,
-                    cover=lr.cover, background=lr.background and periodic)
-    if positions is None:
-        capacity = max(4, int(4 * scene.particles.number / np.prod(structure.cells)))
-    else:
-        occupancy = max(int(structure.cell_table(jnp.asarray(x))[1]) for x in positions)
-        capacity = max(2, int(1.5 * occupancy) + 1)
-    return LongRange("hlc", structure=dataclasses.replace(structure, capacity=capacity))
+    return long_range_class(settings.method).for_run(
+        settings, box=scene.box, periodic=scene.boundary.kind == "periodic", positions=np.asarray(positions),
+        charges=masses, radius=scene.particles.radius)
 
 
-def initial_states(scene, boundary):
-    """Stacked states of all ensemble members (member k drawn from seed + k)."""
+def initial_states(scene, extra=None):
+    """Stacked states of all ensemble members (member k drawn from seed + k).
+
+    ``extra`` = (positions [K, 3], velocities [K, 3]) adds K particles to every member (a probe
+    on a chosen orbit, as in thesis Fig 5.4).
+    """
     p = scene.particles
+    boundary = boundary_of(scene)
+    radius = jnp.full((p.number,), p.radius)
     states = []
     for member in range(scene.ensemble.members):
-        position_key, velocity_key = jax.random.split(jax.random.PRNGKey(p.seed + member))
-        radius = jnp.full((p.number,), p.radius)
-        mass = jnp.full((p.number,), p.mass)
-        position = initial.placement(p.placement, position_key, radius, boundary)
-        velocity = initial.maxwellian_velocities(velocity_key, mass, p.temperature)
-        states.append(ParticleState.create(position, velocity, radius, mass))
+        key = jax.random.PRNGKey(p.seed + member)
+        if p.placement == "kepler_ring":
+            ring = scene.ring
+            dispersion = ring.dispersion or 2.0 * np.pi / scene.kepler_period * ring.thickness
+            position, velocity = initial.keplerian_ring(
+                key, radius, scene.central_body, boundary, ring_radius=ring.radius, width=scene.ring_width,
+                thickness=ring.thickness, dispersion=dispersion)
+        else:
+            position_key, velocity_key = jax.random.split(key)
+            position = initial.placement(p.placement, position_key, radius, boundary)
+            velocity = initial.maxwellian_velocities(velocity_key, jnp.full((p.number,), p.mass), p.temperature)
+        if extra is not None:
+            position = jnp.concatenate([position, jnp.asarray(extra[0], float)])
+            velocity = jnp.concatenate([velocity, jnp.asarray(extra[1], float)])
+        n = position.shape[0]
+        states.append(ParticleState.create(position, velocity, jnp.full((n,), p.radius), jnp.full((n,), p.mass)))
     return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *states)
 
 
@@ -109,8 +138,138 @@ def parameters(scene, restitution=None, long_range=True):
     return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (scene.ensemble.members,) + jnp.shape(x)), params)
 
 
+def reset_clocks(states):
+    """States with time, step and collision count back at zero (after an equilibration)."""
+    return states.set(time=jnp.zeros_like(states.time), step=jnp.zeros_like(states.step),
+                      collisions=jnp.zeros_like(states.collisions))
+
+
+def watchdog_of(scene):
+    """The scene's :class:`~granjax.simulation.EnergyWatchdog`, or None when it is off."""
+    gain = scene.integration.watchdog
+    return EnergyWatchdog(gain) if gain > 0.0 else None
+
+
+def equilibrate(scene, integrator, states, neighbors, duration=None):
+    """Elastic phase (r = 1) of ``duration`` seconds (default ``integration.equilibration``),
+    the clocks reset after it; returns (states, neighbors)."""
+    duration = scene.integration.equilibration if duration is None else duration
+    steps = round(duration / integrator.time_step)
+    if steps > 0:
+        elastic = parameters(scene, restitution=1.0, long_range=scene.long_range.during_equilibration)
+        every = integrator.force_fn.multiple_time_step
+        per_record = max(every, min(steps, 1000) // every * every)
+        states, neighbors, _ = simulate(
+            integrator, integrator.initialize(states, neighbors, elastic), neighbors, elastic,
+            records=max(1, steps // per_record), record_every=per_record, records_per_block=50,
+            watchdog=watchdog_of(scene))
+    return reset_clocks(states), neighbors
+
+
+def prepare(scene, *, extra=None, check_time_step=True):
+    """Phase 1: place, build, equilibrate, reset the clocks and fill in the production forces.
+
+    ``extra`` adds particles (:func:`initial_states`); ``check_time_step=False`` skips the
+    time-step advisor (:func:`build`).
+    """
+    states = initial_states(scene, extra)
+    integrator = build(scene, states.position, np.asarray(states.mass[0]), check_time_step=check_time_step)
+    members = scene.ensemble.members
+    neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
+    params = parameters(scene)
+    states, neighbors, params = spread_members((states, neighbors, params), members)
+    states, neighbors = equilibrate(scene, integrator, states, neighbors)
+    return Prepared(scene, integrator, integrator.initialize(states, neighbors, params), neighbors, params)
+
+
+def checkpoint_path(output):
+    """Where a run with H5MD ``output`` keeps its checkpoint."""
+    return f"{output}.ckpt"
+
+
+def resume_from(scene, output):
+    """A :class:`Prepared` run continued from the checkpoint of ``output`` (the scene must be the
+    one that wrote it, up to ``integration.duration``), with the records done so far."""
+    checkpoint = None if output is None else checkpoint_path(output)
+    if checkpoint is None or not os.path.exists(checkpoint):
+        raise FileNotFoundError(f"resume: no checkpoint {checkpoint!r} to resume from")
+    fields, _, _ = load_checkpoint(checkpoint)
+    integrator = build(scene, fields["position"], fields["mass"][0])
+    states, neighbors, done, integrator = restore_run(checkpoint, integrator, identity(scene))
+    states, neighbors, params = spread_members((states, neighbors, parameters(scene)), scene.ensemble.members)
+    return Prepared(scene, integrator, states, neighbors, params), done
+
+
+def produce(prepared, output=None, *, done=None, progress=None):
+    """Phase 2: record ``integration.duration`` seconds of production; returns a :class:`RunResult`.
+
+    With an ``output`` path every accepted block is appended to an H5MD file (records, and a
+    snapshot every ``output.snapshot_every`` records) and the run checkpointed, so a killed run
+    leaves a readable file up to its last good block, and the result is read back from it
+    (without a path, the snapshots are kept in memory). ``done`` (from :func:`resume_from`) marks a
+    resumed run: its file is continued from there.
+    ``progress`` is a tqdm-like bar.
+    """
+    from granjax import __version__
+
+    scene, states = prepared.scene, prepared.states
+    resumed = done is not None
+    done = done or 0
+    members, number = states.position.shape[:2]
+    record_every = scene.integration.record_every
+    total = max(1, round(scene.integration.duration / prepared.integrator.time_step / record_every))
+    checkpoint = None if output is None else checkpoint_path(output)
+    kept = [(float(states.time[0]), np.asarray(states.position), np.asarray(states.velocity))]
+    first = Records.from_states(states)
+    writer = None
+    if resumed:
+        writer = H5MDWriter.reopen(output, members=members, number=number)
+        writer.truncate(int(states.step[0]))
+    elif output is not None:
+        writer = H5MDWriter(output, scene=scene, boundary=prepared.integrator.boundary, members=members,
+                            number=number, version=__version__, radius=states.radius)
+        writer.append_records(first)
+        writer.append_snapshot(int(states.step[0]), *kept[0])
+        save_run(checkpoint, states, prepared.neighbors, 0, identity(scene), prepared.integrator)
+    since_snapshot = 0
+
+    def on_block(states, neighbors, block, integrator):
+        nonlocal done, since_snapshot
+        done += len(block.time)
+        since_snapshot += len(block.time)
+        every = scene.output.snapshot_every
+        snapshot = bool(every) and since_snapshot >= every
+        if snapshot:
+            since_snapshot = 0
+            frame = (float(states.time[0]), np.asarray(states.position), np.asarray(states.velocity))
+        if writer is None:
+            kept.extend([frame] if snapshot else [])
+            return
+        writer.append_records(block)
+        if snapshot:
+            writer.append_snapshot(int(states.step[0]), *frame)
+        save_run(checkpoint, states, neighbors, done, identity(scene), integrator)
+
+    states, neighbors, recorded = simulate(
+        prepared.integrator, states, prepared.neighbors, prepared.params, records=total - done,
+        record_every=record_every, records_per_block=scene.integration.records_per_block,
+        progress=Progress(on_block=on_block, bar=progress), watchdog=watchdog_of(scene))
+    final = prepared._replace(states=states, neighbors=neighbors)
+    if output is not None:  # the file holds every snapshot; memory only the first
+        return RunResult(read_records(output, number), read_snapshots(output), final)
+    return RunResult(first if recorded is None else first.concatenate(recorded), kept, final)
+
+
+def run_scene(scene, output=None, *, resume=False, progress=False):
+    """Run ``scene`` (both phases); returns a :class:`RunResult` (records, snapshots, final run)."""
+    prepared, done = resume_from(scene, output) if resume else (prepare(scene), None)
+    steps = round(scene.integration.duration / scene.time_step)
+    with tqdm(total=steps, unit="step", disable=not progress, dynamic_ncols=True) as bar:
+        return produce(prepared, output, done=done, progress=bar)
+
+
 def run(scene, output=None, *, resume=False, progress=False):
-    """Run ``scene``; returns the production :class:`~granjax.simulation.Records` from t = 0.
+    """Run ``scene``; returns the production :class:`~granjax.records.Records` from t = 0.
 
     Args:
       scene: a validated :class:`Scene`.
@@ -119,103 +278,34 @@ def run(scene, output=None, *, resume=False, progress=False):
         ``integration.duration``, so a finished run can also be extended.
       progress: show a progress bar with ETA and the current temperature.
     """
-    from granjax import __version__
-
-    boundary = Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
-    states = None if resume else initial_states(scene, boundary)
-    _, integrator = build(scene, None if states is None else states.position)
-    dt = integrator.time_step
-    record_every = scene.integration.record_every
-    total_records = max(1, round(scene.integration.duration / dt / record_every))
-    params = parameters(scene)
-    checkpoint = None if output is None else f"{output}.ckpt"
-    scene_json = _identity(scene)
-
-    if resume:
-        if output is None or not os.path.exists(checkpoint):
-            raise FileNotFoundError(f"resume: no checkpoint {checkpoint!r} to resume from")
-        states, neighbors, done, integrator = restore_run(checkpoint, integrator, scene_json)
-        states, neighbors = spread_members((states, neighbors), scene.ensemble.members)
-        writer = H5MDWriter.reopen(output, members=scene.ensemble.members, number=scene.particles.number)
-        writer.truncate(int(states.step[0]))
-    else:
-        neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
-        states, neighbors = spread_members((states, neighbors), scene.ensemble.members)
-        states, neighbors = _equilibrate(scene, integrator, states, neighbors)
-        states = integrator.initialize(states, neighbors, params)
-        done = 0
-        writer = None
-        if output is not None:
-            writer = H5MDWriter(output, scene=scene, boundary=boundary, members=scene.ensemble.members,
-                                number=scene.particles.number, version=__version__, radius=states.radius)
-            writer.append_records(Records.from_states(states))
-            writer.append_snapshot(0, 0.0, states.position, states.velocity)
-            save_run(checkpoint, states, neighbors, 0, scene_json, integrator)
-
-    last_snapshot = done
-
-    def on_block(states, neighbors, block, integrator):
-        nonlocal done, last_snapshot
-        done += len(block.time)
-        if writer is None:
-            return
-        writer.append_records(block)
-        every = scene.output.snapshot_every
-        if every and done - last_snapshot >= every:
-            writer.append_snapshot(int(states.step[0]), float(states.time[0]), states.position, states.velocity)
-            last_snapshot = done
-        save_run(checkpoint, states, neighbors, done, scene_json, integrator)
-
-    first = Records.from_states(states) if not resume else None
-    bar = tqdm(total=(total_records - done) * record_every, unit="step", disable=not progress, dynamic_ncols=True)
-    with bar:
-        states, neighbors, records = simulate(
-            integrator, states, neighbors, params, records=total_records - done, record_every=record_every,
-            records_per_block=scene.integration.records_per_block, progress=Progress(on_block=on_block, bar=bar),
-        )
-    if output is not None:
-        return read_records(output, scene.particles.number)
-    return first.concatenate(records) if records is not None else first
+    return run_scene(scene, output, resume=resume, progress=progress).records
 
 
-def _equilibrate(scene, integrator, states, neighbors):
-    """Elastic phase (r = 1) of ``scene.integration.equilibration`` seconds; counters reset after."""
-    steps = round(scene.integration.equilibration / integrator.time_step)
-    elastic = parameters(scene, restitution=1.0, long_range=scene.long_range.during_equilibration)
-    states = integrator.initialize(states, neighbors, elastic)
-    if steps > 0:
-        every = integrator.force_fn.multiple_time_step
-        per_record = max(every, min(steps, 1000) // every * every)
-        states, neighbors, _ = simulate(
-            integrator, states, neighbors, elastic, records=max(1, steps // per_record), record_every=per_record,
-            records_per_block=50,
-        )
-    zero = jnp.zeros_like(states.time)
-    return states.set(time=zero, step=jnp.zeros_like(states.step), collisions=jnp.zeros_like(states.collisions)), neighbors
-
-
-def _identity(scene):
+def identity(scene):
     """What a checkpoint must match to be resumed: the scene less its duration (a resume may extend)."""
     data = scene.to_dict()
     data["integration"] = {k: v for k, v in data["integration"].items() if k != "duration"}
     return json.dumps(data, sort_keys=True)
 
 
-def summary(scene, records):
-    """Short human-readable summary of a finished run, with the Enskog/Haff comparison."""
-    from granjax import theory
+def summary(scene, records, snapshots=None):
+    """Short human-readable summary of a finished run: the Enskog/Haff comparison of a cooling
+    gas, or energy, virial ratio, temperatures and width of a ring (with its ``snapshots``)."""
+    if scene.central_body is not None and snapshots:
+        return _ring_summary(scene, records, snapshots)
+    from granjax.observables import haff_comparison
 
     p = scene.particles
-    e = records.mean("kinetic_energy")
+    cooling = haff_comparison(scene, records, windows=1)
     t = records.time
-    f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, records.mean("temperature")[0], p.volume_fraction))
-    haff = np.asarray(theory.haff_energy(t, e[0], f0, scene.contact.restitution))
     collisions = records.mean("collisions")[-1]
     lines = [
-        f"scene {scene.name}: N = {p.number} x {scene.ensemble.members} member(s), nu = {p.volume_fraction}, "
+        f"scene {scene.name}: N = {p.number} x {scene.ensemble.members} member(s), nu = {scene.volume_fraction:.4g}, "
         f"r = {scene.contact.restitution}, {int(records.step[-1])} steps of {scene.time_step:.3g} s",
-        f"t = {t[-1]:.4g} s = {f0 * t[-1]:.3g} initial collision times; collisions per particle: {2 * collisions / p.number:.3g}",
-        f"E_kin(t)/E_kin(0) = {e[-1] / e[0]:.4g} (Haff, eq 4.14 with tau = 6/((1-r^2) f0_E): {haff[-1] / e[0]:.4g})",
+        f"t = {t[-1]:.4g} s = {cooling['collision_times'][-1]:.3g} initial collision times; collisions per particle: "
+        f"{2 * collisions / p.number:.3g}",
+        f"E_kin(t)/E_kin(0) = {cooling['energy_ratio'][-1]:.4g} (Haff, eq 4.14 with tau = 6/((1-r^2) f0_E): "
+        f"{cooling['haff_ratio'][-1]:.4g})",
         f"m T_g: {p.mass * records.mean('temperature')[0]:.4g} J -> {p.mass * records.mean('temperature')[-1]:.4g} J",
     ]
     if scene.long_range.method != "none":
@@ -225,4 +315,29 @@ def summary(scene, records):
     return "\n".join(lines)
 
 
-__all__ = ["build", "initial_states", "parameters", "read_records", "run", "summary"]
+def _ring_summary(scene, records, snapshots):
+    from granjax.rings import observables
+
+    central = scene.central_body
+    (_, p0, v0), (_, p1, v1) = snapshots[0], snapshots[-1]
+    total = records["kinetic_energy"][0] + records["external_energy"][0] + records["potential_energy"][0]
+    potential = records["external_energy"][0] + records["potential_energy"][0]
+    ring_lines = [
+        f"E_tot(t)/E_tot(0) = {total[-1] / total[0]:.6f}; virial ratio -<E_kin>/<E_pot> = "
+        f"{float(observables.virial_ratio(records['kinetic_energy'][0], potential)):.4f} (eq 5.4: 0.5)",
+        f"T_g (eq 5.2): {observables.ring_temperature(v0[0]):.3e} -> {observables.ring_temperature(v1[0]):.3e}; "
+        f"dispersion about Kepler flow: {observables.kepler_dispersion(p0[0], v0[0], central):.3e} -> "
+        f"{observables.kepler_dispersion(p1[0], v1[0], central):.3e} m^2/s^2",
+        f"radial variance: {observables.radial_moments(p0[0], central)[2]:.3e} -> "
+        f"{observables.radial_moments(p1[0], central)[2]:.3e} m^2",
+    ]
+    lr = scene.long_range
+    head = (f"ring {scene.name}: N = {scene.particles.number}, R_0 = {scene.ring.radius:g} m, "
+            f"r = {scene.contact.restitution}, c_e = {-lr.coupling / GRAVITATIONAL_CONSTANT:g} ({lr.method}), "
+            f"{int(records.step[-1])} steps of {scene.time_step:g} s = {records.time[-1] / scene.kepler_period:.3g} "
+            f"T_Kep; collisions {int(records['collisions'][0, -1])}")
+    return "\n".join([head, *ring_lines])
+
+
+__all__ = ["Prepared", "RunResult", "build", "equilibrate", "initial_states", "parameters", "prepare", "produce",
+           "read_records", "reset_clocks", "resume_from", "run", "run_scene", "summary"]

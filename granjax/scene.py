@@ -13,6 +13,11 @@ from importlib import resources
 from granjax._validation import require_choice, require_in_range, require_toml
 from granjax.constants import P3M_REACHABLE_TOLERANCE, strength_from_thesis
 from granjax.memory import contact_pairs_per_particle, require_memory, run_bytes
+from granjax.registry import LONG_RANGE_METHODS
+
+# contact candidates per particle in a settled ring (tau ~ 0.3, skin one diameter) are ~2-4;
+# the memory estimate allows for a ring that clumps
+RING_PAIRS_PER_PARTICLE = 10
 
 
 @dataclass(frozen=True)
@@ -20,8 +25,8 @@ class ParticlesSection:
     number: int = 1000                 # N, particles per ensemble member
     radius: float = 5e-4               # a [m]
     density: float = 2000.0            # material density [kg/m^3]; m = 4/3 pi a^3 density
-    volume_fraction: float = 0.076     # nu, in (0, 0.64); sets the cubic box side
-    placement: str = "random"          # "random" | "cubic" | "hcp"
+    volume_fraction: float = 0.076     # nu, in (0, 0.64); sets the cubic box side (unless boundary.box)
+    placement: str = "random"          # "random" | "cubic" | "hcp" | "kepler_ring" (needs [central], see [ring])
     temperature: float = 1e-10 / 1.0471975511965976e-6  # T_g [m^2/s^2]; default m T_g = 1e-10 J
     seed: int = 0                      # member k uses seed + k
 
@@ -30,7 +35,7 @@ class ParticlesSection:
         require_in_range("particles.radius", self.radius, 0.0, low_open=True)
         require_in_range("particles.density", self.density, 0.0, low_open=True)
         require_in_range("particles.volume_fraction", self.volume_fraction, 0.0, 0.64, low_open=True, high_open=True)
-        require_choice("particles.placement", self.placement, {"random", "cubic", "hcp"})
+        require_choice("particles.placement", self.placement, {"random", "cubic", "hcp", "kepler_ring"})
         require_in_range("particles.temperature", self.temperature, 0.0, low_open=True)
 
     @property
@@ -39,15 +44,46 @@ class ParticlesSection:
 
     @property
     def box_side(self):
+        """Side [m] of the cube that holds N particles at the volume fraction nu."""
         return (self.number * 4.0 / 3.0 * math.pi * self.radius**3 / self.volume_fraction) ** (1.0 / 3.0)
 
 
 @dataclass(frozen=True)
 class BoundarySection:
     kind: str = "periodic"             # "periodic" | "walls" | "open"
+    box: tuple = ()                    # edges [L_x, L_y, L_z] in [m]; empty: the cube of particles.volume_fraction
 
     def validate(self):
         require_choice("boundary.kind", self.kind, {"periodic", "walls", "open"})
+        object.__setattr__(self, "box", tuple(float(x) for x in self.box))
+        if self.box:
+            if len(self.box) != 3:
+                raise ValueError(f"boundary.box = {list(self.box)} must have 3 edges [L_x, L_y, L_z] (or be empty)")
+            require_in_range("boundary.box", self.box, 0.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class CentralSection:
+    parameter: float = 0.0             # G M_c [m^3/s^2] of a fixed body at the box centre; 0: no body (ch 5)
+    radius: float = 0.0                # a_c [m], the body's radius (particles collide with it)
+
+    def validate(self):
+        require_in_range("central.parameter", self.parameter, 0.0)
+        require_in_range("central.radius", self.radius, 0.0)
+
+
+@dataclass(frozen=True)
+class RingSection:
+    radius: float = 0.09               # R_0 [m], where the Gaussian optical depth peaks (placement = "kepler_ring")
+    optical_depth: float = 0.3         # tau_0, the peak; with N it fixes the width (eq 5.5)
+    thickness: float = 3.93e-4         # standard deviation of the heights [m]
+    dispersion: float = 0.0            # random velocity per component [m/s]; 0: Omega(R_0) * thickness (settled)
+
+    def validate(self):
+        require_in_range("ring.radius", self.radius, 0.0, low_open=True)
+        require_in_range("ring.optical_depth", self.optical_depth, 0.0, low_open=True)
+        require_in_range("ring.thickness", self.thickness, 0.0)
+        require_in_range("ring.dispersion", self.dispersion, 0.0)
 
 
 @dataclass(frozen=True)
@@ -63,7 +99,7 @@ class ContactSection:
 
 @dataclass(frozen=True)
 class LongRangeSection:
-    method: str = "none"               # "none" | "direct" | "pme" (periodic) | "hlc" | "p3m"
+    method: str = "none"               # "none" | "direct" | "pme" (periodic) | "hlc" | "p3m" (granjax.registry)
     strength: float = 0.0              # k of eq 2.1 [m^3 kg^-1 s^-2]; k > 0 attracts (c_i = m_i)
     thesis_c: float = 0.0              # alternative: k = -c G (c_b > 0 repulsive, c_e < 0 attractive)
     images: str = "minimum_image"      # direct, periodic: "minimum_image" | "sphere" | "shifted"
@@ -72,12 +108,13 @@ class LongRangeSection:
     near_field: str = "sphere"         # HLC: "sphere" (inner cut-off) | "cells"
     background: bool = True            # HLC, periodic: neutralising background correction
     cover: str = "full"                # HLC, walls/open: "full" | "thesis"
+    flat: bool = False                 # HLC: 3^H x 3^H x 1 cells, for thin boxes (rings)
     tolerance: float = 1e-3            # P3M: relative RMS force error to meet (periodic: vs Ewald)
     every: int = 1                     # steps between long-range kicks (impulse multiple time stepping)
     during_equilibration: bool = False # thesis ch 4: long-range forces start with dissipation
 
     def validate(self):
-        require_choice("long_range.method", self.method, {"none", "direct", "pme", "hlc", "p3m"})
+        require_choice("long_range.method", self.method, {"none", *LONG_RANGE_METHODS})
         require_in_range("long_range.tolerance", self.tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
         require_in_range("long_range.strength", self.strength)
         require_in_range("long_range.thesis_c", self.thesis_c)
@@ -100,11 +137,14 @@ class LongRangeSection:
 @dataclass(frozen=True)
 class IntegrationSection:
     steps_per_contact: float = 50.0    # z = t_c/dt, at least 50 (sec 5.2.2)
+    time_step: float = 0.0             # dt [s]; 0: contact_time / steps_per_contact (checked by the advisor)
     duration: float = 1.0              # production time after equilibration [s]
     equilibration: float = 0.2         # elastic phase before dissipation starts [s] (ch 4, footnote 4)
     record_every: int = 100            # steps between records
     records_per_block: int = 50        # records per jitted block (= checkpoint interval)
     skin: float = 0.5                  # neighbour-list skin in particle diameters
+    contact_search: str = "cells"      # "cells" (jax-md cell list) | "all_pairs" (cheaper below a few hundred)
+    watchdog: float = 0.0              # stop when the total energy rises by this x the initial E_kin (Fig 5.4); 0: off
 
     def validate(self):
         require_in_range("integration.steps_per_contact", self.steps_per_contact, 50.0)
@@ -113,6 +153,9 @@ class IntegrationSection:
         require_in_range("integration.record_every", self.record_every, 1)
         require_in_range("integration.records_per_block", self.records_per_block, 1)
         require_in_range("integration.skin", self.skin, 0.0, low_open=True)
+        require_in_range("integration.time_step", self.time_step, 0.0)
+        require_choice("integration.contact_search", self.contact_search, {"cells", "all_pairs"})
+        require_in_range("integration.watchdog", self.watchdog, 0.0)
 
 
 @dataclass(frozen=True)
@@ -139,6 +182,8 @@ class Scene:
     boundary: BoundarySection = field(default_factory=BoundarySection)
     contact: ContactSection = field(default_factory=ContactSection)
     long_range: LongRangeSection = field(default_factory=LongRangeSection)
+    central: CentralSection = field(default_factory=CentralSection)
+    ring: RingSection = field(default_factory=RingSection)
     integration: IntegrationSection = field(default_factory=IntegrationSection)
     output: OutputSection = field(default_factory=OutputSection)
     ensemble: EnsembleSection = field(default_factory=EnsembleSection)
@@ -147,30 +192,117 @@ class Scene:
     def __post_init__(self):
         for section in _sections(self):
             getattr(self, section).validate()
-        if self.long_range.method == "pme" and self.boundary.kind != "periodic":
+        p, lr = self.particles, self.long_range
+        if lr.method == "pme" and self.boundary.kind != "periodic":
             raise ValueError(f"long_range.method = 'pme' needs boundary.kind = 'periodic', got {self.boundary.kind!r}")
-        if self.long_range.method == "hlc":
-            levels = self.long_range.levels
-            if levels:
-                width = self.particles.box_side / 3**levels
-                if width < 2.0 * self.particles.radius:
-                    raise ValueError(
-                        f"long_range.levels = {levels} makes linked cells {width:.3g} m wide, smaller than a particle "
-                        f"diameter {2 * self.particles.radius:.3g} m; allowed: levels <= "
-                        f"{int(math.log(self.particles.box_side / (2 * self.particles.radius), 3))}"
-                    )
-        if self.integration.record_every % self.long_range.every:
+        if lr.method == "hlc" and lr.levels:
+            width = min(self.box[:2] if lr.flat else self.box) / 3**lr.levels
+            if width < 2.0 * p.radius:
+                raise ValueError(
+                    f"long_range.levels = {lr.levels} makes linked cells {width:.3g} m wide, smaller than a particle "
+                    f"diameter {2 * p.radius:.3g} m; allowed: levels <= "
+                    f"{int(math.log(width * 3**lr.levels / (2 * p.radius), 3))}"
+                )
+        if self.integration.record_every % lr.every:
             raise ValueError(f"integration.record_every = {self.integration.record_every} must be a multiple of "
-                             f"long_range.every = {self.long_range.every} (records fall on outer steps)")
+                             f"long_range.every = {lr.every} (records fall on outer steps)")
         for key in ("record_every", "records_per_block"):
             value = getattr(self.integration, key)
             if int(value) != value:
                 raise ValueError(f"integration.{key} = {value!r} must be a whole number")
-        p = self.particles
-        pairs = contact_pairs_per_particle(p.volume_fraction, 1.0 + self.integration.skin)
+        self._check_ring()
+        pairs = (RING_PAIRS_PER_PARTICLE if p.placement == "kepler_ring" else
+                 contact_pairs_per_particle(self.volume_fraction, 1.0 + self.integration.skin))
         require_memory(f"particles.number = {p.number} x ensemble.members = {self.ensemble.members}",
                        run_bytes(p.number, self.ensemble.members, pairs),
                        "lower particles.number, or run the members in several scenes (ensemble.members)")
+
+    def _check_ring(self):
+        """A Keplerian ring needs its body, and must fit in its box (to 6 widths, 3 thicknesses)."""
+        ring, default = self.ring, RingSection()
+        if self.particles.placement != "kepler_ring":
+            changed = [k for k in dataclasses.asdict(ring) if getattr(ring, k) != getattr(default, k)]
+            if changed:
+                raise ValueError(f"ring.{changed[0]} is set but particles.placement = {self.particles.placement!r}; "
+                                 "allowed: [ring] keys only with placement = 'kepler_ring'")
+            return
+        if self.central.parameter <= 0.0:
+            raise ValueError(f"particles.placement = 'kepler_ring' needs a central body: central.parameter = "
+                             f"{self.central.parameter!r}; allowed: central.parameter > 0 (G M_c [m^3/s^2])")
+        require_in_range("central.radius", self.central.radius, 0.0, 0.5 * ring.radius)
+        outer = ring.radius + 6.0 * self.ring_width
+        if min(self.box[:2]) < 2.0 * outer:
+            raise ValueError(f"boundary.box = {list(self.box)} is too narrow for the ring: R_0 + 6 widths = {outer:.4g} m "
+                             f"from the centre; allowed: L_x, L_y >= {2.0 * outer:.4g} m")
+        require_in_range("boundary.box[2] (the ring's height)", self.box[2],
+                         2.0 * (3.0 * ring.thickness + self.particles.radius))
+
+    @property
+    def box(self):
+        """Box edges (L_x, L_y, L_z) [m]: ``boundary.box``, or the cube of the volume fraction."""
+        return self.boundary.box or (self.particles.box_side,) * 3
+
+    @property
+    def volume_fraction(self):
+        """nu = N (4/3) pi a^3 / V of the box (``particles.volume_fraction`` unless boundary.box)."""
+        if not self.boundary.box:
+            return self.particles.volume_fraction
+        p = self.particles
+        return p.number * 4.0 / 3.0 * math.pi * p.radius**3 / math.prod(self.box)
+
+    @property
+    def number_density(self):
+        """n = N / V [m^-3]."""
+        return self.particles.number / math.prod(self.box)
+
+    @property
+    def ring_width(self):
+        """Standard deviation w of the Gaussian tau(R) [m] from N and tau_0 (N pi a^2 = tau_0 2 pi R_0 sqrt(2 pi) w)."""
+        p, ring = self.particles, self.ring
+        return p.number * p.radius**2 / (2.0 * ring.optical_depth * ring.radius * math.sqrt(2.0 * math.pi))
+
+    @property
+    def kepler_period(self):
+        """T_Kep at the ring's R_0 [s] (needs a central body)."""
+        return 2.0 * math.pi * math.sqrt(self.ring.radius**3 / self.central.parameter)
+
+    @property
+    def central_body(self):
+        """The :class:`~granjax.forces.central.CentralBody` at the box centre, or None."""
+        if self.central.parameter <= 0.0:
+            return None
+        from granjax.forces.central import CentralBody
+
+        return CentralBody(self.central.parameter, self.central.radius, tuple(0.5 * x for x in self.box))
+
+    def advise(self):
+        """The time step [s], checked against contacts (z >= 50), self-gravity at contact and the
+        central body (eq 5.9, :func:`granjax.advise_time_step`), and the long-range outer step
+        K dt against a quarter contact and eq 5.9 at contact."""
+        from granjax.contact import SpringDashpot
+        from granjax.timestep import advise_time_step, time_step_limits
+
+        p, c, lr = self.particles, self.contact, self.long_range
+        encounters = {}
+        if lr.method != "none" and lr.coupling:
+            encounters = dict(particle_mass=p.mass, radius=p.radius, strength=lr.coupling)
+        central = self.central_body
+        if central is not None:
+            law = SpringDashpot.from_restitution(c.restitution, c.contact_time, clamp_calibrated=c.clamp_calibrated)
+            start = self.ring.radius if p.placement == "kepler_ring" else 0.5 * min(self.box)
+            encounters.update(radius=p.radius, central=central, natural_frequency=float(law.natural_frequency),
+                              start_distance=start)
+        time_step = advise_time_step(c.contact_time, self.time_step, **encounters)
+        if lr.every > 1 and "strength" in encounters:
+            # the contact's spring must not resonate with the kicks (half period = t_c)
+            limits = time_step_limits(c.contact_time, particle_mass=p.mass, radius=p.radius, strength=lr.coupling)
+            limit = min(0.25 * c.contact_time, limits["self_gravity"])
+            if lr.every * time_step > limit * (1.0 + 1e-9):
+                raise ValueError(
+                    f"long_range.every = {lr.every} makes the long-range step {lr.every * time_step:g} s, longer "
+                    f"than {limit:g} s (a quarter contact time and eq 5.9 at contact); allowed: long_range.every "
+                    f"<= {max(1, int(limit / time_step))}")
+        return time_step
 
     @classmethod
     def from_dict(cls, data, name="scene"):
@@ -192,7 +324,10 @@ class Scene:
         return cls(name=name, **built)
 
     def to_dict(self):
-        return {s: dataclasses.asdict(getattr(self, s)) for s in _sections(self)}
+        """The scene as TOML-like sections of plain values (what the H5MD file stores)."""
+        data = {s: dataclasses.asdict(getattr(self, s)) for s in _sections(self)}
+        data["boundary"]["box"] = list(data["boundary"]["box"])
+        return data
 
     def replace(self, **sections):
         """Copy with some keys changed: ``scene.replace(contact={"restitution": 0.8})``."""
@@ -205,7 +340,8 @@ class Scene:
 
     @property
     def time_step(self):
-        return self.contact.contact_time / self.integration.steps_per_contact
+        """dt [s]: ``integration.time_step``, or t_c / steps_per_contact."""
+        return self.integration.time_step or self.contact.contact_time / self.integration.steps_per_contact
 
 
 def _sections(scene):
@@ -219,6 +355,9 @@ def _check_type(key, value, expected):
         ok = isinstance(value, int) and not isinstance(value, bool)
     elif expected is float:
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    elif expected is tuple:
+        ok = isinstance(value, (list, tuple)) and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)
     else:
         ok = isinstance(value, expected)
     if not ok:
@@ -226,9 +365,13 @@ def _check_type(key, value, expected):
 
 
 def load_scene(path):
-    """Read and validate a TOML scene file."""
+    """Read and validate a TOML scene file (flat ``[ring]`` files of earlier versions included)."""
     data = require_toml(path)
     name = str(path).rsplit("/", 1)[-1].removesuffix(".toml")
+    if "ring" in data and "particles" not in data:
+        from granjax.rings.scene import scene_from_ring_file
+
+        return scene_from_ring_file(data, name=name)
     return Scene.from_dict(data, name=name)
 
 

@@ -1,4 +1,4 @@
-"""Running a simulation: blocks of jitted steps, records, overflow recovery, checks, output.
+"""The block loop: blocks of jitted steps, overflow recovery, the energy watchdog, finiteness checks.
 
 The loop is the one jax-md documents for neighbour lists: a block of steps runs inside jit
 (``lax.scan`` over records, ``fori_loop`` over the steps between records); after the block
@@ -10,197 +10,16 @@ capacity had always been enough. Non-finite states stop the run with the member 
 import dataclasses as dataclasses_std
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Callable, NamedTuple
+from typing import Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.sharding import PartitionSpec
 
-from granjax import observables
-from granjax._jax_md import dataclasses
-from granjax.contact import SpringDashpot, contact_forces
-from granjax.forces.direct import pair_sum
-from granjax.forces.pme import pme_sum
-from granjax.sharding import member_by_member, member_mesh_of
-
-
-@dataclasses.dataclass
-class Parameters:
-    """Physical parameters a run can be vmapped (leading axis = member) or differentiated over.
-
-    Attributes:
-      contact: the :class:`SpringDashpot` law (restitution, contact duration).
-      strength: k of eq 2.1 [m^3 kg^-1 s^-2 for c = m]; k > 0 attracts, 0 switches it off.
-    """
-
-    contact: SpringDashpot
-    strength: jax.Array
-
-
-class ForceResult(NamedTuple):
-    """Forces on an ensemble [M, N, 3] [N], per-member onsets and energies [M] [J], the
-    long-range overflow flags [M] and the contact list as this evaluation leaves it."""
-
-    force: jax.Array
-    onsets: jax.Array
-    elastic_energy: jax.Array
-    potential_energy: jax.Array
-    external_energy: jax.Array
-    overflow: jax.Array
-    contacts: object
-
-
-@dataclass(frozen=True)
-class LongRange:
-    """Static choice of the long-range method (hashable; it fixes compiled code).
-
-    Attributes:
-      method: "direct" (exact pair sum, ``images`` as in :func:`granjax.forces.direct`),
-        "pme" (the neutralised periodic sum, :func:`granjax.forces.pme`), "hlc"
-        (``structure``, a :class:`granjax.forces.hlc.HLC`) or "p3m" (``structure``, a
-        :class:`granjax.forces.p3m.P3M`, the accuracy-controlled method).
-      images: direct-sum images ("open", "minimum_image", "sphere", "shifted").
-      box: box edges for periodic direct sums [m].
-      structure: the HLC or P3M structure (its cell capacity grows on overflow).
-    """
-
-    method: str
-    images: str = "open"
-    box: tuple | None = None
-    structure: object = None
-
-    def __call__(self, position, charge, strength):
-        """(forces [N, 3], potential energy, overflow flag) for one member."""
-        if self.method == "direct":
-            force, potentials = pair_sum(position, charge, strength, box=self.box, images=self.images)
-            return force, 0.5 * jnp.sum(potentials), jnp.zeros((), bool)
-        if self.method == "pme":
-            force, energy = pme_sum(position, charge, strength, box=self.box)
-            return force, energy, jnp.zeros((), bool)
-        force, potentials, overflow = self.structure(position, charge, strength)
-        return force, 0.5 * jnp.sum(potentials), overflow
-
-    def grown(self):
-        """The same method with twice the HLC or P3M cell capacity."""
-        if self.structure is None:
-            return self
-        structure = dataclasses_std.replace(self.structure, capacity=2 * self.structure.capacity)
-        return dataclasses_std.replace(self, structure=structure)
-
-
-@dataclass(frozen=True)
-class ForceModel:
-    """Total force on an ensemble: contacts, an optional long-range term and an optional central body.
-
-    ``ForceModel(boundary, long_range, central)(states, contacts, params, dt) -> ForceResult``
-    takes the whole ensemble (member axis first): the contacts of all members are one gather and
-    one scatter (:func:`granjax.contact.contact_forces`), the long-range and central terms are
-    mapped over the members. ``central`` is a :class:`granjax.forces.central.CentralBody` (its
-    contacts use the same law). ``long_range_every = K > 1`` leaves the long-range term out of
-    the per-step force: the integrator applies it as an impulse every K steps
-    (:meth:`multiple_time_step`).
-    """
-
-    boundary: object
-    long_range: LongRange | None = None
-    central: object = None
-    long_range_every: int = 1
-
-    def __post_init__(self):
-        if not isinstance(self.long_range_every, int) or self.long_range_every < 1:
-            raise ValueError(f"long_range_every = {self.long_range_every!r} must be an integer >= 1 "
-                             "(steps between long-range kicks)")
-
-    @property
-    def multiple_time_step(self):
-        """K: steps per outer (long-range) step; 1 when the long-range force acts every step."""
-        return 1 if self.long_range is None else self.long_range_every
-
-    def long_range_term(self, state, params):
-        """(long-range forces [N, 3], potential energy [J], overflow flag) of one member."""
-        return self.long_range(state.position, state.charge, params.strength)
-
-    def __call__(self, states, contacts, params, time_step):
-        contact = contact_forces(
-            params.contact, self.boundary.displacement_fn(), states.position, states.velocity, states.mass,
-            states.radius, contacts, time_step,
-        )
-        force, elastic = contact.force, contact.elastic_energy
-        zero = jnp.zeros_like(elastic)
-        potential, external, overflow = zero, zero, jnp.zeros(zero.shape, bool)
-        if self.multiple_time_step == 1 and self.long_range is not None:
-            long_range, potential, overflow = member_by_member(self.long_range_term, states, params)
-            force = force + long_range
-        if self.central is not None:
-            body = jax.vmap(lambda s, p: self.central(p.contact, s.position, s.velocity, s.mass, s.radius, time_step))(
-                states, params)
-            force, external, elastic = force + body.force, body.potential_energy, elastic + body.elastic_energy
-        # the overflow flag accumulates: one step without room spoils the block it is in
-        contacts = contacts.set(touching=contact.touching, near=contact.near,
-                                near_overflow=contacts.near_overflow | contact.near_overflow)
-        return ForceResult(force, contact.onsets, elastic, potential, external, overflow, contacts)
-
-    def grown(self):
-        return self if self.long_range is None else dataclasses_std.replace(self, long_range=self.long_range.grown())
-
-
-
-
-OBSERVABLES = {
-    "kinetic_energy": "J",
-    "temperature": "m2 s-2",
-    "collisions": "",
-    "momentum": "kg m s-1",
-    "elastic_energy": "J",
-    "potential_energy": "J",
-    "external_energy": "J",
-}
-
-
-def observe(state):
-    """Observables of one member (scalars, momentum [3])."""
-    return {
-        "kinetic_energy": observables.kinetic_energy(state.velocity, state.mass),
-        "temperature": observables.granular_temperature(state.velocity, state.mass),
-        "collisions": state.collisions,
-        "momentum": observables.momentum(state.velocity, state.mass),
-        "elastic_energy": state.elastic_energy,
-        "potential_energy": state.potential_energy,
-        "external_energy": state.external_energy,
-    }
-
-
-@dataclass
-class Records:
-    """Time series recorded during a run.
-
-    Attributes:
-      time: [T] times [s]; step: [T] step numbers.
-      values: name -> array [M, T, ...] (member first); names and units in ``OBSERVABLES``.
-      number: particles per member N.
-    """
-
-    time: np.ndarray
-    step: np.ndarray
-    values: dict
-    number: int
-
-    def __getitem__(self, name):
-        return self.values[name]
-
-    def mean(self, name):
-        """Ensemble mean of an observable, [T, ...]."""
-        return np.mean(self.values[name], axis=0)
-
-    def concatenate(self, other):
-        values = {k: np.concatenate([self.values[k], other.values[k]], axis=1) for k in self.values}
-        return Records(np.concatenate([self.time, other.time]), np.concatenate([self.step, other.step]), values, self.number)
-
-    @classmethod
-    def from_states(cls, states):
-        values = {k: np.asarray(v)[:, None] for k, v in jax.vmap(observe)(states).items()}
-        return cls(np.asarray(states.time[:1]), np.asarray(states.step[:1]), values, int(states.position.shape[1]))
+from granjax.records import Records, observe
+from granjax.sharding import member_mesh_of
+from granjax.timestep import EnergyRunaway
 
 
 @lru_cache(maxsize=32)
@@ -236,10 +55,6 @@ def _block_fn(integrator, record_every, records, mesh=None):
     return jax.jit(jax.shard_map(block, mesh=mesh, in_specs=(members, members, members),
                                  out_specs=(members, members, (PartitionSpec(None, "members"), shared, shared)),
                                  check_vma=False))
-
-
-class EnergyRunaway(RuntimeError):
-    """Raised by :class:`EnergyWatchdog` when a run gains energy it cannot have (Fig 5.4)."""
 
 
 @dataclass(frozen=True)

@@ -94,7 +94,7 @@ def shear_mode(positions, velocities, box):
     """Transverse velocity structure factor |sum_j v_j,beta exp(i k x_j,alpha)|^2 / (N T_g) at k = 2 pi/L,
     mean over the 6 pairs alpha != beta (a wave along alpha carrying velocity along beta).
 
-    velocities [..., N, 3] [m/s]; T_g the velocity variance per component with the mean removed
+    velocities [..., N, 3] in [m/s]; T_g the velocity variance per component with the mean removed
     (eq 4.3). Uncorrelated velocities give 1 on average; a shear flow v_x = U sin(2 pi y/L) adds
     N U^2/(24 T_g). Its growth signals the shear (vortex) instability (r < r_sh, Table 4.4).
     """

@@ -15,9 +15,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from granjax import observables, runner, theory
-from granjax.boundary import Boundary
+from granjax.forces.model import Parameters
 from granjax.sharding import shard_members, spread_members
-from granjax.simulation import Parameters, simulate
+from granjax.simulation import simulate
 
 log = logging.getLogger(__name__)
 
@@ -28,7 +28,7 @@ class SweepResult:
 
     Attributes:
       strength: [M] k; temperature_start: [M] initial T_g; replica: [M] replica index.
-      records: the production :class:`~granjax.simulation.Records` (t = 0 at its start).
+      records: the production :class:`~granjax.records.Records` (t = 0 at its start).
       equilibration_time: elastic time spent before production [s].
       final_states: the states at the end (for g(r) snapshots use ``snapshots``).
       snapshots: [S, M, N, 3] positions at the end of each production block.
@@ -143,8 +143,7 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
                 f"{drift_tolerance:.0%} per block after {max_equilibration_blocks} blocks{detail}; raise "
                 f"max_equilibration_blocks or block_time")
     equilibration_time = float(states.time[0])
-    states = states.set(time=jnp.zeros_like(states.time), step=jnp.zeros_like(states.step),
-                        collisions=jnp.zeros_like(states.collisions))
+    states = runner.reset_clocks(states)
     collected, snapshots = None, []
     for _ in range(production_blocks):
         states, neighbors, rec = block(states, neighbors)
@@ -164,11 +163,10 @@ def prepare_ensemble(scene, strength, temperature, *, shard=None):
     """
     strength = np.asarray(strength, float)
     scene = scene.replace(ensemble={"members": int(strength.size)})
-    boundary = Boundary(scene.boundary.kind, (scene.particles.box_side,) * 3)
-    states = runner.initial_states(scene, boundary)
+    states = runner.initial_states(scene)
     scale = jnp.sqrt(jnp.asarray(temperature, float) / scene.particles.temperature)
     states = states.set(velocity=states.velocity * jnp.broadcast_to(scale, strength.shape)[:, None, None])
-    _, integrator = runner.build(scene, states.position)
+    integrator = runner.build(scene, states.position)
     params = Parameters(contact=runner.parameters(scene).contact, strength=jnp.asarray(strength))
     neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
     if shard:
@@ -200,7 +198,7 @@ def collision_ratio(scene, result):
     counted = records["collisions"][:, -1] - records["collisions"][:, 0]
     temperature = records["temperature"].mean(axis=1)
     frequency = 2.0 * counted / (p.number * duration)
-    enskog = np.asarray(theory.enskog_frequency(p.number / p.box_side**3, p.radius, temperature, p.volume_fraction))
+    enskog = np.asarray(theory.enskog_frequency(scene.number_density, p.radius, temperature, scene.volume_fraction))
     energy = np.asarray(theory.contact_energy(result.strength, p.mass, p.radius))
     return CollisionRatio(energy / (p.mass * temperature), frequency / enskog,
                           frequency / enskog / np.sqrt(np.maximum(counted, 1)), counted)

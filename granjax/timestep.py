@@ -20,6 +20,12 @@ import numpy as np
 
 from granjax._validation import require_in_range
 
+
+class EnergyRunaway(RuntimeError):
+    """Raised by :class:`granjax.simulation.EnergyWatchdog` when a run gains energy it cannot
+    have: an encounter this advisor would have refused was under-resolved (Fig 5.4)."""
+
+
 MIN_STEPS_PER_CONTACT = 50
 MIN_STEPS_PER_ENCOUNTER = 100
 

@@ -7,9 +7,9 @@ import pytest
 
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
+from granjax.forces.model import ForceModel, Parameters
 from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
-from granjax.simulation import ForceModel, Parameters
 from granjax.state import ParticleState
 
 RADIUS = 5e-4

@@ -175,9 +175,8 @@ def test_p3m_and_run_memory_estimates_bound_xla():
                           jax.ShapeDtypeStruct((5000,), jnp.float64), 1.0)
     assert 1.0 < structure.memory_estimate() / measured < 2.5
     scene = granjax.demo_scene().replace(particles={"number": 8000}, integration={"record_every": 10})
-    boundary = granjax.Boundary("periodic", (scene.particles.box_side,) * 3)
-    states = runner.initial_states(scene, boundary)
-    _, integrator = runner.build(scene, states.position)
+    states = runner.initial_states(scene)
+    integrator = runner.build(scene, states.position)
     neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
     params = runner.parameters(scene)
     measured = _xla_bytes(_block_fn(integrator, 10, 5), states, neighbors, params)

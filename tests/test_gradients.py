@@ -21,9 +21,8 @@ def test_contact_value_gradient_through_a_simulation_matches_finite_differences(
         long_range={"method": "direct", "strength": -1e-6},
         integration={"equilibration": 0.0})
     p = scene.particles
-    boundary = granjax.Boundary("periodic", (p.box_side,) * 3)
-    states = runner.initial_states(scene, boundary)
-    _, integrator = runner.build(scene, states.position)
+    states = runner.initial_states(scene)
+    integrator = runner.build(scene, states.position)
     neighbors = integrator.search.allocate_ensemble(states.position, states.radius, extra_capacity=8)
     base = runner.parameters(scene)
 

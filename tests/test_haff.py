@@ -1,21 +1,28 @@
-"""Haff's law and the Enskog frequency in a cooling gas (CI-sized run of experiments/haff.py)."""
+"""Haff's law and the Enskog frequency in a cooling gas: the thesis's ch. 4 scene, N = 2 x 1000."""
 
 import numpy as np
 
-from experiments import haff
+import granjax
+from granjax import theory
+from granjax.observables import haff_comparison
 
 
 def test_cooling_gas_follows_haff_and_enskog(tmp_path):
-    numbers = haff.run(tmp_path, quick=True)["0.90"]
-    assert numbers["collision_times"] > 7.5
-    # 3 % on the energy (issue 2); the ensemble noise in E(t)/E(0) is well below that at N = 2 x 1000
-    assert numbers["max_energy_error"] < 0.03
+    base = granjax.demo_scene()
+    p = base.particles
+    f0 = float(theory.enskog_frequency(base.number_density, p.radius, p.temperature, p.volume_fraction))
+    scene = base.replace(integration={"duration": 8.0 / f0, "equilibration": 0.25, "record_every": 250,
+                                      "records_per_block": 40},
+                         ensemble={"members": 2})
+    records = granjax.run(scene, tmp_path / "haff.h5")
+    cooling = haff_comparison(scene, records)
+    assert cooling["collision_times"][-1] > 7.5
+    # 3 % on the energy; the ensemble noise in E(t)/E(0) is well below that at N = 2 x 1000
+    assert np.max(np.abs(cooling["energy_ratio"] / cooling["haff_ratio"] - 1)) < 0.03
     # total collisions against the Enskog integral: 5 %, Poisson error ~ 1/sqrt(C) ~ 1 % here
-    assert abs(numbers["collision_ratio"] - 1) < 0.05
+    assert abs(cooling["collision_ratio"] - 1) < 0.05
     # each of 8 windows: 5 % plus 3 Poisson standard deviations of a window
-    window_sd = np.sqrt(8 / numbers["collisions_total"])
-    assert numbers["frequency_ratio_max_deviation"] < 0.05 + 3 * window_sd
+    window_sd = np.sqrt(8 / cooling["collisions_total"])
+    assert np.max(np.abs(cooling["frequency"] / cooling["enskog"] - 1)) < 0.05 + 3 * window_sd
     # eq 4.14 as printed (1/2 for 1/6) is far from the data; the consistent form is not
-    assert abs(numbers["final_thesis_printed_ratio"] / numbers["final_energy_ratio"] - 1) > 0.3
-    for name in ("haff.md", "haff.png", "haff.json", "haff_r0.90.h5"):
-        assert (tmp_path / name).exists()
+    assert abs(cooling["thesis_printed_ratio"][-1] / cooling["energy_ratio"][-1] - 1) > 0.3

@@ -11,11 +11,13 @@ import granjax
 from granjax import runner
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
+from granjax.forces.direct import DirectTerm
 from granjax.forces.hlc import HLC
+from granjax.forces.model import ForceModel, Parameters
 from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
 from granjax.scene import Scene
-from granjax.simulation import ForceModel, LongRange, Parameters, simulate
+from granjax.simulation import simulate
 from granjax.state import ParticleState
 
 MASS = 1.0472e-6
@@ -25,7 +27,7 @@ RADIUS = 5e-4
 def two_body(strength, separation, speed, steps, dt=2e-5):
     boundary = Boundary("open", (0.05,) * 3)
     search = ContactSearch(boundary, cutoff=2 * RADIUS, skin=RADIUS, brute_force=True)
-    integrator = VelocityVerlet(boundary, search, ForceModel(boundary, LongRange("direct")), dt)
+    integrator = VelocityVerlet(boundary, search, ForceModel(boundary, DirectTerm()), dt)
     position = jnp.array([[0.025 - separation / 2, 0.025, 0.025], [0.025 + separation / 2, 0.025, 0.025]])
     velocity = jnp.array([[speed, 0.0, 0.0], [-speed, 0.0, 0.0]])
     states = jax.tree_util.tree_map(lambda a: a[None], ParticleState.create(position, velocity, RADIUS, MASS))
@@ -100,17 +102,17 @@ def test_hlc_capacity_grows_and_the_run_matches_a_roomy_one():
         long_range={"method": "hlc", "thesis_c": 2e8, "levels": 1},
         integration={"duration": 0.01, "equilibration": 0.0, "record_every": 50, "records_per_block": 10},
     )
-    boundary = Boundary("periodic", (scene.particles.box_side,) * 3)
-    states = runner.initial_states(scene, boundary)
-    _, integrator = runner.build(scene, states.position)
+    states = runner.initial_states(scene)
+    integrator = runner.build(scene, states.position)
     neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
     params = runner.parameters(scene)
     results = []
     for capacity in (4, 32):  # 32 holds the fullest of the 27 cells (mean 5.6 particles)
-        structure = dataclasses.replace(integrator.force_fn.long_range.structure, capacity=capacity)
-        model = ForceModel(boundary, LongRange("hlc", structure=structure))
+        model = ForceModel(integrator.boundary, integrator.force_fn.long_range.with_capacity(capacity))
         tight = dataclasses.replace(integrator, force_fn=model)
         start = tight.initialize(states, neighbors, params)  # overflows when tight: simulate regrows
+        # the tight table really ran out of room (else this test would test nothing)
+        assert bool(np.any(start.overflow)) == (capacity == 4)
         final, _, records = simulate(tight, start, neighbors, params, records=4, record_every=50, records_per_block=2)
         results.append((final, records))
     # equal up to the summation order of differently padded cell tables

@@ -8,9 +8,11 @@ import pytest
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
 from granjax.forces.central import CentralBody
+from granjax.forces.direct import DirectTerm
+from granjax.forces.model import ForceModel, Parameters
 from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
-from granjax.simulation import ForceModel, LongRange, Parameters, simulate
+from granjax.simulation import simulate
 from granjax.state import ParticleState
 
 BODY = CentralBody(1.0, 0.05, (5.0, 5.0, 5.0))    # G M_c = 1: the orbital period at R = 1 is 2 pi
@@ -30,7 +32,7 @@ def moons(every, steps_per_orbit=2000):
     states = jax.tree_util.tree_map(lambda x: x[None], ParticleState.create(
         jnp.asarray(position), jnp.asarray(velocity), 0.01, 1.0))
     search = ContactSearch(boundary, cutoff=0.02, skin=0.01, brute_force=True)
-    forces = ForceModel(boundary, LongRange("direct"), BODY, long_range_every=every)
+    forces = ForceModel(boundary, DirectTerm(), BODY, long_range_every=every)
     integrator = VelocityVerlet(boundary, search, forces, 2.0 * np.pi / steps_per_orbit)
     neighbors = search.allocate_ensemble(states.position, states.radius)
     params = Parameters(SpringDashpot.from_restitution(jnp.ones(1), jnp.ones(1)), jnp.full(1, 3e-3))
@@ -74,4 +76,4 @@ def test_records_must_fall_on_outer_steps():
     with pytest.raises(ValueError, match="record_every = 12 .* long_range_every = 8"):
         simulate(integrator, states, neighbors, params, records=1, record_every=12, records_per_block=1)
     with pytest.raises(ValueError, match="long_range_every = 0"):
-        ForceModel(integrator.boundary, LongRange("direct"), BODY, long_range_every=0)
+        ForceModel(integrator.boundary, DirectTerm(), BODY, long_range_every=0)

@@ -9,9 +9,10 @@ import granjax
 from granjax import initial
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
+from granjax.forces.model import ForceModel, Parameters
 from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
-from granjax.simulation import ForceModel, Parameters, simulate
+from granjax.simulation import simulate
 from granjax.state import ParticleState
 
 RADIUS = 5e-4

@@ -9,10 +9,11 @@ from granjax import rings
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
 from granjax.forces.central import CentralBody
+from granjax.forces.model import ForceModel, Parameters
 from granjax.initial import keplerian_ring
 from granjax.integrator import VelocityVerlet
 from granjax.neighbors import ContactSearch
-from granjax.simulation import EnergyRunaway, ForceModel, Parameters, simulate
+from granjax.simulation import EnergyRunaway, simulate
 from granjax.state import ParticleState
 from granjax.timestep import advise_time_step, central_closest_approach, encounter_time
 
@@ -189,7 +190,7 @@ def test_ring_cli_writes_h5md_and_rejects_bad_keys(tmp_path):
     with h5py.File(tmp_path / "ring.h5", "r") as f:
         energy = f["observables/external_energy/value"][:]
         assert f["particles/all/position/value"].shape == (3, 40, 3)  # t = 0 and two snapshots
-        assert f["parameters/ring"].attrs["number"] == 40
+        assert f["parameters/particles"].attrs["number"] == 40  # a ring is a scene: one file layout
     # 0.02 T_Kep = 397 steps -> 19 records of 20 steps, rounded down to a multiple of the 2 snapshots, plus t = 0
     assert len(energy) == 1 + 18 and np.all(energy < 0)
     bad = tmp_path / "bad.toml"

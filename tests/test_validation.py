@@ -45,8 +45,8 @@ def test_non_finite_state_stops_the_run():
     from granjax.simulation import simulate
 
     scene = granjax.demo_scene().replace(particles={"number": 50}, integration={"equilibration": 0.0})
-    boundary, integrator = runner.build(scene)
-    states = runner.initial_states(scene, boundary)
+    states = runner.initial_states(scene)
+    integrator = runner.build(scene, states.position)
     states = states.set(position=states.position.at[0, 3, 1].set(jnp.nan))
     neighbors = integrator.search.allocate_ensemble(jnp.nan_to_num(states.position), states.radius)
     params = runner.parameters(scene)

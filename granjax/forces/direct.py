@@ -13,6 +13,8 @@ the force printed beside it); ``"cell_image"`` (each pair through the image whos
 in the 3^H-cell cube centred on the target's cell: what periodic HLC covers).
 """
 
+from dataclasses import dataclass
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -24,6 +26,7 @@ from granjax._validation import (
     require_in_range,
 )
 from granjax.forces.kernel import inverse_power
+from granjax.forces.term import LongRangeTerm
 
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
 
@@ -148,7 +151,7 @@ def _check(positions, charges, box, periodic):
 
 
 def direct(positions, charges, strength, *, box=None, periodic=False, images=None, exponent=1.0):
-    """Exact long-range forces [N, 3] [N] by direct summation (eqs 2.3, 2.11).
+    """Exact long-range forces [N, 3] in [N] by direct summation (eqs 2.3, 2.11).
 
     Args:
       positions: [N, 3] in [0, box) when a box is given [m]; charges: [N] (any sign).
@@ -161,6 +164,28 @@ def direct(positions, charges, strength, *, box=None, periodic=False, images=Non
     images = images or ("minimum_image" if periodic else "open")
     require_choice("images", images, set(IMAGES) - {"cell_image"})
     return pair_sum(positions, charges, strength, box=box, images=images, exponent=exponent)[0]
+
+
+@dataclass(frozen=True)
+class DirectTerm(LongRangeTerm):
+    """The exact pair sum as a run's long-range term (scene ``method = "direct"``).
+
+    Attributes:
+      images: "open" (walls, open boxes) or a periodic choice ("minimum_image", "sphere",
+        "shifted"; eqs 3.17-3.18), as in :func:`direct`.
+      box: box edges [m] (periodic images only).
+    """
+
+    images: str = "open"
+    box: tuple | None = None
+
+    def __call__(self, positions, charges, strength):
+        force, potentials = pair_sum(positions, charges, strength, box=self.box, images=self.images)
+        return force, 0.5 * jnp.sum(potentials), jnp.zeros((), bool)
+
+    @classmethod
+    def for_run(cls, settings, *, box, periodic, positions, charges, radius):
+        return cls(images=settings.images if periodic else "open", box=tuple(box))
 
 
 def direct_energy(positions, charges, strength, *, box=None, periodic=False, images=None, exponent=1.0):

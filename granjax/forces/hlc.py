@@ -27,6 +27,7 @@ particle's cell exactly once (``tests/test_hlc.py`` checks the tables).
   H and leaves part of the box uncovered near walls, as the thesis does.
 """
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -39,6 +40,7 @@ import numpy as np
 from granjax._validation import require_choice, require_finite, require_in_range
 from granjax.forces.cells import cell_table
 from granjax.forces.kernel import inverse_power
+from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, INDEX, require_memory
 
 ORDERS = ("m", "m+q", "exact")
@@ -429,6 +431,27 @@ def hlc(positions, charges, strength, *, box, periodic, levels=None, order="m+q"
     structure = HLC(tuple(box_array), levels, periodic, capacity=max(1, int(occupancy)), order=order,
                     near_field=near_field, cover=cover, background=background, flat=flat, exponent=exponent)
     return compiled(structure)(jnp.asarray(positions), jnp.asarray(charges, dtype=float), strength)[0]
+
+
+@dataclass(frozen=True)
+class HLCTerm(CellTerm):
+    """The HLC method as a run's long-range term (scene ``method = "hlc"``); ``structure`` is an
+    :class:`HLC` whose cell capacity grows when a cell overflows."""
+
+    @classmethod
+    def for_run(cls, settings, *, box, periodic, positions, charges, radius):
+        """Levels ``settings.levels`` (0: at most 10 particles per cell on average, and never
+        cells narrower than a particle) and 1.5x the fullest cell of any member as capacity."""
+        flat = settings.flat
+        lateral = min(box[:2]) if flat else min(box)
+        levels = settings.levels or choose_levels(positions.shape[1], flat)
+        while not settings.levels and levels > 1 and lateral / 3**levels < 2.0 * radius:
+            levels -= 1
+        structure = HLC(tuple(box), levels, periodic, capacity=1, order=settings.order,
+                        near_field=settings.near_field, cover=settings.cover,
+                        background=settings.background and periodic, flat=flat)
+        occupancies = [int(structure.cell_table(jnp.asarray(x))[1]) for x in positions]
+        return cls(dataclasses.replace(structure, capacity=headroom_capacity(occupancies)))
 
 
 @lru_cache(maxsize=64)

@@ -38,6 +38,7 @@ import numpy as np
 from granjax._validation import require_in_range
 from granjax.constants import P3M_REACHABLE_TOLERANCE
 from granjax.forces.screened import ScreenedPairs
+from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, require_memory
 
 ORDERS = (3, 5, 7)
@@ -467,14 +468,20 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=Fals
                      f"allowed: tolerances above ~{best / 0.7:.2g}")
 
 
-def for_run(positions, charges, *, box, tolerance, periodic=False, headroom=1.5):
-    """The structure :func:`for_tolerance` picks on ``positions[0]`` ([M, N, 3]: ensemble members),
-    with ``headroom`` times the fullest short-range cell of any member as its capacity (it grows on
-    overflow during a run, see :class:`granjax.simulation.LongRange`)."""
-    positions = np.asarray(positions, dtype=float)
-    structure, _ = for_tolerance(positions[0], charges, 1.0, box=box, tolerance=tolerance, periodic=periodic)
-    occupancy = max(structure.pairs.occupancy(x) for x in positions)
-    return dataclasses.replace(structure, capacity=max(2, int(headroom * occupancy) + 1))
+@dataclass(frozen=True)
+class P3MTerm(CellTerm):
+    """P3M as a run's long-range term (scene ``method = "p3m"``); ``structure`` is a :class:`P3M`
+    whose short-range cell capacity grows when a cell overflows."""
+
+    @classmethod
+    def for_run(cls, settings, *, box, periodic, positions, charges, radius):
+        """The structure :func:`for_tolerance` picks for ``settings.tolerance`` on the first
+        member's positions, with 1.5x the fullest short-range cell of any member as capacity."""
+        positions = np.asarray(positions, dtype=float)
+        structure, _ = for_tolerance(positions[0], charges, 1.0, box=box, tolerance=settings.tolerance,
+                                     periodic=periodic)
+        occupancies = [structure.pairs.occupancy(x) for x in positions]
+        return cls(dataclasses.replace(structure, capacity=headroom_capacity(occupancies)))
 
 
 @lru_cache(maxsize=8)  # each holds its mesh kernel (134 MB for the N = 1e5 ring): keep few

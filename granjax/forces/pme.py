@@ -10,12 +10,15 @@ reciprocal cut at exp(-pi^2 m^2/alpha^2) with 32 points per axis; tests/test_pme
 the force error against an independent numpy Ewald sum. Exponent s = 1 only.
 """
 
+from dataclasses import dataclass
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from granjax._jax_md import electrostatics
 from granjax.forces.direct import _check, pair_sum
+from granjax.forces.term import LongRangeTerm
 
 
 def pme_sum(positions, charges, strength, *, box, alpha=None, grid_points=32):
@@ -41,3 +44,24 @@ def pme(positions, charges, strength, *, box, alpha=None, grid_points=32):
     """Forces [N, 3] of the neutralised periodic 1/r sum (Ewald/PME); positions in [0, box)."""
     _check(positions, charges, box, True)
     return pme_sum(positions, charges, strength, box=box, alpha=alpha, grid_points=grid_points)[0]
+
+
+@dataclass(frozen=True)
+class PMETerm(LongRangeTerm):
+    """The neutralised periodic sum as a run's long-range term (scene ``method = "pme"``).
+
+    Attributes:
+      box: the periodic box's edges [m] (cubic).
+    """
+
+    box: tuple
+
+    def __call__(self, positions, charges, strength):
+        force, energy = pme_sum(positions, charges, strength, box=self.box)
+        return force, energy, jnp.zeros((), bool)
+
+    @classmethod
+    def for_run(cls, settings, *, box, periodic, positions, charges, radius):
+        if not periodic:
+            raise ValueError("long_range.method = 'pme' needs a periodic boundary")
+        return cls(tuple(box))

@@ -48,11 +48,11 @@ def _fields(states):
 
 
 def save_run(path, states, neighbors, done, identity, integrator):
-    """Checkpoint a run after ``done`` accepted records: its states, lists, the long-range cell
-    capacity it had grown to, and ``identity`` (a string the resuming run must match)."""
-    long_range = integrator.force_fn.long_range
-    capacity = 0 if long_range is None or long_range.structure is None else long_range.structure.capacity
-    meta = {"records_done": done, "scene": identity, "hlc_capacity": capacity}
+    """Checkpoint a run after ``done`` accepted records: its states, lists, what its long-range
+    term needs to continue (:meth:`~granjax.forces.term.LongRangeTerm.checkpoint_state`: the
+    structure and the capacity it had grown to), and ``identity`` (a string the resuming run
+    must match)."""
+    meta = {"records_done": done, "scene": identity, **integrator.force_fn.checkpoint_state()}
     save_checkpoint(path, states=states, neighbors=neighbors, meta=meta)
 
 
@@ -85,10 +85,5 @@ def restore_run(path, integrator, identity):
         )
     neighbors = neighbors.set(candidates=candidates, touching=jnp.asarray(arrays["touching"]),
                               near=jnp.asarray(arrays["near"]))
-    long_range = integrator.force_fn.long_range
-    capacity = int(meta.get("hlc_capacity", 0))
-    if capacity and long_range is not None and long_range.structure is not None:
-        structure = dataclasses.replace(long_range.structure, capacity=capacity)
-        forces = dataclasses.replace(integrator.force_fn, long_range=dataclasses.replace(long_range, structure=structure))
-        integrator = dataclasses.replace(integrator, force_fn=forces)
+    integrator = dataclasses.replace(integrator, force_fn=integrator.force_fn.restored(meta))
     return states, neighbors, int(meta["records_done"]), integrator

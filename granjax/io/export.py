@@ -27,8 +27,8 @@ FORMATS = ("xyz", "vtu", "lammps-dump")
 
 @dataclass(frozen=True)
 class Frame:
-    """One snapshot: step, time [s], positions [P, 3] [m], velocities [P, 3] [m/s], radii [P] [m],
-    member ids [P], the box edges [3] [m] and whether it is periodic."""
+    """One snapshot: step, time [s], positions [P, 3] in [m], velocities [P, 3] in [m/s], radii [P] in [m],
+    member ids [P], the box edges [3] in [m] and whether it is periodic."""
 
     step: int
     time: float
@@ -99,7 +99,7 @@ def read_frames(path, member=None, frames=slice(None)):
 def _scene_radius(f):
     """The particle radius from the stored scene (files written before radii were stored)."""
     scene = json.loads(f["parameters"].attrs["scene_json"])
-    if "ring" in scene:
+    if "particles" not in scene:  # a flat ring file of granjax before rings were scenes
         return float(scene["ring"]["particle_radius"])
     return float(scene["particles"]["radius"])
 

@@ -1,7 +1,12 @@
-"""Ring scenes (thesis ch. 5): the validated description of a ring run, read from TOML.
+"""The thesis ring (ch. 5) as a preset: ring parameters in the thesis's terms, turned into a Scene.
 
-Free of JAX, like :mod:`granjax.scene`, so the command line checks a ring file before it pays
-for any import; :mod:`granjax.rings.setup` turns a :class:`RingScene` into a run.
+A ring run is an ordinary :class:`~granjax.scene.Scene`: walls, a ``[central]`` body, the
+``placement = "kepler_ring"`` initial condition with its ``[ring]`` section, flat HLC
+self-gravity and the energy watchdog. :class:`RingScene` holds the same run in the flat keys of
+the thesis (N, a, m, G M_c, R_0, tau_0, c_e, ...) and :meth:`RingScene.to_scene` returns that
+Scene; :func:`thesis_ring` is the thesis's ring. Ring files in the flat ``[ring]`` + ``[run]``
+layout of earlier granjax versions still load (:func:`load_ring`, and ``granjax run``).
+Free of JAX, like :mod:`granjax.scene`.
 """
 
 import dataclasses
@@ -11,6 +16,7 @@ from dataclasses import dataclass
 from granjax._validation import require_choice, require_in_range, require_toml
 from granjax.constants import P3M_REACHABLE_TOLERANCE, strength_from_thesis
 from granjax.memory import FLOAT, require_memory, run_bytes
+from granjax.scene import RING_PAIRS_PER_PARTICLE, Scene
 
 THESIS_MASS = 5.899e-16            # m [kg]
 THESIS_DIAMETER = 7.86e-4          # 2a [m]
@@ -26,9 +32,6 @@ THESIS_TIME_STEP = 0.08            # dt [s]
 # RingScene.__post_init__); heights with a standard deviation of half a diameter.
 THESIS_CENTRAL_PARAMETER = 1.14e-10
 THESIS_RING_RADIUS = 0.09
-# contact candidates per particle in a settled ring (tau ~ 0.3, skin one diameter) are ~2-4;
-# the memory estimate allows for a ring that clumps
-RING_PAIRS_PER_PARTICLE = 10
 
 
 @dataclass(frozen=True)
@@ -102,9 +105,7 @@ class RingScene:
         require_in_range("ring.equilibration", self.equilibration, 0.0)
         require_memory(f"ring.number = {self.number}", run_bytes(self.number, 1, RING_PAIRS_PER_PARTICLE),
                        "lower ring.number")
-        outer = self.ring_radius + 6.0 * self.width
-        require_in_range("ring.box_side", self.box_side, 2.0 * outer)
-        require_in_range("ring.box_height", self.box_height, 2.0 * (3.0 * self.thickness + self.particle_radius))
+        self.to_scene()  # the box must hold the ring (granjax.scene checks it)
         cell = self.box_side / 3**self.levels
         if self.long_range == "hlc" and self.box_height > 1.5 * cell:
             # a block much taller than wide is no multipole source for its lateral neighbours: at
@@ -113,18 +114,43 @@ class RingScene:
                 f"ring.box_height = {self.box_height:g} m is too tall for flat HLC cells {cell:.3g} m wide "
                 f"(levels = {self.levels}); allowed: box_height <= {1.5 * cell:.3g} m or fewer levels")
 
+    def to_scene(self, *, members=1, name="ring", duration=None, record_every=100, snapshots=10, watchdog=0.01):
+        """The :class:`~granjax.scene.Scene` of this ring: ``members`` seeds, ``duration`` [s]
+        (default one Kepler period), ``snapshots`` evenly spaced snapshots of ``record_every``-step
+        records, and the energy watchdog's ``watchdog`` gain (0: off)."""
+        duration = self.kepler_period if duration is None else duration
+        records = snapshot_records(duration, self.time_step, record_every, snapshots)
+        gravity = self.long_range != "none" and self.self_gravity != 0.0
+        data = {
+            "particles": {"number": self.number, "radius": self.particle_radius, "placement": "kepler_ring",
+                          "density": self.particle_mass / (4.0 / 3.0 * math.pi * self.particle_radius**3),
+                          "seed": self.seed},
+            "boundary": {"kind": "walls", "box": [self.box_side, self.box_side, self.box_height]},
+            "contact": {"restitution": self.restitution, "contact_time": self.contact_time},
+            "long_range": {"method": self.long_range if gravity else "none", "thesis_c": self.self_gravity,
+                           "levels": self.levels, "order": self.order, "tolerance": self.tolerance,
+                           "every": self.long_range_every, "flat": True},
+            "central": {"parameter": self.central_parameter, "radius": self.central_radius},
+            "ring": {"radius": self.ring_radius, "optical_depth": self.optical_depth, "thickness": self.thickness,
+                     "dispersion": self.dispersion or 0.0},
+            "integration": {"time_step": self.time_step, "equilibration": self.equilibration, "skin": 1.0,
+                            "contact_search": self.contact_search, "watchdog": watchdog,
+                            "record_every": record_every, "records_per_block": records // snapshots,
+                            "duration": records * record_every * self.time_step},
+            "output": {"snapshot_every": records // snapshots},
+            "ensemble": {"members": members},
+        }
+        return Scene.from_dict(data, name=name)
+
     @property
     def width(self):
         """Standard deviation w of the Gaussian tau(R) [m] from N and tau_0."""
-        return self.number * self.particle_radius**2 / (2.0 * self.optical_depth * self.ring_radius * math.sqrt(2.0 * math.pi))
+        return self.to_scene().ring_width
 
     @property
     def central(self):
         """The :class:`~granjax.forces.central.CentralBody` at the box centre."""
-        from granjax.forces.central import CentralBody
-
-        centre = (0.5 * self.box_side, 0.5 * self.box_side, 0.5 * self.box_height)
-        return CentralBody(self.central_parameter, self.central_radius, centre)
+        return self.to_scene().central_body
 
     @property
     def kepler_period(self):
@@ -144,24 +170,9 @@ class RingScene:
         return SpringDashpot.from_restitution(self.restitution, self.contact_time)
 
     def advise(self):
-        """Check the time step against contacts, self-gravity and the central body (eq 5.9), and
-        the self-gravity's outer step K dt against a quarter contact and eq 5.9 at contact."""
-        from granjax.timestep import advise_time_step, time_step_limits
-
-        encounters = dict(particle_mass=self.particle_mass, radius=self.particle_radius, strength=self.strength)
-        time_step = advise_time_step(
-            self.contact_time, self.time_step, min_steps_per_contact=50, central=self.central,
-            natural_frequency=float(self.law.natural_frequency), start_distance=self.ring_radius, **encounters)
-        outer = self.long_range_every * self.time_step
-        if self.long_range_every > 1 and self.strength:
-            # the contact's spring must not resonate with the kicks (half period = t_c)
-            limit = min(0.25 * self.contact_time, time_step_limits(self.contact_time, **encounters)["self_gravity"])
-            if outer > limit * (1.0 + 1e-9):
-                raise ValueError(
-                    f"ring.long_range_every = {self.long_range_every} makes the self-gravity step "
-                    f"{outer:g} s, longer than {limit:g} s (a quarter contact time and eq 5.9 at contact); "
-                    f"allowed: long_range_every <= {max(1, int(limit / self.time_step))}")
-        return time_step
+        """:meth:`granjax.scene.Scene.advise` of the ring (contacts, self-gravity and the central
+        body, eq 5.9; the self-gravity's outer step K dt)."""
+        return self.to_scene().advise()
 
     def replace(self, **changes):
         return dataclasses.replace(self, **changes)
@@ -188,19 +199,27 @@ class RingScene:
         return cls(**data)
 
 
+def snapshot_records(duration, time_step, record_every, snapshots):
+    """Records of ``record_every`` steps in about ``duration`` [s], a multiple of ``snapshots``
+    (at least one per snapshot), so that the snapshots are evenly spaced."""
+    records = max(snapshots, max(1, round(duration / time_step)) // record_every)
+    return records - records % snapshots
+
+
 def thesis_ring(**changes):
     """The ring of thesis ch. 5 (N = 4728, r = 0.9, walls, H = 4), with any field changed."""
     return RingScene(**changes)
 
 
-def load_ring(path):
-    """(RingScene, run settings) from a TOML file with a ``[ring]`` table and an optional ``[run]`` table
-    (``orbits`` = duration in Kepler periods at R_0, default 1; ``record_every`` steps, default 100;
-    ``snapshots``, default 10)."""
-    data = require_toml(path)
+def scene_from_ring_file(data, name="ring"):
+    """The :class:`~granjax.scene.Scene` of a flat ring file's TOML data: a ``[ring]`` table of
+    :class:`RingScene` keys and an optional ``[run]`` table (``orbits`` = duration in Kepler
+    periods at R_0, default 1; ``record_every`` steps, default 100; ``snapshots``, default 10)."""
     unknown = set(data) - {"ring", "run"}
     if unknown:
-        raise ValueError(f"unknown section {sorted(unknown)[0]!r} in a ring scene; allowed sections: ['ring', 'run']")
+        raise ValueError(f"unknown section {sorted(unknown)[0]!r} in a flat ring scene; allowed sections: "
+                         "['ring', 'run'] (or write the ring as a scene: [particles] placement = 'kepler_ring', "
+                         "[central], [ring]; see the scene reference)")
     settings = {"orbits": 1.0, "record_every": 100, "snapshots": 10}
     for key, value in data.get("run", {}).items():
         if key not in settings:
@@ -209,11 +228,17 @@ def load_ring(path):
     require_in_range("run.orbits", settings["orbits"], 0.0, low_open=True)
     require_in_range("run.record_every", settings["record_every"], 1)
     require_in_range("run.snapshots", settings["snapshots"], 1)
-    scene = RingScene.from_dict(data.get("ring", {}))
-    # run_ring keeps every snapshot (positions and velocities) in memory
-    require_memory(f"run.snapshots = {settings['snapshots']} of ring.number = {scene.number}",
-                   settings["snapshots"] * scene.number * 6 * FLOAT, "keep fewer snapshots")
-    return scene, settings
+    ring = RingScene.from_dict(data.get("ring", {}))
+    require_memory(f"run.snapshots = {settings['snapshots']} of ring.number = {ring.number}",
+                   settings["snapshots"] * ring.number * 6 * FLOAT, "keep fewer snapshots")
+    return ring.to_scene(name=name, duration=settings["orbits"] * ring.kepler_period,
+                         record_every=settings["record_every"], snapshots=settings["snapshots"])
 
 
-__all__ = ["RingScene", "load_ring", "thesis_ring"]
+def load_ring(path):
+    """The :class:`~granjax.scene.Scene` of a flat ring file (:func:`scene_from_ring_file`)."""
+    name = str(path).rsplit("/", 1)[-1].removesuffix(".toml")
+    return scene_from_ring_file(require_toml(path), name=name)
+
+
+__all__ = ["RingScene", "load_ring", "scene_from_ring_file", "thesis_ring"]

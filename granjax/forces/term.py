@@ -1,0 +1,104 @@
+"""The long-range term of a run: the one interface every long-range method implements.
+
+A run's force model (:class:`granjax.forces.model.ForceModel`) asks its long-range term three
+things, and nothing else:
+
+- ``term(positions [N, 3], charges [N], strength) -> (forces [N, 3] in [N], potential energy [J],
+  overflow flag)`` for one ensemble member (jittable; the term is static, hashable
+  configuration, the arrays and ``strength`` are traced);
+- ``term.grown()``: the same method with more room, after a block whose flag was raised (the
+  block is then redone, see :func:`granjax.simulation.simulate`);
+- ``term.checkpoint_state()`` / ``term.restored(state)``: what a checkpoint must keep so that a
+  resumed run continues bit for bit (its grown capacity).
+
+A method is built from a scene's ``[long_range]`` section by the classmethod ``for_run``; the
+registry :data:`granjax.registry.LONG_RANGE_METHODS` maps the section's ``method`` name to the
+class. Adding a method is one new module with a :class:`LongRangeTerm` subclass and one line
+in that registry.
+"""
+
+import abc
+import dataclasses
+import json
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+
+
+class LongRangeTerm(abc.ABC):
+    """Abstract long-range term (see the module doc); subclasses are frozen dataclasses."""
+
+    @abc.abstractmethod
+    def __call__(self, positions, charges, strength):
+        """(forces [N, 3] in [N], potential energy [J], overflow flag) of one member (eq 2.1)."""
+
+    @classmethod
+    @abc.abstractmethod
+    def for_run(cls, settings, *, box, periodic, positions, charges, radius):
+        """The term a scene's ``[long_range]`` ``settings`` ask for, in a box of edges ``box`` [m].
+
+        ``positions`` [M, N, 3] are the members' initial positions (to size cell capacities);
+        ``charges`` [N] the charges c_i (the masses for gravity, eq 2.1); ``radius`` the
+        particle radius a [m] (no cell may be narrower than a particle)."""
+
+    @property
+    def capacity(self):
+        """Particle slots per cell, or None for a method without cells (it cannot overflow)."""
+        return None
+
+    def grown(self):
+        """The same method with room for more (here: twice the capacity)."""
+        return self
+
+    def checkpoint_state(self):
+        """Scalars and strings a checkpoint stores for :meth:`restored` (none here)."""
+        return {}
+
+    def restored(self, state):
+        """The term with the ``state`` a checkpoint stored (:meth:`checkpoint_state`)."""
+        return self
+
+
+@dataclass(frozen=True)
+class CellTerm(LongRangeTerm):
+    """A term evaluated by a cell structure (HLC, P3M) whose per-cell slots may overflow.
+
+    Attributes:
+      structure: a frozen dataclass with a ``capacity`` field whose call gives (forces,
+        per-particle potentials [J], overflow flag).
+    """
+
+    structure: object
+
+    def __call__(self, positions, charges, strength):
+        force, potentials, overflow = self.structure(positions, charges, strength)
+        return force, 0.5 * jnp.sum(potentials), overflow
+
+    @property
+    def capacity(self):
+        return self.structure.capacity
+
+    def with_capacity(self, capacity):
+        """The same term with ``capacity`` slots per cell."""
+        return dataclasses.replace(self, structure=dataclasses.replace(self.structure, capacity=int(capacity)))
+
+    def grown(self):
+        return self.with_capacity(2 * self.capacity)
+
+    def checkpoint_state(self):
+        # the whole structure, not only its capacity: P3M's mesh was chosen on the first
+        # positions, and a resumed run must keep it to continue bit for bit
+        return {"long_range_structure": json.dumps(dataclasses.asdict(self.structure))}
+
+    def restored(self, state):
+        if "long_range_structure" in state:
+            fields = json.loads(state["long_range_structure"])
+            fields = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
+            return dataclasses.replace(self, structure=dataclasses.replace(self.structure, **fields))
+        capacity = int(state.get("hlc_capacity", 0))  # checkpoints written before this interface
+        return self.with_capacity(capacity) if capacity else self
+
+
+def headroom_capacity(occupancies, headroom=1.5):
+    """Slots per cell for a run: ``headroom`` times the fullest cell of any member, at least 2."""
+    return max(2, int(headroom * max(occupancies)) + 1)
