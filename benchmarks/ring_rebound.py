@@ -27,7 +27,7 @@ import time
 import jax
 import numpy as np
 
-from granjax import rings, simulation
+from granjax import records, rings, simulation
 from granjax.forces import GRAVITATIONAL_CONSTANT
 
 
@@ -47,7 +47,7 @@ def granjax_run(scene, steps, repeats):
         raise RuntimeError("ring_rebound: the neighbour list overflowed; rerun with fewer steps per block")
 
     def energy(s):
-        values = simulation.observe(s)
+        values = records.observe(s)
         return float(values["kinetic_energy"] + values["external_energy"] + values["elastic_energy"])
 
     first, last = (jax.tree_util.tree_map(lambda x: x[0], s) for s in (run.states, states))

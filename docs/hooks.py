@@ -36,11 +36,12 @@ def scene_reference():
             continue
         cls = section.type if isinstance(section.type, type) else getattr(scene_module, section.type)
         lines += [f"## `[{section.name}]`", "", "| key | default | meaning |", "|---|---|---|"]
+        defaults = cls()
         for source_line in inspect.getsource(cls).splitlines():
             match = FIELD.match(source_line)
             if match:
-                key, default, meaning = match.groups()
-                default = default.replace("True", "true").replace("False", "false").replace("()", "[]")
+                key, _, meaning = match.groups()
+                default = toml_value(getattr(defaults, key))
                 lines.append(f"| `{key}` | `{default}` | {meaning.replace('|', '&#124;')} |")
         lines.append("")
     lines += [
@@ -56,6 +57,17 @@ def scene_reference():
         "",
     ]
     return "\n".join(lines)
+
+
+def toml_value(value):
+    """``value`` as TOML writes it."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, tuple):
+        return "[" + ", ".join(toml_value(x) for x in value) + "]"
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
 def on_files(files, config):

@@ -36,7 +36,7 @@ import numpy as np
 
 import granjax
 from experiments.common import main_for, save_figure
-from granjax import structure, sweep, theory
+from granjax import runner, structure, sweep, theory
 from granjax.contact import SpringDashpot
 from granjax.forces.model import Parameters
 from granjax.simulation import simulate
@@ -72,10 +72,7 @@ def cool(scene, restitution, collisions_per_particle):
     integrator, states, neighbors, params = sweep.prepare_ensemble(scene, np.zeros(members), p.temperature)
     f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, p.temperature, p.volume_fraction))
     melt = 20.0 if p.placement == "cubic" else 3.0  # collisions per particle of elastic equilibration
-    equilibration = max(1, round(melt / f0 / integrator.time_step / SEGMENT))
-    states, neighbors, _ = simulate(integrator, states, neighbors, params, records=equilibration,
-                                    record_every=SEGMENT, records_per_block=equilibration)
-    states = states.set(collisions=jnp.zeros_like(states.collisions))
+    states, neighbors = runner.equilibrate(scene, integrator, states, neighbors, duration=melt / f0)
     law = SpringDashpot.from_restitution(np.asarray(restitution, float), scene.contact.contact_time,
                                          clamp_calibrated=scene.contact.clamp_calibrated)
     params = Parameters(contact=law, strength=jnp.zeros(members))

@@ -70,10 +70,8 @@ def simulate_cooling(scene, strength, haff_times, *, restitution=None, on_block=
     integrator, states, neighbors, params = sweep.prepare_ensemble(elastic, zeros, p.temperature)
     f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, p.temperature, p.volume_fraction))
     every = scene.integration.record_every
-    equilibration = max(1, round(3.0 / f0 / integrator.time_step / every))  # ~3 collisions per particle
-    states, neighbors, _ = simulate(integrator, states, neighbors, params, records=equilibration, record_every=every,
-                                    records_per_block=scene.integration.records_per_block)
-    states = granjax.runner.reset_clocks(states)
+    # ~3 collisions per particle, elastic and without long-range forces
+    states, neighbors = granjax.runner.equilibrate(elastic, integrator, states, neighbors, duration=3.0 / f0)
     c = scene.contact
     if restitution is None:
         contact = granjax.runner.parameters(scene.replace(ensemble={"members": strength.size})).contact

@@ -124,10 +124,11 @@ def initial_states(scene, extra=None):
     return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *states)
 
 
-def parameters(scene, restitution=None, long_range=True):
+def parameters(scene, restitution=None, long_range=True, members=None):
     """Per-member :class:`Parameters` (leading axis M) for the scene, or another restitution.
 
-    ``long_range=False`` sets the strength to zero (the elastic equilibration of ch. 4).
+    ``long_range=False`` sets the strength to zero (the elastic equilibration of ch. 4);
+    ``members`` defaults to the scene's ``ensemble.members``.
     """
     c = scene.contact
     law = SpringDashpot.from_restitution(
@@ -135,7 +136,8 @@ def parameters(scene, restitution=None, long_range=True):
     )
     strength = scene.long_range.coupling if long_range else 0.0
     params = Parameters(contact=law, strength=jnp.asarray(strength, dtype=float))
-    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (scene.ensemble.members,) + jnp.shape(x)), params)
+    members = scene.ensemble.members if members is None else members
+    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (members,) + jnp.shape(x)), params)
 
 
 def reset_clocks(states):
@@ -156,7 +158,8 @@ def equilibrate(scene, integrator, states, neighbors, duration=None):
     duration = scene.integration.equilibration if duration is None else duration
     steps = round(duration / integrator.time_step)
     if steps > 0:
-        elastic = parameters(scene, restitution=1.0, long_range=scene.long_range.during_equilibration)
+        elastic = parameters(scene, restitution=1.0, long_range=scene.long_range.during_equilibration,
+                             members=states.position.shape[0])
         every = integrator.force_fn.multiple_time_step
         per_record = max(every, min(steps, 1000) // every * every)
         states, neighbors, _ = simulate(

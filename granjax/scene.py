@@ -25,6 +25,7 @@ class ParticlesSection:
     number: int = 1000                 # N, particles per ensemble member
     radius: float = 5e-4               # a [m]
     density: float = 2000.0            # material density [kg/m^3]; m = 4/3 pi a^3 density
+    particle_mass: float = 0.0         # m [kg], given directly (rings); 0: from radius and density
     volume_fraction: float = 0.076     # nu, in (0, 0.64); sets the cubic box side (unless boundary.box)
     placement: str = "random"          # "random" | "cubic" | "hcp" | "kepler_ring" (needs [central], see [ring])
     temperature: float = 1e-10 / 1.0471975511965976e-6  # T_g [m^2/s^2]; default m T_g = 1e-10 J
@@ -34,13 +35,15 @@ class ParticlesSection:
         require_in_range("particles.number", self.number, 2)
         require_in_range("particles.radius", self.radius, 0.0, low_open=True)
         require_in_range("particles.density", self.density, 0.0, low_open=True)
+        require_in_range("particles.particle_mass", self.particle_mass, 0.0)
         require_in_range("particles.volume_fraction", self.volume_fraction, 0.0, 0.64, low_open=True, high_open=True)
         require_choice("particles.placement", self.placement, {"random", "cubic", "hcp", "kepler_ring"})
         require_in_range("particles.temperature", self.temperature, 0.0, low_open=True)
 
     @property
     def mass(self):
-        return 4.0 / 3.0 * math.pi * self.radius**3 * self.density
+        """m [kg]: ``particle_mass``, or 4/3 pi a^3 density."""
+        return self.particle_mass or 4.0 / 3.0 * math.pi * self.radius**3 * self.density
 
     @property
     def box_side(self):
@@ -277,8 +280,8 @@ class Scene:
 
     def advise(self):
         """The time step [s], checked against contacts (z >= 50), self-gravity at contact and the
-        central body (eq 5.9, :func:`granjax.advise_time_step`), and the long-range outer step
-        K dt against a quarter contact and eq 5.9 at contact."""
+        central body (eq 5.9, :func:`granjax.advise_time_step`), and, around a central body, the
+        long-range outer step K dt against a quarter contact and eq 5.9 at contact."""
         from granjax.contact import SpringDashpot
         from granjax.timestep import advise_time_step, time_step_limits
 
@@ -293,8 +296,9 @@ class Scene:
             encounters.update(radius=p.radius, central=central, natural_frequency=float(law.natural_frequency),
                               start_distance=start)
         time_step = advise_time_step(c.contact_time, self.time_step, **encounters)
-        if lr.every > 1 and "strength" in encounters:
-            # the contact's spring must not resonate with the kicks (half period = t_c)
+        if lr.every > 1 and "strength" in encounters and central is not None:
+            # in a ring, where gravity holds grains in contact, the contact's spring must not
+            # resonate with the kicks (half period = t_c); a gas without a body has no such state
             limits = time_step_limits(c.contact_time, particle_mass=p.mass, radius=p.radius, strength=lr.coupling)
             limit = min(0.25 * c.contact_time, limits["self_gravity"])
             if lr.every * time_step > limit * (1.0 + 1e-9):

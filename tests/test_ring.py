@@ -1,10 +1,13 @@
 """Rings around a central body (thesis ch. 5): orbits, advisor, watchdog, set-up and observables."""
 
+import pathlib
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import granjax
 from granjax import rings
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
@@ -18,6 +21,7 @@ from granjax.state import ParticleState
 from granjax.timestep import advise_time_step, central_closest_approach, encounter_time
 
 THESIS = rings.thesis_ring()
+SCENES = pathlib.Path(granjax.__file__).parent / "scenes"
 
 
 def one_orbiter(central, distance, time_step, speed_factor=1.0):
@@ -255,3 +259,24 @@ def test_killed_gravitating_ring_resumes_to_the_same_numbers(tmp_path):
     with pytest.raises(ValueError, match="different scene"):
         rings.run_ring(rings.prepare_ring(scene.replace(restitution=0.5)), duration, record_every=20, snapshots=4,
                        output=tmp_path / "cut.h5", resume=True)
+
+
+def test_a_ring_is_a_scene_and_old_ring_files_load_as_that_scene(tmp_path):
+    """The shipped ring scene (scene layout) and the same ring in the flat [ring] + [run] layout of
+    earlier versions give one Scene; a ring needs its body, and [ring] keys need the placement."""
+    from granjax.scene import Scene, load_scene
+
+    legacy = tmp_path / "legacy.toml"
+    legacy.write_text('[ring]\nnumber = 300\noptical_depth = 0.1\nrestitution = 0.9\ncontact_time = 80.0\n'
+                      'time_step = 0.8\ncentral_radius = 0.02\nself_gravity = -2e5\nlong_range = "direct"\n'
+                      'contact_search = "all_pairs"\n[run]\norbits = 0.1\nrecord_every = 100\nsnapshots = 5\n')
+    old, new = load_scene(legacy).to_dict(), load_scene(SCENES / "ring.toml").to_dict()
+    # 0.1 T_Kep = 1986 steps -> 19 records of 100, rounded down to a multiple of the 5 snapshots
+    assert old["integration"].pop("duration") == pytest.approx(new["integration"].pop("duration"), rel=1e-12)
+    assert old == new
+    with pytest.raises(ValueError, match="needs a central body"):
+        Scene.from_dict({"particles": {"placement": "kepler_ring"}, "boundary": {"kind": "walls"}})
+    with pytest.raises(ValueError, match="ring.optical_depth is set but particles.placement = 'random'"):
+        Scene.from_dict({"ring": {"optical_depth": 0.2}})
+    with pytest.raises(ValueError, match="too narrow for the ring"):
+        load_scene(SCENES / "ring.toml").replace(boundary={"box": [0.1, 0.1, 0.0048]})

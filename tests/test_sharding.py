@@ -21,7 +21,7 @@ def test_sharded_sweep_equals_unsharded():
     assert len(plain.final_states.position.sharding.device_set) == 1
     assert len(sharded.final_states.position.sharding.device_set) == 2
     # XLA may reassociate a member's sums differently in the one- and two-member programs (fast
-    # math, docs/long_range.md): last-bit differences, grown through the collisions to 7e-13 in
+    # math, docs/methods/long_range_performance.md): last-bit differences, grown through the collisions to 7e-13 in
     # the positions (measured); a sharding error would show at the size of the forces
     for name in ("kinetic_energy", "potential_energy", "collisions"):
         np.testing.assert_allclose(sharded.records[name], plain.records[name], rtol=1e-10, atol=0)

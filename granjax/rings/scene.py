@@ -121,15 +121,15 @@ class RingScene:
         duration = self.kepler_period if duration is None else duration
         records = snapshot_records(duration, self.time_step, record_every, snapshots)
         gravity = self.long_range != "none" and self.self_gravity != 0.0
+        method_keys = {"hlc": {"levels": self.levels, "order": self.order, "flat": True},
+                       "p3m": {"tolerance": self.tolerance}}
         data = {
             "particles": {"number": self.number, "radius": self.particle_radius, "placement": "kepler_ring",
-                          "density": self.particle_mass / (4.0 / 3.0 * math.pi * self.particle_radius**3),
-                          "seed": self.seed},
+                          "particle_mass": self.particle_mass, "seed": self.seed},
             "boundary": {"kind": "walls", "box": [self.box_side, self.box_side, self.box_height]},
             "contact": {"restitution": self.restitution, "contact_time": self.contact_time},
             "long_range": {"method": self.long_range if gravity else "none", "thesis_c": self.self_gravity,
-                           "levels": self.levels, "order": self.order, "tolerance": self.tolerance,
-                           "every": self.long_range_every, "flat": True},
+                           "every": self.long_range_every, **method_keys.get(self.long_range, {})},
             "central": {"parameter": self.central_parameter, "radius": self.central_radius},
             "ring": {"radius": self.ring_radius, "optical_depth": self.optical_depth, "thickness": self.thickness,
                      "dispersion": self.dispersion or 0.0},
