@@ -1,4 +1,5 @@
-"""LAMMPS as a peer for the contact step: the same gas, pair gran/hooke, one MPI rank.
+"""LAMMPS as a peer: the contact step (pair gran/hooke) and the periodic long-range sum
+(``kspace_style pppm`` with ``pair_style coul/long``), one MPI rank, on granjax's configurations.
 
 The ``lammps`` wheel (with GRANULAR) needs MPICH's ``libmpi.so.12``, which the ``mpich`` wheel
 puts in the environment's ``lib/``; it is loaded here before LAMMPS, so no ``LD_LIBRARY_PATH`` is
@@ -66,3 +67,44 @@ def contact_run(position, velocity, *, box, radius, mass, stiffness, damping, ti
     lmp.close()
     return {"seconds": seconds, "kinetic_energy_before": before, "kinetic_energy_after": after,
             "collisions": touching_pairs * steps * time_step / (contact_time * (1.0 - contact_time / (2.0 * steps * time_step)))}
+
+
+def pppm_forces(position, charges, *, box, cutoff, accuracy, evaluations):
+    """Periodic 1/r forces of LAMMPS's PPPM (``pair_style coul/long`` within ``cutoff`` [m] plus
+    ``kspace_style pppm accuracy``), one rank: (seconds per force evaluation, forces [N, 3] for
+    charges c_i and k = -1, i.e. ``F_i = sum_j c_i c_j r_ij / r^3`` over images with a
+    neutralising background, ordered as ``position``).
+
+    LAMMPS works in its SI Coulomb units (F = qqr2e q_i q_j / r^2) and measures ``accuracy``
+    against the force of two elementary charges 1 Angstrom apart; the charges are scaled to
+    q_i = c_i e d / (1 Angstrom), d = box / N^(1/3) the mean spacing, so that ``accuracy`` is
+    relative to the force of two of our charges one spacing apart, and the forces scaled back. Without an integrator fix the atoms do not move, so ``run K`` is K force evaluations
+    on the same neighbour list; the time is the median of 3 such runs, over K."""
+    import statistics
+
+    import numpy as np
+
+    position = np.asarray(position, float)
+    n = len(position)
+    lmp = _lammps()
+    for line in ["units si", "atom_style charge", "boundary p p p", f"region box block 0 {box!r} 0 {box!r} 0 {box!r}",
+                 "create_box 1 box", "mass 1 1.0"]:
+        lmp.command(line)
+    lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, position.ravel().tolist())
+    charge = lmp.numpy.extract_atom("q")[:n]
+    ids = lmp.numpy.extract_atom("id")[:n]
+    unit = lmp.extract_global("qelectron") * box / n ** (1.0 / 3.0) / lmp.extract_global("angstrom")
+    charge[:] = unit * np.asarray(charges, float)[ids - 1]
+    for line in [f"pair_style coul/long {cutoff!r}", "pair_coeff * *", f"kspace_style pppm {accuracy!r}",
+                 f"neighbor {0.05 * cutoff!r} bin", "neigh_modify every 1 delay 0 check yes", "thermo 0", "run 0"]:
+        lmp.command(line)
+    ids = np.array(lmp.numpy.extract_atom("id")[:n], copy=True)
+    force = np.empty((n, 3))
+    force[ids - 1] = lmp.numpy.extract_atom("f")[:n] / (lmp.extract_global("qqr2e") * unit**2)
+    samples = []
+    for _ in range(3):
+        start = time.perf_counter()
+        lmp.command(f"run {evaluations} pre no post no")
+        samples.append((time.perf_counter() - start) / evaluations)
+    lmp.close()
+    return statistics.median(samples), force

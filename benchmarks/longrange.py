@@ -1,7 +1,7 @@
 """Speed against error of the long-range methods (issue 3's report, first part).
 
-Configurations: a homogeneous periodic gas, a homogeneous open cube (walls), a thin ring (flat
-HLC geometry, walls). For each N: the direct sum's time; HLC's time and its relative RMS and
+Configurations (:func:`configuration`): a periodic hard-sphere gas, the same between walls (the
+open cube), and the thesis ring's Keplerian placement (flat HLC geometry, walls). For each N: the direct sum's time; HLC's time and its relative RMS and
 99th-percentile force error against its exact cover (periodic: ``order="exact"``, the direct
 sum over the images HLC covers; walls: the open direct sum, which full cover equals), for
 levels H and H + 1, orders m and m+q,
@@ -25,17 +25,41 @@ from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels, compiled
 
 
+RADIUS = 5e-4  # the scenes' grains: a = 0.5 mm
+VOLUME_FRACTION = 0.076
+RING_RADIUS = 3.93e-4  # the thesis ring's grains
+RING_OPTICAL_DEPTH = 0.3
+
+
 def configuration(kind, number, seed=0):
-    rng = np.random.default_rng(seed)
+    """(positions [N, 3], box, periodic, flat) of what the simulator runs, never uniform points.
+
+    "periodic" and "open": a hard-sphere gas (non-overlapping spheres of a = 0.5 mm at
+    nu = 0.076, :func:`granjax.initial.random_gas`) in a periodic cube or between walls.
+    "ring": the thesis ring's Keplerian placement (:func:`granjax.initial.keplerian_ring`, grains
+    of a = 0.393 mm, peak optical depth 0.3); the ring radius grows with N (R_0 w fixed by N and
+    tau_0) so that the ring, to 6 widths, fits its box around the body, 4.8 mm high as the thesis's.
+    """
+    from granjax.boundary import Boundary
+    from granjax.forces.central import CentralBody
+    from granjax.initial import keplerian_ring, random_gas
+
+    key = jax.random.PRNGKey(seed)
     if kind == "ring":
-        box = np.array([0.2, 0.2, 0.004])
-        radius = 0.09 + 0.01 * rng.standard_normal(number)
-        angle = rng.uniform(0, 2 * np.pi, number)
-        z = 0.002 + 0.0005 * rng.uniform(-1, 1, number)
-        positions = np.stack([0.1 + radius * np.cos(angle), 0.1 + radius * np.sin(angle), z], axis=1)
-        return np.clip(positions, 0, box * (1 - 1e-12)), box, False, True
-    side = (number * 4 / 3 * np.pi * 5e-4**3 / 0.076) ** (1 / 3)
-    return rng.uniform(0, side, (number, 3)), np.full(3, side), kind == "periodic", False
+        # N pi a^2 = tau_0 2 pi R_0 sqrt(2 pi) w; R_0 >= 8 w keeps 6 widths clear of the body
+        product = number * RING_RADIUS**2 / (2.0 * RING_OPTICAL_DEPTH * np.sqrt(2.0 * np.pi))
+        ring_radius = max(0.09, np.sqrt(8.0 * product))
+        width = product / ring_radius
+        side = 2.0 * (ring_radius + 6.0 * width) * 1.05
+        box = np.array([side, side, 0.0048])
+        central = CentralBody(1.14e-10, 0.02, tuple(0.5 * box))
+        positions, _ = keplerian_ring(key, jnp.full(number, RING_RADIUS), central, Boundary("walls", tuple(box)),
+                                      ring_radius=ring_radius, width=width, thickness=RING_RADIUS, dispersion=0.0)
+        return np.asarray(positions), box, False, True
+    side = (number * 4 / 3 * np.pi * RADIUS**3 / VOLUME_FRACTION) ** (1 / 3)
+    boundary = Boundary("periodic" if kind == "periodic" else "walls", (side,) * 3)
+    positions = np.asarray(random_gas(key, jnp.full(number, RADIUS), boundary))
+    return positions, np.full(3, side), kind == "periodic", False
 
 
 def timed(fn, repeats):

@@ -11,9 +11,11 @@ scenes: the net force is a small residue of the neutralised sum) and mixed charg
 * ``speed``: at each N, seconds per force evaluation of the minimum-image direct sum (the
   baseline, timed in the same process), PME (:func:`granjax.forces.pme`) and P3M at tolerances
   1e-2, 1e-3, 1e-4 (the structure ``for_tolerance`` chose), each with its error against the
-  Ewald sum on 1024 sampled targets over the RMS force of all particles.
+  Ewald sum on 1024 sampled targets over the RMS force of all particles. With ``--lammps``,
+  LAMMPS's PPPM (one MPI rank) beside them at each tolerance: of a grid of real-space cutoffs
+  and PPPM accuracy settings, the fastest whose measured error meets the tolerance.
 
-    python -m benchmarks.p3m_periodic [--sizes 5832 10000] [--repeats 3] [--skip-settings]
+    python -m benchmarks.p3m_periodic [--sizes 5832 10000 100000] [--repeats 3] [--skip-settings] [--lammps]
 """
 
 import dataclasses
@@ -32,6 +34,7 @@ from granjax.forces.pme import pme_sum
 from granjax.initial import box_side, random_gas
 
 TOLERANCES = (1e-2, 1e-3, 1e-4)
+LAMMPS_CUTOFFS = (2.5, 3.5, 5.0)  # real-space cut-offs in mean spacings box / N^(1/3)
 TSC_SETTINGS = ((3, 1.0, 5.0), (3, 2.0, 6.0), (3, 3.0, 6.0))
 
 
@@ -71,7 +74,30 @@ def settings_map(sizes=(1000, 5832), cells=(3, 5, 8, 12)):
     return rows
 
 
-def speed(sizes, repeats):
+def lammps_rows(positions, charges, side, targets, exact, baseline):
+    """LAMMPS PPPM at each tolerance: for each cutoff, the accuracy setting is lowered from the
+    tolerance until the measured error meets it; the fastest of those is reported."""
+    from benchmarks.lammps_peer import pppm_forces
+
+    rows = {}
+    for tolerance in TOLERANCES:
+        best = None
+        for spacings in LAMMPS_CUTOFFS:
+            cutoff = spacings * side / len(positions) ** (1.0 / 3.0)
+            for accuracy in tolerance * np.array([1.0, 0.3, 0.1, 0.03, 0.01]):
+                seconds, force = pppm_forces(positions, charges, box=side, cutoff=cutoff,
+                                             accuracy=float(accuracy), evaluations=3)
+                error = relative_error(force, targets, exact)
+                if error <= tolerance:
+                    if best is None or seconds < best["seconds"]:
+                        best = {"seconds": seconds, "ratio_to_direct": seconds / baseline, "error": error,
+                                "cutoff_in_spacings": spacings, "accuracy": float(accuracy)}
+                    break
+        rows[f"lammps pppm tol={tolerance:g}"] = best
+    return rows
+
+
+def speed(sizes, repeats, lammps=False):
     rows = []
     for number in sizes:
         positions, charges, side = gas(number, mixed=False)
@@ -93,6 +119,9 @@ def speed(sizes, repeats):
                 "seconds": seconds, "ratio_to_direct": seconds / baseline, "sampled_error": sampled,
                 "error": relative_error(result[0], targets, exact), "order": structure.order,
                 "cells": structure.cells[0], "mesh": structure.fft_shape[0], "capacity": structure.capacity}
+        if lammps:
+            # LAMMPS's coul/long repels like charges: its forces are those of k = -1, ours of k = 1 negated
+            row.update(lammps_rows(positions, charges, side, targets, -exact, baseline))
         rows.append(row)
         print(json.dumps(row), flush=True)
         compiled.cache_clear()
@@ -106,12 +135,16 @@ def plot(rows, path):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for row in rows:
-        names = [k for k in row if k != "N" and k != "direct"]
-        ax.plot([row[k]["ratio_to_direct"] for k in names], [row[k]["error"] for k in names], "o-",
-                label=f"N = {row['N']}")
-        for k in names:
-            ax.annotate(k.replace("p3m ", ""), (row[k]["ratio_to_direct"], row[k]["error"]), fontsize=7)
+    for index, row in enumerate(rows):
+        for peer, marker in ((False, "o-"), (True, "s--")):
+            names = [k for k in row if k not in ("N", "direct") and row[k] and k.startswith("lammps") == peer]
+            if not names:
+                continue
+            ax.plot([row[k]["ratio_to_direct"] for k in names], [row[k]["error"] for k in names], marker,
+                    color=f"C{index}", label=f"{'LAMMPS PPPM' if peer else 'granjax'}, N = {row['N']}")
+            for k in names:
+                ax.annotate(k.replace("p3m ", "").replace("lammps pppm ", ""),
+                            (row[k]["ratio_to_direct"], row[k]["error"]), fontsize=7)
     ax.set(xscale="log", yscale="log", xlabel="time / minimum-image direct sum (same process)",
            ylabel="relative RMS force error vs Ewald", title="periodic hard-sphere gas, nu = 0.076")
     ax.legend()
@@ -122,12 +155,13 @@ def plot(rows, path):
 def main(argv=None):
     def extra(parser):
         parser.add_argument("--skip-settings", action="store_true")
+        parser.add_argument("--lammps", action="store_true", help="LAMMPS PPPM beside (needs the peers extra)")
 
     args, out = arguments(__doc__, [5832, 10000], argv, extra=extra)
     report = {"machine": machine()}
     if not args.skip_settings:
         report["settings"] = settings_map()
-    report["speed"] = speed(args.sizes, args.repeats)
+    report["speed"] = speed(args.sizes, args.repeats, lammps=args.lammps)
     (out / "p3m_periodic.json").write_text(json.dumps(report, indent=2))
     plot(report["speed"], out / "p3m_periodic.png")
 

@@ -1,7 +1,8 @@
 """Speed against error of every long-range method on the same configurations (issue 3's report).
 
-Three configurations (``benchmarks.longrange.configuration``): a homogeneous periodic gas, a
-homogeneous open cube and a thin ring, each at N = 1e3, 1e4, 1e5 with equal charges. For each:
+Three configurations of what the simulator runs (``benchmarks.longrange.configuration``): a
+periodic hard-sphere gas at nu = 0.076, the same gas between walls (the open cube) and the
+thesis ring's Keplerian placement, each at N = 1e3, 1e4, 1e5 with equal charges. For each:
 
 - the direct sum, timed in the same process: the baseline of every ratio, and (open, ring) the
   exact reference of every error; periodic, the minimum-image sum;

@@ -113,12 +113,14 @@ class LongRangeSection:
     cover: str = "full"                # HLC, walls/open: "full" | "thesis"
     flat: bool = False                 # HLC: 3^H x 3^H x 1 cells, for thin boxes (rings)
     tolerance: float = 1e-3            # P3M: relative RMS force error to meet (periodic: vs Ewald)
+    precision: str = "float64"         # P3M: "float64" | "float32" (checked against the tolerance as such)
     every: int = 1                     # steps between long-range kicks (impulse multiple time stepping)
     during_equilibration: bool = False # thesis ch 4: long-range forces start with dissipation
 
     def validate(self):
         require_choice("long_range.method", self.method, {"none", *LONG_RANGE_METHODS})
         require_in_range("long_range.tolerance", self.tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
+        require_choice("long_range.precision", self.precision, {"float64", "float32"})
         require_in_range("long_range.strength", self.strength)
         require_in_range("long_range.thesis_c", self.thesis_c)
         if self.strength != 0.0 and self.thesis_c != 0.0:

@@ -96,3 +96,21 @@ def test_elastic_periodic_gas_with_p3m_conserves_energy():
     # as for the walled gas (test_p3m): the forces are the gradient of the method's energy, so the
     # Verlet bound of the direct sum (2e-5 over 5000 steps) holds up to the force jump at r_c
     assert np.max(np.abs(energy / energy[0] - 1)) < 2e-5
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_float32_p3m_meets_the_tolerance_and_returns_the_callers_precision(periodic):
+    """precision = "float32" runs the whole evaluation in float32 and is checked as such: the
+    error against the float64 reference (numpy Ewald, or the open direct sum) stays within the
+    tolerance, and forces come back in float64 for the float64 integrator."""
+    positions, side = hard_sphere_gas(1000)
+    charges = np.ones(1000)
+    if periodic:
+        reference, _ = numpy_ewald(positions, charges, -2.0, side, alpha=10.0 / side, n_max=14)
+    else:
+        reference = np.asarray(forces.direct(positions, charges, -2.0))
+    for tolerance in (1e-2, 1e-3):
+        force = forces.p3m(positions, charges, -2.0, box=side, tolerance=tolerance, periodic=periodic,
+                           precision="float32")
+        assert force.dtype == jnp.float64
+        assert rel_rms(force, reference) <= tolerance

@@ -64,7 +64,8 @@ def _pair_terms(components, target_charge, source_charge, strength, exponent, va
 
 def _sum_rows(values):
     """Row sums of several [T, S] arrays in one variadic reduction (no large temporaries)."""
-    return jax.lax.reduce(values, (0.0,) * len(values), lambda a, b: tuple(x + y for x, y in zip(a, b)), (1,))
+    zeros = tuple(jnp.zeros((), v.dtype) for v in values)
+    return jax.lax.reduce(values, zeros, lambda a, b: tuple(x + y for x, y in zip(a, b)), (1,))
 
 
 def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=1.0, levels=None, tile=64,

@@ -42,6 +42,7 @@ from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, require_memory
 
 ORDERS = (3, 5, 7)
+PRECISIONS = ("float64", "float32")
 
 
 def _assignment_function(x, order):
@@ -70,7 +71,7 @@ def _assignment(delta, order):
     A matrix product with the polynomial coefficients: evaluated once and stored, where an
     elementwise formula was fused into every cloud node by XLA (16 ms of 26 at order 5, N = 5832).
     """
-    coefficients = _assignment_coefficients(order)
+    coefficients = _assignment_coefficients(order).astype(delta.dtype)
     powers = delta[..., None] ** np.arange(order)
     slopes = np.arange(1, order)[:, None] * coefficients[1:]
     return powers @ coefficients, powers[..., :-1] @ slopes
@@ -123,6 +124,9 @@ class P3M:
       capacity: particle slots per short-range cell.
       periodic: the periodic sum of a neutralised system (Ewald) instead of open boundaries.
       order: charge-assignment order p (3: TSC; 5, 7: smoother clouds of p^3 nodes).
+      precision: "float64", or "float32" for the whole evaluation (positions, pairs, mesh and
+        FFT; results returned in the caller's precision). :func:`for_tolerance` checks the
+        float32 structure itself against the float64 exact sum.
     """
 
     box: tuple
@@ -132,6 +136,7 @@ class P3M:
     capacity: int
     periodic: bool = False
     order: int = 3
+    precision: str = "float64"
 
     def __post_init__(self):
         object.__setattr__(self, "box", tuple(float(x) for x in np.broadcast_to(np.asarray(self.box, float), (3,))))
@@ -145,6 +150,8 @@ class P3M:
         object.__setattr__(self, "periodic", bool(self.periodic))
         if self.order not in ORDERS:
             raise ValueError(f"order = {self.order!r} is not allowed; allowed: {list(ORDERS)}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision = {self.precision!r} is not allowed; allowed: {list(PRECISIONS)}")
         _ = self.pairs  # validates the short-range cells
         require_memory(f"P3M mesh spacing = {self.spacing:.3g} m (FFT grid {self.fft_shape}) with capacity = "
                        f"{self.capacity} per cell", self.memory_estimate(),
@@ -275,11 +282,12 @@ class P3M:
     # long range -------------------------------------------------------------------------------
     def _mesh(self, positions, charges, strength):
         """Mesh forces [N, 3] and potentials [N] of the smooth erf part (self term removed)."""
-        h = jnp.asarray(self.node_spacing)
+        dtype = positions.dtype
+        h = jnp.asarray(self.node_spacing, dtype)
         if self.periodic:
             u = positions / h  # node j at j h
         else:
-            u = (positions - 0.5 * jnp.asarray(self.box)) / h + jnp.asarray([(g - 1) // 2 for g in self.nodes])
+            u = (positions - 0.5 * jnp.asarray(self.box, dtype)) / h + jnp.asarray([(g - 1) // 2 for g in self.nodes], dtype)
         nearest = jnp.round(u).astype(jnp.int32)
         delta = u - nearest
         # node j of the cloud sits at x = nearest + j: its weight is W(delta - j), d/dx W'(delta - j)/h
@@ -296,7 +304,8 @@ class P3M:
         sx, sy, sz = slope[:, 0], slope[:, 1], slope[:, 2]
         cloud = (charges[:, None, None, None] * wx[:, :, None, None] * wy[:, None, :, None] * wz[:, None, None, :])
         density = jax.ops.segment_sum(cloud.ravel(), flat.ravel(), px * py * pz)
-        potential_grid = jnp.fft.irfftn(jnp.fft.rfftn(density.reshape(self.fft_shape)) * self.kernel, s=self.fft_shape)
+        potential_grid = jnp.fft.irfftn(jnp.fft.rfftn(density.reshape(self.fft_shape)) * jnp.asarray(self.kernel, dtype),
+                                        s=self.fft_shape)
         at_cloud = potential_grid.ravel()[flat].reshape(-1, *(self.order,) * 3)
         # interpolation and its gradient as separable contractions over the cloud's three axes
         field = jnp.stack([jnp.einsum("nijk,ni,nj,nk->n", at_cloud, sx, wy, wz),
@@ -310,7 +319,7 @@ class P3M:
         # particle where the [p^3, p^3] product cost O(p^6) (26 ms of 125 at order 5, N = 5832).
         own, own_slope = _autocorrelation(weight, slope)  # [N, axis, 2p - 1]
         ox, oy, oz = own[:, 0], own[:, 1], own[:, 2]
-        kernel = jnp.asarray(self.self_kernel)
+        kernel = jnp.asarray(self.self_kernel, dtype)
         self_field = 0.5 * jnp.stack([jnp.einsum("ijk,ni,nj,nk->n", kernel, own_slope[:, 0], oy, oz),
                                       jnp.einsum("ijk,ni,nj,nk->n", kernel, ox, own_slope[:, 1], oz),
                                       jnp.einsum("ijk,ni,nj,nk->n", kernel, ox, oy, own_slope[:, 2])], axis=1)
@@ -325,11 +334,14 @@ class P3M:
 
     def __call__(self, positions, charges, strength):
         """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag."""
-        positions = jnp.asarray(positions, dtype=float)
-        charges = jnp.asarray(charges, dtype=float)
+        caller = jnp.asarray(positions, dtype=float).dtype
+        dtype = jnp.dtype(self.precision)
+        positions = jnp.asarray(positions, dtype)
+        charges = jnp.asarray(charges, dtype)
+        strength = jnp.asarray(strength, dtype)
         short_force, short_potential, overflow = self.pairs(positions, charges, strength)
         mesh_force, mesh_potential = self._mesh(positions, charges, strength)
-        return short_force + mesh_force, short_potential + mesh_potential, overflow
+        return (short_force + mesh_force).astype(caller), (short_potential + mesh_potential).astype(caller), overflow
 
 
 # (a = r_s/h, kappa = r_c/r_s) from cheap to accurate, with the relative RMS force error measured
@@ -347,9 +359,11 @@ SETTINGS = (
 # influence function, the worse relative RMS force error of two hard-sphere gases at nu = 0.076
 # (N = 1000 and 5832, like and mixed charges, 3 .. 12 cells per axis) against the Ewald sum
 # (benchmarks/p3m_periodic.py). TSC reached only 6e-3 at a = 1 and 8e-4 at a = 3: its mesh error
-# falls like a^-2, order 5's like a^-4.5.
+# falls like a^-2, order 5's like a^-4.5. The first row is the worst over N = 1000, 5832 and 1e4
+# at the spacings the cost model picks (15 .. 30 cells per axis): (5, 0.75, 4) listed 5.4e-3
+# from 3 .. 12 cells and reached 1.4e-2 there, so a tolerance of 1e-2 fell through to 1e-3 work.
 PERIODIC_SETTINGS = (
-    (5, 0.75, 4.0, 5.4e-3),
+    (5, 0.9, 4.5, 4.0e-3),
     (5, 1.0, 5.0, 9.6e-4),
     (5, 1.0, 6.0, 3.0e-4),
     (5, 1.25, 6.0, 1.2e-4),
@@ -357,7 +371,9 @@ PERIODIC_SETTINGS = (
     (7, 1.25, 7.0, 3.0e-5),
 )
 # per short-range slot: an effective weight, above the 6.6 ns a slot measured at N = 5832 (its
-# gathers and the cell table grow with the capacity), which chose structures 1.6x faster there
+# gathers and the cell table grow with the capacity), which chose structures 1.6x faster there; a
+# least-squares fit over 80 structures of 15 .. 30 cells per axis gave 6.2 ns and, extrapolated to
+# 9 .. 10 cells (capacity 11 .. 14), chose 1.2-1.7x slower structures at tolerances 1e-3 and 1e-4
 _PAIR_SECONDS = 15e-9
 _MESH_SECONDS = 60e-9  # per point of the padded FFT grid, assignment and interpolation included
 _FFT_SECONDS = 16e-9  # per point of the periodic grid, forward and inverse transform
@@ -373,27 +389,28 @@ def _modelled_seconds(structure, n):
     return pairs + _MESH_SECONDS * points
 
 
-def _trials(box, split_ratio, cutoff_ratio, periodic, order):
+def _trials(box, split_ratio, cutoff_ratio, periodic, order, precision):
     """P3M structures (capacity 1) over a range of spacings: open boxes by mesh divisions of the
     longest edge; periodic ones by short-range cells per axis of the shortest, from 3 up."""
     if periodic:
         for cells in range(3, 257):
             cutoff = min(box) / cells * (1 - 1e-9)
             split = cutoff / cutoff_ratio
-            yield P3M(box, split / split_ratio, split, cutoff, capacity=1, periodic=True, order=order)
+            yield P3M(box, split / split_ratio, split, cutoff, capacity=1, periodic=True, order=order,
+                      precision=precision)
         return
     for divisions in np.unique(np.geomspace(4, 1024, 40).astype(int)):
         h = max(box) / divisions
-        yield P3M(box, h, split_ratio * h, cutoff_ratio * split_ratio * h, capacity=1)
+        yield P3M(box, h, split_ratio * h, cutoff_ratio * split_ratio * h, capacity=1, precision=precision)
 
 
-def candidates(positions, box, split_ratio, cutoff_ratio, *, periodic=False, order=3):
+def candidates(positions, box, split_ratio, cutoff_ratio, *, periodic=False, order=3, precision="float64"):
     """P3M structures with ``a = split_ratio`` and ``kappa = cutoff_ratio`` for a range of spacings h,
     as (modelled seconds, structure) from cheap to dear: pair work ``27 N capacity`` against mesh
     work (FFT points and, periodic, cloud nodes), each with the capacity these positions need."""
     positions = np.asarray(positions, dtype=float)
     found = []
-    for trial in _trials(tuple(box), split_ratio, cutoff_ratio, periodic, order):
+    for trial in _trials(tuple(box), split_ratio, cutoff_ratio, periodic, order, precision):
         if math.prod(trial.fft_shape) > _MAX_MESH_POINTS:
             break
         structure = dataclasses.replace(trial, capacity=trial.pairs.occupancy(positions))
@@ -437,7 +454,7 @@ def sampled_error(structure, positions, charges, strength, samples=1024, seed=0,
     return float(np.sqrt(np.mean(np.sum((force[targets] - exact) ** 2, axis=1)) / np.mean(np.sum(force**2, axis=1))))
 
 
-def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=False, checks=8):
+def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=False, checks=8, precision="float64"):
     """(structure, measured error): the cheapest P3M found to meet ``tolerance`` on the RMS force error.
 
     Candidates are the three cheapest spacings of every setting (:data:`SETTINGS`, or
@@ -448,13 +465,15 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=Fals
     the RMS and configurations less favourable than the one checked as particles move). Trying
     other spacings and not only finer settings matters in thin boxes: in a ring 1 mm thick the
     normal force error was 2.4e-3 at h = 0.8 mm and 4e-4 at h = 1.1 mm or 0.6 mm.
+    ``precision="float32"`` evaluates in float32 (checked as such).
     """
     require_in_range("tolerance", tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
     box = tuple(float(x) for x in np.broadcast_to(np.asarray(box, float), (3,)))
     settings = PERIODIC_SETTINGS if periodic else tuple((3, *row) for row in SETTINGS)
     first = next((k for k, row in enumerate(settings) if row[-1] <= tolerance), len(settings) - 1)
     pool = sorted((c for order, a, kappa, _ in settings[first:]
-                   for c in candidates(positions, box, a, kappa, periodic=periodic, order=order)[:3]),
+                   for c in candidates(positions, box, a, kappa, periodic=periodic, order=order,
+                                       precision=precision)[:3]),
                   key=lambda c: c[0])
     exact = exact_on(_targets(len(positions), 1024, 0), positions, charges, strength, box=box, periodic=periodic)
     best = None
@@ -479,7 +498,7 @@ class P3MTerm(CellTerm):
         member's positions, with 1.5x the fullest short-range cell of any member as capacity."""
         positions = np.asarray(positions, dtype=float)
         structure, _ = for_tolerance(positions[0], charges, 1.0, box=box, tolerance=settings.tolerance,
-                                     periodic=periodic)
+                                     periodic=periodic, precision=settings.precision)
         occupancies = [structure.pairs.occupancy(x) for x in positions]
         return cls(dataclasses.replace(structure, capacity=headroom_capacity(occupancies)))
 
@@ -490,16 +509,18 @@ def compiled(structure):
     return jax.jit(structure.__call__)
 
 
-def p3m(positions, charges, strength, *, box, tolerance=1e-3, periodic=False):
+def p3m(positions, charges, strength, *, box, tolerance=1e-3, periodic=False, precision="float64"):
     """Long-range forces [N, 3] meeting a relative RMS force error ``tolerance``.
 
     ``phi_ij = -k c_i c_j / r`` (k = ``strength`` > 0 attracts); positions in [0, box).
     ``periodic=False``: open or wall-bounded boxes (no images). ``periodic=True``: the periodic
     sum of the system with a uniform neutralising background (Ewald's, as
     :func:`granjax.forces.pme`), checked against the Ewald sum on sampled targets.
+    ``precision="float32"`` evaluates in float32, checked against the same tolerance.
     """
     from granjax.forces.direct import _check
 
     _check(positions, charges, box, periodic)
-    structure, _ = for_tolerance(positions, charges, strength, box=box, tolerance=tolerance, periodic=periodic)
+    structure, _ = for_tolerance(positions, charges, strength, box=box, tolerance=tolerance, periodic=periodic,
+                                 precision=precision)
     return compiled(structure)(jnp.asarray(positions, dtype=float), jnp.asarray(charges, dtype=float), strength)[0]

@@ -107,8 +107,8 @@ class ScreenedPairs:
         cells, capacity = table.shape
         # slot N (and the extra empty cell) holds a zero charge far from everything
         slots = jnp.concatenate([table, jnp.full((1, capacity), n, jnp.int32)])
-        ext_positions = jnp.concatenate([positions, jnp.full((1, 3), 1e3 * max(self.box))])
-        ext_charges = jnp.concatenate([charges, jnp.zeros((1,))])
+        ext_positions = jnp.concatenate([positions, jnp.full((1, 3), 1e3 * max(self.box), positions.dtype)])
+        ext_charges = jnp.concatenate([charges, jnp.zeros((1,), charges.dtype)])
         cell_positions, cell_charges = ext_positions[slots], ext_charges[slots]  # [cells + 1, capacity, (3)]
         ids = self._flat_id(self._cell(positions))
         order = jnp.argsort(ids)
@@ -144,8 +144,8 @@ class ScreenedPairs:
 
         force, potential = jax.lax.map(block, (targets, target_cells))
         index = targets.reshape(-1)
-        forces = jnp.zeros((n + 1, 3)).at[index].set(force.reshape(-1, 3))[:n]
-        potentials = jnp.zeros((n + 1,)).at[index].set(potential.reshape(-1))[:n]
+        forces = jnp.zeros((n + 1, 3), force.dtype).at[index].set(force.reshape(-1, 3))[:n]
+        potentials = jnp.zeros((n + 1,), potential.dtype).at[index].set(potential.reshape(-1))[:n]
         if self.periodic:
             # the neutralising background inside r_c takes its share of the shift, so that the
             # energy of a homogeneous system is not offset by N n (4 pi/3) r_c^3 times the shift
