@@ -24,7 +24,6 @@ from benchmarks.timing import arguments, median_time
 from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels, compiled
 
-
 RADIUS = 5e-4  # the scenes' grains: a = 0.5 mm
 VOLUME_FRACTION = 0.076
 RING_RADIUS = 3.93e-4  # the thesis ring's grains

@@ -43,6 +43,11 @@ def main(argv=None):
         "p3m tol=1e-2": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-2}),
         "p3m tol=1e-3": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-3}),
         "p3m tol=1e-4": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-4}),
+        # the whole P3M evaluation in float32, checked against the same tolerance
+        "p3m tol=1e-3 float32": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-3,
+                                                         "precision": "float32"}),
+        "p3m tol=1e-4 float32": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-4,
+                                                         "precision": "float32"}),
     }
     rows = {}
     for name, scene in variants.items():
