@@ -154,7 +154,11 @@ def main(argv=None):
             if periodic:
                 continue
             for tolerance in TOLERANCES:
-                structure, _, setup = chosen(positions, charges, box, tolerance)
+                try:
+                    structure, _, setup = chosen(positions, charges, box, tolerance)
+                except ValueError as error:  # the tolerance is out of P3M's reach here: say so, go on
+                    record({**base, "method": f"p3m tol={tolerance:g}", "unreachable": str(error)})
+                    continue
                 fn = p3m_compiled(structure)
                 seconds, force = _measure(lambda: fn(positions, charges, 1.0), repeats)
                 add(f"p3m tol={tolerance:g}", seconds, force, reference, setup_seconds=setup)
@@ -211,7 +215,7 @@ def plot(rows, path):
         for r in chosen:
             ax.loglog(r["seconds"], r[error], markers[r["N"]], color=colours[r["method"]], alpha=0.85)
         for r in rows:
-            if r["config"] == kind and r["ratio_to_direct"] == 1.0:
+            if r["config"] == kind and r.get("ratio_to_direct") == 1.0:
                 ax.axvline(r["seconds"], color="k", lw=0.6, ls=":")
         for method in methods:
             ax.plot([], [], "s", color=colours[method], label=method)

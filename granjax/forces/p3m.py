@@ -39,7 +39,7 @@ from granjax._validation import require_in_range
 from granjax.constants import P3M_REACHABLE_TOLERANCE
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import CellTerm, headroom_capacity
-from granjax.memory import FLOAT, require_memory
+from granjax.memory import FLOAT, MemoryLimitError, require_memory
 
 ORDERS = (3, 5, 7)
 PRECISIONS = ("float64", "float32")
@@ -413,7 +413,12 @@ def candidates(positions, box, split_ratio, cutoff_ratio, *, periodic=False, ord
     for trial in _trials(tuple(box), split_ratio, cutoff_ratio, periodic, order, precision):
         if math.prod(trial.fft_shape) > _MAX_MESH_POINTS:
             break
-        structure = dataclasses.replace(trial, capacity=trial.pairs.occupancy(positions))
+        try:
+            structure = dataclasses.replace(trial, capacity=trial.pairs.occupancy(positions))
+        except MemoryLimitError:
+            # a coarse mesh whose short-range cells hold the whole system (a wide ring of 1e5
+            # asked for 20.7 GB): no candidate, where it used to end the search
+            continue
         found.append((_modelled_seconds(structure, len(positions)), structure))
     return sorted(found, key=lambda c: c[0])
 
@@ -454,7 +459,7 @@ def sampled_error(structure, positions, charges, strength, samples=1024, seed=0,
     return float(np.sqrt(np.mean(np.sum((force[targets] - exact) ** 2, axis=1)) / np.mean(np.sum(force**2, axis=1))))
 
 
-def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=False, checks=8, precision="float64"):
+def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=False, checks=None, precision="float64"):
     """(structure, measured error): the cheapest P3M found to meet ``tolerance`` on the RMS force error.
 
     Candidates are the three cheapest spacings of every setting (:data:`SETTINGS`, or
@@ -464,8 +469,10 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=Fals
     sampled error is at most 0.7 of the tolerance (the margin covers the sampling scatter of
     the RMS and configurations less favourable than the one checked as particles move). Trying
     other spacings and not only finer settings matters in thin boxes: in a ring 1 mm thick the
-    normal force error was 2.4e-3 at h = 0.8 mm and 4e-4 at h = 1.1 mm or 0.6 mm.
-    ``precision="float32"`` evaluates in float32 (checked as such).
+    normal force error was 2.4e-3 at h = 0.8 mm and 4e-4 at h = 1.1 mm or 0.6 mm. ``checks`` caps
+    how many candidates are checked (default: all of them; in the thesis ring at N = 1000 the
+    eight cheapest all missed 1e-3, at 7.6e-4 against the 7e-4 needed, and a finer setting met
+    it). ``precision="float32"`` evaluates in float32 (checked as such).
     """
     require_in_range("tolerance", tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
     box = tuple(float(x) for x in np.broadcast_to(np.asarray(box, float), (3,)))
@@ -477,12 +484,13 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=Fals
                   key=lambda c: c[0])
     exact = exact_on(_targets(len(positions), 1024, 0), positions, charges, strength, box=box, periodic=periodic)
     best = None
-    for _, structure in pool[:checks]:
+    pool = pool if checks is None else pool[:checks]
+    for _, structure in pool:
         error = sampled_error(structure, positions, charges, strength, exact=exact)
         if error <= 0.7 * tolerance:
             return structure, error
         best = error if best is None else min(best, error)
-    raise ValueError(f"tolerance = {tolerance:g} cannot be reached by P3M on this configuration: the best of {checks} "
+    raise ValueError(f"tolerance = {tolerance:g} cannot be reached by P3M on this configuration: the best of {len(pool)} "
                      f"candidates gave a relative RMS force error of {best:.2g} (needs <= {0.7 * tolerance:g}); "
                      f"allowed: tolerances above ~{best / 0.7:.2g}")
 
