@@ -464,7 +464,7 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=Fals
 
     Candidates are the three cheapest spacings of every setting (:data:`SETTINGS`, or
     :data:`PERIODIC_SETTINGS` with its assignment orders) from the first whose tabulated error
-    is within the tolerance on, tried in order of modelled time; each is checked against the
+    is within 3x the tolerance on, tried in order of modelled time; each is checked against the
     exact sum (direct, or Ewald when periodic) on 1024 random targets and accepted when the
     sampled error is at most 0.7 of the tolerance (the margin covers the sampling scatter of
     the RMS and configurations less favourable than the one checked as particles move). Trying
@@ -477,7 +477,10 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=Fals
     require_in_range("tolerance", tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
     box = tuple(float(x) for x in np.broadcast_to(np.asarray(box, float), (3,)))
     settings = PERIODIC_SETTINGS if periodic else tuple((3, *row) for row in SETTINGS)
-    first = next((k for k, row in enumerate(settings) if row[-1] <= tolerance), len(settings) - 1)
+    # tabulated errors are the worst of many configurations: settings up to 3x the tolerance are
+    # tried too (the check decides), which at N = 1e5 in the open gas halved the time at 1e-3
+    # (0.64 s at 4.9e-4 against 1.08 s at 1.8e-4, a 5x overshoot)
+    first = next((k for k, row in enumerate(settings) if row[-1] <= 3.0 * tolerance), len(settings) - 1)
     pool = sorted((c for order, a, kappa, _ in settings[first:]
                    for c in candidates(positions, box, a, kappa, periodic=periodic, order=order,
                                        precision=precision)[:3]),
