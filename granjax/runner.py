@@ -30,7 +30,7 @@ from granjax.constants import GRAVITATIONAL_CONSTANT
 from granjax.contact import SpringDashpot
 from granjax.forces.model import ForceModel, Parameters
 from granjax.integrator import VelocityVerlet
-from granjax.io.checkpoint import load_checkpoint, restore_run, save_run
+from granjax.io.checkpoint import restore_run, save_run
 from granjax.io.h5md import H5MDWriter, read_records, read_snapshots
 from granjax.neighbors import ContactSearch
 from granjax.records import Records
@@ -65,33 +65,41 @@ def boundary_of(scene):
     return Boundary(scene.boundary.kind, scene.box)
 
 
-def build(scene, positions, masses=None, *, check_time_step=True):
+def build(scene, positions, masses=None, *, check_time_step=True, checkpoint_state=None):
     """The integrator of a scene, its long-range term sized on ``positions`` [M, N, 3].
 
     ``masses`` [N] are the long-range charges (c_i = m_i; default the scene's N equal masses).
     ``check_time_step`` runs :meth:`Scene.advise` (False reproduces an unsafe run on purpose).
+    ``checkpoint_state`` (a checkpoint's meta) gives the long-range term back as it was saved.
     """
     p = scene.particles
     boundary = boundary_of(scene)
-    diameter = 2.0 * p.radius
-    search = ContactSearch(boundary, cutoff=diameter, skin=scene.integration.skin * diameter,
-                           brute_force=scene.integration.contact_search == "all_pairs")
+    search = contact_search(scene)
     time_step = scene.advise() if check_time_step else scene.time_step
     masses = np.full(np.shape(positions)[1], p.mass) if masses is None else np.asarray(masses)
-    forces = ForceModel(boundary, long_range_term(scene, positions, masses), scene.central_body,
+    forces = ForceModel(boundary, long_range_term(scene, positions, masses, checkpoint_state), scene.central_body,
                         long_range_every=scene.long_range.every)
     return VelocityVerlet(boundary, search, forces, time_step)
 
 
-def long_range_term(scene, positions, masses):
+def contact_search(scene):
+    """The scene's :class:`~granjax.neighbors.ContactSearch`: pairs within a diameter, plus the skin."""
+    diameter = 2.0 * scene.particles.radius
+    return ContactSearch(boundary_of(scene), cutoff=diameter, skin=scene.integration.skin * diameter,
+                         brute_force=scene.integration.contact_search == "all_pairs")
+
+
+def long_range_term(scene, positions, masses, checkpoint_state=None):
     """The :class:`~granjax.forces.term.LongRangeTerm` a scene asks for (or None), from the
-    registry :data:`granjax.registry.LONG_RANGE_METHODS`."""
+    registry :data:`granjax.registry.LONG_RANGE_METHODS`: built for the run, or as a
+    checkpoint's ``checkpoint_state`` describes it."""
     settings = scene.long_range
     if settings.method == "none":
         return None
-    return long_range_class(settings.method).for_run(
-        settings, box=scene.box, periodic=scene.boundary.kind == "periodic", positions=np.asarray(positions),
-        charges=masses, radius=scene.particles.radius)
+    term = long_range_class(settings.method)
+    run = dict(box=scene.box, periodic=scene.boundary.kind == "periodic", positions=np.asarray(positions),
+               charges=masses, radius=scene.particles.radius)
+    return term.for_run(settings, **run) if checkpoint_state is None else term.resumed(settings, checkpoint_state, **run)
 
 
 def initial_states(scene, extra=None):
@@ -196,11 +204,10 @@ def resume_from(scene, output):
     checkpoint = None if output is None else checkpoint_path(output)
     if checkpoint is None or not os.path.exists(checkpoint):
         raise FileNotFoundError(f"resume: no checkpoint {checkpoint!r} to resume from")
-    fields, _, _ = load_checkpoint(checkpoint)
-    integrator = build(scene, fields["position"], fields["mass"][0])
-    states, neighbors, done, integrator = restore_run(checkpoint, integrator, identity(scene))
+    states, neighbors, meta = restore_run(checkpoint, contact_search(scene), identity(scene))
+    integrator = build(scene, states.position, np.asarray(states.mass[0]), checkpoint_state=meta)
     states, neighbors, params = spread_members((states, neighbors, parameters(scene)), scene.ensemble.members)
-    return Prepared(scene, integrator, states, neighbors, params), done
+    return Prepared(scene, integrator, states, neighbors, params), int(meta["records_done"])
 
 
 def produce(prepared, output=None, *, done=None, progress=None):

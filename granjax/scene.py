@@ -11,7 +11,11 @@ from dataclasses import dataclass, field
 from importlib import resources
 
 from granjax._validation import require_choice, require_in_range, require_toml
-from granjax.constants import P3M_REACHABLE_TOLERANCE, strength_from_thesis
+from granjax.constants import (
+    P3M_PRECISIONS,
+    P3M_REACHABLE_TOLERANCE,
+    strength_from_thesis,
+)
 from granjax.memory import contact_pairs_per_particle, require_memory, run_bytes
 from granjax.registry import LONG_RANGE_METHODS
 
@@ -120,7 +124,7 @@ class LongRangeSection:
     def validate(self):
         require_choice("long_range.method", self.method, {"none", *LONG_RANGE_METHODS})
         require_in_range("long_range.tolerance", self.tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
-        require_choice("long_range.precision", self.precision, {"float64", "float32"})
+        require_choice("long_range.precision", self.precision, set(P3M_PRECISIONS))
         require_in_range("long_range.strength", self.strength)
         require_in_range("long_range.thesis_c", self.thesis_c)
         if self.strength != 0.0 and self.thesis_c != 0.0:

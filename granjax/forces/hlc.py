@@ -438,6 +438,8 @@ class HLCTerm(CellTerm):
     """The HLC method as a run's long-range term (scene ``method = "hlc"``); ``structure`` is an
     :class:`HLC` whose cell capacity grows when a cell overflows."""
 
+    structure_type = HLC
+
     @classmethod
     def for_run(cls, settings, *, box, periodic, positions, charges, radius):
         """Levels ``settings.levels`` (0: at most 10 particles per cell on average, and never

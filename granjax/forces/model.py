@@ -102,10 +102,6 @@ class ForceModel:
         """The same model with a long-range term that has more room (after an overflow)."""
         return self if self.long_range is None else dataclasses_std.replace(self, long_range=self.long_range.grown())
 
-    def restored(self, state):
-        """The model with the long-range state a checkpoint stored (its grown capacity)."""
-        return self if self.long_range is None else dataclasses_std.replace(self, long_range=self.long_range.restored(state))
-
     def checkpoint_state(self):
-        """What a checkpoint stores of the long-range term (:meth:`restored` takes it back)."""
+        """What a checkpoint stores of the long-range term (its ``resumed`` takes it back)."""
         return {} if self.long_range is None else self.long_range.checkpoint_state()

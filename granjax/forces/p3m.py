@@ -35,14 +35,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax._validation import require_in_range
-from granjax.constants import P3M_REACHABLE_TOLERANCE
+from granjax._validation import require_choice, require_in_range
+from granjax.constants import P3M_PRECISIONS, P3M_REACHABLE_TOLERANCE
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, MemoryLimitError, require_memory
 
 ORDERS = (3, 5, 7)
-PRECISIONS = ("float64", "float32")
 
 
 def _assignment_function(x, order):
@@ -150,8 +149,7 @@ class P3M:
         object.__setattr__(self, "periodic", bool(self.periodic))
         if self.order not in ORDERS:
             raise ValueError(f"order = {self.order!r} is not allowed; allowed: {list(ORDERS)}")
-        if self.precision not in PRECISIONS:
-            raise ValueError(f"precision = {self.precision!r} is not allowed; allowed: {list(PRECISIONS)}")
+        require_choice("precision", self.precision, P3M_PRECISIONS)
         _ = self.pairs  # validates the short-range cells
         require_memory(f"P3M mesh spacing = {self.spacing:.3g} m (FFT grid {self.fft_shape}) with capacity = "
                        f"{self.capacity} per cell", self.memory_estimate(),
@@ -502,6 +500,8 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=Fals
 class P3MTerm(CellTerm):
     """P3M as a run's long-range term (scene ``method = "p3m"``); ``structure`` is a :class:`P3M`
     whose short-range cell capacity grows when a cell overflows."""
+
+    structure_type = P3M
 
     @classmethod
     def for_run(cls, settings, *, box, periodic, positions, charges, radius):

@@ -8,8 +8,9 @@ things, and nothing else:
   configuration, the arrays and ``strength`` are traced);
 - ``term.grown()``: the same method with more room, after a block whose flag was raised (the
   block is then redone, see :func:`granjax.simulation.simulate`);
-- ``term.checkpoint_state()`` / ``term.restored(state)``: what a checkpoint must keep so that a
-  resumed run continues bit for bit (its grown capacity).
+- ``term.checkpoint_state()``: what a checkpoint must keep so that a resumed run continues bit
+  for bit (its structure and grown capacity); the classmethod ``resumed(settings, state, ...)``
+  builds the term back from it.
 
 A method is built from a scene's ``[long_range]`` section by the classmethod ``for_run``; the
 registry :data:`granjax.registry.LONG_RANGE_METHODS` maps the section's ``method`` name to the
@@ -21,6 +22,7 @@ import abc
 import dataclasses
 import json
 from dataclasses import dataclass
+from typing import ClassVar
 
 import jax.numpy as jnp
 
@@ -51,12 +53,18 @@ class LongRangeTerm(abc.ABC):
         return self
 
     def checkpoint_state(self):
-        """Scalars and strings a checkpoint stores for :meth:`restored` (none here)."""
+        """Scalars and strings a checkpoint stores for :meth:`resumed` (none here)."""
         return {}
 
     def restored(self, state):
         """The term with the ``state`` a checkpoint stored (:meth:`checkpoint_state`)."""
         return self
+
+    @classmethod
+    def resumed(cls, settings, state, **run):
+        """The term a checkpoint's ``state`` describes; by default the one :meth:`for_run`
+        builds from ``run`` (box, periodic, positions, charges, radius), :meth:`restored`."""
+        return cls.for_run(settings, **run).restored(state)
 
 
 @dataclass(frozen=True)
@@ -64,11 +72,12 @@ class CellTerm(LongRangeTerm):
     """A term evaluated by a cell structure (HLC, P3M) whose per-cell slots may overflow.
 
     Attributes:
-      structure: a frozen dataclass with a ``capacity`` field whose call gives (forces,
-        per-particle potentials [J], overflow flag).
+      structure: a frozen dataclass (of the subclass's ``structure_type``) with a ``capacity``
+        field, whose call gives (forces, per-particle potentials [J], overflow flag).
     """
 
     structure: object
+    structure_type: ClassVar[type]
 
     def __call__(self, positions, charges, strength):
         force, potentials, overflow = self.structure(positions, charges, strength)
@@ -91,12 +100,17 @@ class CellTerm(LongRangeTerm):
         return {"long_range_structure": json.dumps(dataclasses.asdict(self.structure))}
 
     def restored(self, state):
-        if "long_range_structure" in state:
-            fields = json.loads(state["long_range_structure"])
-            fields = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
-            return dataclasses.replace(self, structure=dataclasses.replace(self.structure, **fields))
-        capacity = int(state.get("hlc_capacity", 0))  # checkpoints written before this interface
+        capacity = int(state.get("hlc_capacity", 0))  # checkpoints written before the whole structure was
         return self.with_capacity(capacity) if capacity else self
+
+    @classmethod
+    def resumed(cls, settings, state, **run):
+        # straight from the stored structure: searching again (P3M's for_tolerance) would cost
+        # seconds, and could fail on positions that no longer meet the tolerance
+        if "long_range_structure" not in state:
+            return super().resumed(settings, state, **run)
+        fields = json.loads(state["long_range_structure"])
+        return cls(cls.structure_type(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}))
 
 
 def headroom_capacity(occupancies, headroom=1.5):

@@ -56,9 +56,11 @@ def save_run(path, states, neighbors, done, identity, integrator):
     save_checkpoint(path, states=states, neighbors=neighbors, meta=meta)
 
 
-def restore_run(path, integrator, identity):
-    """(states, neighbors, records done, integrator) of a :func:`save_run` checkpoint; the
-    integrator gets back the capacities the checkpointed run had, so it continues bit for bit."""
+def restore_run(path, search, identity):
+    """(states, contact lists, meta) of a :func:`save_run` checkpoint whose ``identity`` matches:
+    the lists rebuilt by ``search`` (a :class:`~granjax.neighbors.ContactSearch`) with the
+    capacities the checkpointed run had; ``meta["records_done"]`` and the long-range term's
+    state, from which its ``resumed`` builds it back (:func:`granjax.runner.resume_from`)."""
     import jax.numpy as jnp
 
     from granjax.state import ParticleState
@@ -67,7 +69,6 @@ def restore_run(path, integrator, identity):
     if meta["scene"] != identity:
         raise ValueError(f"resume: checkpoint {path!r} belongs to a different scene; start a new run instead")
     states = ParticleState(**{k: jnp.asarray(v) for k, v in fields.items()})
-    search = integrator.search
     if "touching" not in arrays:
         raise ValueError(f"resume: checkpoint {path!r} was written by an earlier granjax (no contact flags); "
                          "start a new run instead")
@@ -85,5 +86,4 @@ def restore_run(path, integrator, identity):
         )
     neighbors = neighbors.set(candidates=candidates, touching=jnp.asarray(arrays["touching"]),
                               near=jnp.asarray(arrays["near"]))
-    integrator = dataclasses.replace(integrator, force_fn=integrator.force_fn.restored(meta))
-    return states, neighbors, int(meta["records_done"]), integrator
+    return states, neighbors, meta
