@@ -34,6 +34,7 @@ from functools import cached_property, lru_cache
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax import lax
 
 from granjax._validation import require_choice, require_in_range
 from granjax.constants import P3M_PRECISIONS, P3M_REACHABLE_TOLERANCE
@@ -86,6 +87,28 @@ def _autocorrelation(weight, slope):
         values.append(jnp.sum(a * b, axis=-1))
         slopes.append(jnp.sum(slope[..., low:high] * b + a * slope[..., low + o:high + o], axis=-1))
     return jnp.stack(values, axis=-1), jnp.stack(slopes, axis=-1)
+
+
+# one particle's cloud as a p x p x p block of the grid at its corner node: a windowed scatter and
+# gather do one index computation per particle where flat ones did p^3 (the gather 3x faster)
+_SCATTER_WINDOW = lax.ScatterDimensionNumbers(update_window_dims=(1, 2, 3), inserted_window_dims=(),
+                                              scatter_dims_to_operand_dims=(0, 1, 2))
+_GATHER_WINDOW = lax.GatherDimensionNumbers(offset_dims=(1, 2, 3), collapsed_slice_dims=(), start_index_map=(0, 1, 2))
+
+
+def _fold(grid, half, order):
+    """The periodic mesh from a grid padded by ``half`` nodes before and ``order - 1 - half`` after
+    each axis: the padding's charge added onto the nodes it wraps to."""
+    for axis in range(3):
+        nodes = grid.shape[axis] - (order - 1)
+
+        def part(start, stop, axis=axis):
+            return tuple(slice(start, stop) if i == axis else slice(None) for i in range(3))
+
+        core = grid[part(half, half + nodes)]
+        grid = core.at[part(nodes - half, nodes)].add(grid[part(0, half)]).at[part(0, order - 1 - half)].add(
+            grid[part(half + nodes, None)])
+    return grid
 
 
 def _green(k2, split):
@@ -279,7 +302,12 @@ class P3M:
 
     # long range -------------------------------------------------------------------------------
     def _mesh(self, positions, charges, strength):
-        """Mesh forces [N, 3] and potentials [N] of the smooth erf part (self term removed)."""
+        """Mesh forces [N, 3] and potentials [N] of the smooth erf part (self term removed).
+
+        Each particle's cloud is one p x p x p window of the grid: scattered and gathered as a
+        block at its corner node (on a grid padded by p - 1 nodes when periodic, folded back
+        after the scatter and wrapped before the gather), and contracted one axis at a time.
+        """
         dtype = positions.dtype
         h = jnp.asarray(self.node_spacing, dtype)
         if self.periodic:
@@ -291,25 +319,33 @@ class P3M:
         # node j of the cloud sits at x = nearest + j: its weight is W(delta - j), d/dx W'(delta - j)/h
         weight, slope = _assignment(delta, self.order)  # [N, axis, stencil]
         slope = slope / h[:, None]
-        index = nearest[..., None] + jnp.asarray(self.stencil)
-        if self.periodic:
-            index = jnp.mod(index, jnp.asarray(self.nodes)[:, None])
-        px, py, pz = self.fft_shape
-        size = self.cloud
-        flat = ((index[:, 0, :, None, None] * py + index[:, 1, None, :, None]) * pz
-                + index[:, 2, None, None, :]).reshape(-1, size)
+        half = (self.order - 1) // 2
+        # the window's corner: node nearest - half, at padded index nearest (periodic) -- the
+        # padding holds the half nodes on either side of the mesh
+        corner = jnp.mod(nearest, jnp.asarray(self.nodes)) if self.periodic else nearest - half
         wx, wy, wz = weight[:, 0], weight[:, 1], weight[:, 2]
         sx, sy, sz = slope[:, 0], slope[:, 1], slope[:, 2]
         cloud = (charges[:, None, None, None] * wx[:, :, None, None] * wy[:, None, :, None] * wz[:, None, None, :])
-        density = jax.ops.segment_sum(cloud.ravel(), flat.ravel(), px * py * pz)
-        potential_grid = jnp.fft.irfftn(jnp.fft.rfftn(density.reshape(self.fft_shape)) * jnp.asarray(self.kernel, dtype),
-                                        s=self.fft_shape)
-        at_cloud = potential_grid.ravel()[flat].reshape(-1, *(self.order,) * 3)
-        # interpolation and its gradient as separable contractions over the cloud's three axes
-        field = jnp.stack([jnp.einsum("nijk,ni,nj,nk->n", at_cloud, sx, wy, wz),
-                           jnp.einsum("nijk,ni,nj,nk->n", at_cloud, wx, sy, wz),
-                           jnp.einsum("nijk,ni,nj,nk->n", at_cloud, wx, wy, sz)], axis=1)
-        interpolated = jnp.einsum("nijk,ni,nj,nk->n", at_cloud, wx, wy, wz)
+        window = (self.order,) * 3
+        if self.periodic:
+            grid = lax.scatter_add(jnp.zeros(tuple(g + self.order - 1 for g in self.nodes), dtype), corner, cloud,
+                                   _SCATTER_WINDOW, mode="clip")
+            density = _fold(grid, half, self.order)
+        else:
+            density = lax.scatter_add(jnp.zeros(self.fft_shape, dtype), corner, cloud, _SCATTER_WINDOW,
+                                      mode="clip")
+        potential_grid = jnp.fft.irfftn(jnp.fft.rfftn(density) * jnp.asarray(self.kernel, dtype), s=self.fft_shape)
+        if self.periodic:
+            potential_grid = jnp.pad(potential_grid, [(half, self.order - 1 - half)] * 3, mode="wrap")
+        at_cloud = lax.gather(potential_grid, corner, _GATHER_WINDOW, slice_sizes=window, mode="clip")
+        # interpolation and its gradient, one axis at a time: z, then y, then x
+        along_z = jnp.sum(at_cloud * wz[:, None, None, :], axis=-1)
+        slope_z = jnp.sum(at_cloud * sz[:, None, None, :], axis=-1)
+        along_zy = jnp.sum(along_z * wy[:, None, :], axis=-1)
+        field = jnp.stack([jnp.sum(along_zy * sx, axis=-1),
+                           jnp.sum(jnp.sum(along_z * sy[:, None, :], axis=-1) * wx, axis=-1),
+                           jnp.sum(jnp.sum(slope_z * wy[:, None, :], axis=-1) * wx, axis=-1)], axis=1)
+        interpolated = jnp.sum(along_zy * wx, axis=-1)
         # a particle's own cloud acts on it through the mesh (a position-dependent self-force and
         # self-energy, ~0.3 % of 1/r_s^2 at r_s = h for TSC: as large as the pair force at 8 r_s);
         # removed exactly. Its energy c^T S c = sum_o S(o) A_x(o_x) A_y(o_y) A_z(o_z) goes through the
@@ -318,11 +354,16 @@ class P3M:
         own, own_slope = _autocorrelation(weight, slope)  # [N, axis, 2p - 1]
         ox, oy, oz = own[:, 0], own[:, 1], own[:, 2]
         kernel = jnp.asarray(self.self_kernel, dtype)
-        self_field = 0.5 * jnp.stack([jnp.einsum("ijk,ni,nj,nk->n", kernel, own_slope[:, 0], oy, oz),
-                                      jnp.einsum("ijk,ni,nj,nk->n", kernel, ox, own_slope[:, 1], oz),
-                                      jnp.einsum("ijk,ni,nj,nk->n", kernel, ox, oy, own_slope[:, 2])], axis=1)
+        width = kernel.shape[0]
+        # contracted over z by one matrix product, shared by the energy and the x and y forces
+        self_z = (oz @ kernel.reshape(-1, width).T).reshape(-1, width, width)
+        self_zs = (own_slope[:, 2] @ kernel.reshape(-1, width).T).reshape(-1, width, width)
+        self_zy = jnp.sum(self_z * oy[:, None, :], axis=-1)
+        self_field = 0.5 * jnp.stack([jnp.sum(self_zy * own_slope[:, 0], axis=-1),
+                                      jnp.sum(jnp.sum(self_z * own_slope[:, 1, None, :], axis=-1) * ox, axis=-1),
+                                      jnp.sum(jnp.sum(self_zs * oy[:, None, :], axis=-1) * ox, axis=-1)], axis=1)
         field = field - charges[:, None] * self_field
-        interpolated = interpolated - charges * jnp.einsum("ijk,ni,nj,nk->n", kernel, ox, oy, oz)
+        interpolated = interpolated - charges * jnp.sum(self_zy * ox, axis=-1)
         if self.periodic:
             # Ewald's self and background terms: -alpha/sqrt(pi) sum c^2 - pi Q^2/(2 V alpha^2)
             # with alpha = 1/(2 r_s), shared out per particle (the energy is half the sum)

@@ -19,6 +19,7 @@ from granjax._validation import require_in_range
 from granjax.boundary import minimum_image
 from granjax.forces.cells import cell_table
 from granjax.forces.direct import _sum_rows
+from granjax.forces.kernel import reciprocal_sqrt
 
 _STENCIL = np.array([-1, 0, 1])
 
@@ -127,7 +128,7 @@ class ScreenedPairs:
                 d = [minimum_image(component, side) for component, side in zip(d, self.box)]
             r2 = d[0] ** 2 + d[1] ** 2 + d[2] ** 2
             use = (r2 < self.cutoff**2) & (r2 > 0.0)
-            inverse = jax.lax.rsqrt(jnp.where(use, r2, 1.0))
+            inverse = reciprocal_sqrt(jnp.where(use, r2, 1.0))
             scaled = r2 * inverse / split
             gauss = jnp.exp(-scaled * scaled)
             coupling = jnp.where(use, strength * ext_charges[i] * cell_charges[neighbours[cell]].reshape(-1), 0.0)
