@@ -16,7 +16,7 @@ particle's cell exactly once (``tests/test_hlc.py`` checks the tables).
   pseudo particle by its members (the coverage reference).
 * Block moments come from cell moments (segment sums over cell ids) and box-filter sums over the
   cell grid, ``B_(h+1)[x] = B_h[x] + B_h[x + b] + B_h[x + 2b]`` per axis, exact and cheap.
-* Periodic: the grid is extended by periodic images with their moments shifted, so each other
+* Periodic: moments are kept about each block's corner cell, so the grids wrap; each other
   particle acts once, through the image whose cell lies in the cube centred on the target's
   cell (not the particle-centred minimum image of the direct sum). ``background=True`` adds the
   field of a neutralising uniform background over that cube, ``+k c_i rho (4 pi/3) delta_i``
@@ -39,6 +39,7 @@ import numpy as np
 
 from granjax._validation import require_choice, require_finite, require_in_range
 from granjax.forces.cells import cell_table
+from granjax.forces.direct import _sum_rows
 from granjax.forces.kernel import inverse_power
 from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, INDEX, require_memory
@@ -120,8 +121,7 @@ class HLC:
         gathered = tile * slots * self.capacity * per_slot
         if self.order == "exact":
             return gathered
-        extended = math.prod(c + 2 * p for c, p in zip(self.cells, self.padding))
-        return (self.far_levels + 3) * extended * _K * FLOAT + gathered + math.prod(self.cells) * self.capacity * INDEX
+        return (self.far_levels + 3) * math.prod(self.grid_shape) * _K * FLOAT + gathered + math.prod(self.cells) * self.capacity * INDEX
 
     # geometry ---------------------------------------------------------------------------
     @property
@@ -158,9 +158,15 @@ class HLC:
 
     @property
     def padding(self):
-        """Fringe/image cells added on each side of each axis."""
+        """Empty fringe cells added on each side of each axis without periodicity; none when
+        periodic, where the moment grids wrap."""
         top = self.block_sizes[-1]
-        return tuple((3 * top - 1) // 2 if d else 0 for d in self.divided)
+        return tuple((3 * top - 1) // 2 if d and not self.periodic else 0 for d in self.divided)
+
+    @property
+    def grid_shape(self):
+        """Cells per axis of the moment grids: the cells, plus the fringe without periodicity."""
+        return tuple(c + 2 * p for c, p in zip(self.cells, self.padding))
 
     def block_start(self, h_index, offset):
         """Start of block (level index, unit offset) relative to the target's cell, per axis."""
@@ -215,32 +221,43 @@ class HLC:
         m2 = m2 + outer + jnp.swapaxes(outer, -1, -2) + q[..., None] * shift[..., :, None] * shift[..., None, :]
         return jnp.concatenate([count, q, a, s1 + a * shift, d + q * shift, m2.reshape(m.shape[:-1] + (9,))], axis=-1)
 
-    def _extended_index(self, axis):
-        n, pad = self.cells[axis], self.padding[axis]
-        x = np.arange(-pad, n + pad)
-        if self.periodic and self.divided[axis]:
-            return np.mod(x, n), np.floor_divide(x, n), np.ones_like(x, bool)
-        return np.clip(x, 0, n - 1), np.zeros_like(x), (x >= 0) & (x < n)
-
     def block_moments(self, positions, charges):
-        """Box-filtered moment grids, one per far level, on the extended grid [ex, ey, ez, 18]."""
+        """Moment grids, one per far level, [*grid_shape, 18]: at cell x, the moments of the block
+        of b^3 cells starting at x (b = 3^(h-1) per divided axis), about the centre of cell x.
+
+        Moments about each block's own corner cell are translation invariant, so a periodic grid
+        wraps (``roll``) with no image shifts and needs no extension; without periodicity the
+        grid has empty fringe cells. ``B_(h+1)[x] = sum_j T(j b w) B_h[x + j b]`` per axis, j = 0..2,
+        with T translating moments by j b cell widths (``_shift_moments``).
+        """
         cell = self.cell_of(positions)
-        moments = jax.ops.segment_sum(self._particle_moments(positions, charges), self._flat_id(cell), int(np.prod(self.cells)))
-        grid = moments.reshape(self.cells + (_K,))
-        base, image, inside = zip(*(self._extended_index(a) for a in range(3)))
-        grid = grid[np.ix_(base[0], base[1], base[2])]
-        mask = inside[0][:, None, None] & inside[1][None, :, None] & inside[2][None, None, :]
-        shift = np.stack(np.meshgrid(*[image[a] * self.box[a] for a in range(3)], indexing="ij"), axis=-1)
-        grid = jnp.where(mask[..., None], self._shift_moments(grid, jnp.asarray(shift, dtype=float)), 0.0)
+        local = positions - (cell + 0.5) * jnp.asarray(self.width)
+        moments = jax.ops.segment_sum(self._particle_moments(local, charges), self._flat_id(cell), int(np.prod(self.cells)))
+        grid = jnp.pad(moments.reshape(self.cells + (_K,)), [(p, p) for p in self.padding] + [(0, 0)])
         grids = [grid]
         for h in range(1, self.far_levels):
             b = self.block_sizes[h - 1]
             g = grids[-1]
             for axis in range(3):
                 if self.divided[axis]:
-                    g = _shifted(g, 0, axis) + _shifted(g, b, axis) + _shifted(g, 2 * b, axis)
+                    step = np.zeros(3)
+                    step[axis] = b * self.width[axis]
+                    g = sum(self._shift_moments(self._ahead(g, j * b, axis), jnp.asarray(j * step)) for j in range(3))
             grids.append(g)
         return grids
+
+    def _ahead(self, grid, amount, axis):
+        """grid[x + amount] along ``axis``: wrapped when periodic, else zeros past the end."""
+        return jnp.roll(grid, -amount, axis) if self.periodic else _shifted(grid, amount, axis)
+
+    def _block_index(self, start):
+        """Flat index into a moment grid of the blocks starting at cells ``start`` [..., 3]."""
+        if self.periodic:
+            start = jnp.mod(start, jnp.asarray(self.cells))
+        else:
+            start = start + jnp.asarray(self.padding)
+        _, gy, gz = self.grid_shape
+        return (start[..., 0] * gy + start[..., 1]) * gz + start[..., 2]
 
     # cell table ----------------------------------------------------------------------------
     def cell_table(self, positions):
@@ -265,103 +282,125 @@ class HLC:
 
     # forces ----------------------------------------------------------------------------------
     def __call__(self, positions, charges, strength, tile=256):
-        """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag."""
+        """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag.
+
+        Targets go in cell order, so that the targets of one tile read the same cells and blocks;
+        each far level's pseudo particles (centre, charge, dipole, second moment) are formed once
+        per cell of its grid (:func:`_pseudo_particles`), not once per target and block.
+        """
         positions = jnp.asarray(positions, dtype=float)
         charges = jnp.asarray(charges, dtype=float)
         n = positions.shape[0]
         table, occupancy = self.cell_table(positions)
-        grids = None if self.order == "exact" else self.block_moments(positions, charges)
+        pseudo = None
+        if self.order != "exact":
+            grids = self.block_moments(positions, charges)
+            # level 1 of the sphere loses, per target, the particles it treats exactly; the
+            # levels above are stacked into one table. Pseudo particles are formed per target
+            # from gathered moments: formed per cell, XLA fused the moment grids' sums into
+            # each of their 14 columns and recomputed them (45 ms instead of 2 at H = 3, N = 5832)
+            pseudo = (grids[0] if self.near_field == "sphere" else None,
+                      jnp.concatenate([g.reshape(-1, _K) for g in grids[1:]]) if len(grids) > 1 else jnp.zeros((0, _K)))
         tile = int(min(tile, n))
         padded = -(-n // tile) * tile
-        index = jnp.concatenate([jnp.arange(n), jnp.full((padded - n,), n)]).reshape(-1, tile)
+        order = jnp.argsort(self._flat_id(self.cell_of(positions)))
+        index = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
         ext_positions = jnp.concatenate([positions, jnp.zeros((1, 3))])  # slot N: padding, zero charge
         ext_charges = jnp.concatenate([charges, jnp.zeros((1,))])
 
         def one_tile(ids):
-            return jax.vmap(lambda i: self._one(i, ext_positions, ext_charges, strength, table, grids))(ids)
+            return jax.vmap(lambda i: self._one(i, ext_positions, ext_charges, strength, table, pseudo))(ids)
 
-        forces, potentials = jax.lax.map(one_tile, index)
-        forces = forces.reshape(padded, 3)[:n]
-        potentials = potentials.reshape(padded)[:n]
+        force, potential = jax.lax.map(one_tile, index)
+        index = index.reshape(-1)
+        forces = jnp.zeros((n + 1, 3)).at[index].set(force.reshape(-1, 3))[:n]
+        potentials = jnp.zeros((n + 1,)).at[index].set(potential.reshape(-1))[:n]
         if self.background:
             forces, potentials = self._add_background(positions, charges, strength, forces, potentials)
         return forces, potentials, occupancy > self.capacity
 
     def _pair(self, target, target_charge, sources, source_charges, strength, mask):
-        d = target - sources
-        r2 = jnp.sum(d**2, axis=-1)
+        """Force components and potentials of each of ``sources`` [..., 3] on one target (four [S] arrays)."""
+        d = [target[a] - sources[..., a] for a in range(3)]
+        r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         ok = mask & (r2 > 0.0)
         safe = jnp.where(ok, r2, 1.0)
         s = self.exponent
         inv = inverse_power(safe, s)
-        coupling = strength * target_charge * source_charges
-        force = jnp.where(ok[..., None], (-s * coupling * inv / safe)[..., None] * d, 0.0)
-        return jnp.sum(force.reshape(-1, 3), axis=0), jnp.sum(jnp.where(ok, -coupling * inv, 0.0))
+        coupling = jnp.where(ok, strength * target_charge * source_charges, 0.0)
+        g = -s * coupling * inv / safe
+        return tuple((g * x).reshape(-1) for x in d) + ((-coupling * inv).reshape(-1),)
 
-    def _one(self, i, positions, charges, strength, table, grids):
+    @cached_property
+    def _level_offsets(self):
+        """[levels, blocks, 3] start of each block relative to the target's cell."""
+        return np.stack([[self.block_start(h, o) for o in self.offsets] for h in range(self.far_levels)])
+
+    def _one(self, i, positions, charges, strength, table, pseudo):
         n = positions.shape[0] - 1
         target = positions[i]
         cell = self.cell_of(target)
         if self.order == "exact":
-            return self._exact(i, cell, positions, charges, strength, table)
+            return _total([self._exact(i, cell, positions, charges, strength, table)])
         near = np.concatenate([np.zeros((1, 3), int), self.offsets])  # own cell first, then the level-1 blocks
         ids, shift, valid = self._neighbour_cells(cell, near)
         members = table[ids]  # [27, capacity]
         source = positions[members] + shift[:, None, :]
         use = valid[:, None] & (members < n) & (members != i)
-        distance = jnp.linalg.norm(target - source, axis=-1)
         if self.near_field == "sphere":
-            exact = use & (jnp.arange(len(near))[:, None] == 0) | use & (distance < self.inner_cutoff)
+            r2 = jnp.sum((target - source) ** 2, axis=-1)
+            exact = use & (jnp.arange(len(near))[:, None] == 0) | use & (r2 < self.inner_cutoff**2)
         else:
             exact = use
-        force, potential = self._pair(target, charges[i], source, charges[members], strength, exact)
-        for h, grid in enumerate(grids):
-            if h == 0 and self.near_field == "cells":
-                continue
-            start = cell[None, :] + jnp.asarray(np.stack([self.block_start(h, o) for o in self.offsets])) + jnp.asarray(self.padding)
-            block = grid[start[:, 0], start[:, 1], start[:, 2]]  # [offsets, 18]
-            if h == 0:
-                removed = jax.vmap(self._particle_moments)(source[1:], jnp.where(exact[1:], charges[members[1:]], 0.0))
-                removed = removed.at[..., 0].set(jnp.where(exact[1:], 1.0, 0.0))
-                block = block - jnp.sum(removed, axis=1)
-            f, p = self._far(target, charges[i], block, strength)
-            force, potential = force + f, potential + p
-        return force, potential
+        parts = [self._pair(target, charges[i], source, charges[members], strength, exact)]
+        first, rest = pseudo
+        width = jnp.asarray(self.width)
+        if first is not None:
+            start = cell + jnp.asarray(self._level_offsets[0])
+            reference = (start + 0.5) * width  # the blocks' cell centres, through the image of each
+            removed = jax.vmap(self._particle_moments)(source[1:] - reference[:, None, :],
+                                                       jnp.where(exact[1:], charges[members[1:]], 0.0))
+            removed = removed.at[..., 0].set(jnp.where(exact[1:], 1.0, 0.0))
+            block = first.reshape(-1, _K)[self._block_index(start)] - jnp.sum(removed, axis=1)
+            parts.append(self._far(target, charges[i], _pseudo_particles(block), reference, strength))
+        if rest.shape[0]:
+            # every far level's blocks in one gather from the stacked per-cell tables
+            start = cell + jnp.asarray(self._level_offsets[1:])  # [levels - 1, blocks, 3]
+            flat = self._block_index(start) + jnp.asarray(np.arange(self.far_levels - 1) * math.prod(self.grid_shape))[:, None]
+            reference = ((start + 0.5) * width).reshape(-1, 3)
+            parts.append(self._far(target, charges[i], _pseudo_particles(rest[flat.reshape(-1)]), reference, strength))
+        return _total(parts)
 
-    def _far(self, target, target_charge, block, strength):
-        """Multipole forces of pseudo particles with moments ``block`` [P, 18] on one target."""
-        count, q, a = block[:, 0], block[:, 1], block[:, 2]
-        occupied = count > 0.5
-        safe_a = jnp.where(occupied & (a > 0.0), a, 1.0)
-        center = block[:, 3:6] / safe_a[:, None]
-        d = target - center
-        r2 = jnp.sum(d**2, axis=-1)
-        occupied = occupied & (a > 0.0) & (r2 > 0.0)
+    def _far(self, target, target_charge, pseudo, reference, strength):
+        """Multipole force components and potentials of each pseudo particle of ``pseudo`` [P, 14]
+        (:func:`_pseudo_particles`, centres relative to ``reference`` [P, 3]) on one target (four
+        [P] arrays): eq 2.13 (m) and 2.14 (m+q)."""
+        occupied, q = pseudo[:, 0] > 0.5, pseudo[:, 1]
+        d = [target[a] - reference[:, a] - pseudo[:, 2 + a] for a in range(3)]
+        r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        occupied = occupied & (r2 > 0.0)
         safe_r2 = jnp.where(occupied, r2, 1.0)
         s = self.exponent
         inv = inverse_power(safe_r2, s)
-        coupling = strength * target_charge
+        u = inv / safe_r2  # r^-(s+2)
+        coupling = jnp.where(occupied, strength * target_charge, 0.0)
         # monopole
-        potential = -coupling * q * inv
-        force = (-s * coupling * q * inv / safe_r2)[:, None] * d
+        potential = -q * inv
+        g = -s * q * u  # force along d
+        force = [0.0, 0.0, 0.0]
         if self.order == "m+q":
-            dipole = block[:, 6:9] - q[:, None] * center
-            outer = block[:, 6:9][:, :, None] * center[:, None, :]
-            second = block[:, 9:18].reshape(-1, 3, 3) - outer - jnp.swapaxes(outer, 1, 2) + q[:, None, None] * center[:, :, None] * center[:, None, :]
-            pd = jnp.sum(dipole * d, axis=1)
-            md = jnp.einsum("pab,pb->pa", second, d)
-            dmd = jnp.sum(d * md, axis=1)
-            trace = jnp.trace(second, axis1=1, axis2=2)
+            dipole = [pseudo[:, 5 + a] for a in range(3)]
+            xx, yy, zz, xy, xz, yz = (pseudo[:, 8 + k] for k in range(6))
+            md = [xx * d[0] + xy * d[1] + xz * d[2], xy * d[0] + yy * d[1] + yz * d[2], xz * d[0] + yz * d[1] + zz * d[2]]
+            pd = dipole[0] * d[0] + dipole[1] * d[1] + dipole[2] * d[2]
+            dmd = md[0] * d[0] + md[1] * d[1] + md[2] * d[2]
+            trace = xx + yy + zz
+            u2 = u / safe_r2
             # phi = -k c [s p.d / r^(s+2) + (s(s+2) dMd / r^(s+4) - s trM / r^(s+2)) / 2]; F = -grad phi
-            potential = potential - coupling * (s * pd * inv / safe_r2 + 0.5 * (s * (s + 2) * dmd * inv / safe_r2**2 - s * trace * inv / safe_r2))
-            grad_dipole = s * (dipole * (inv / safe_r2)[:, None] - (s + 2) * (pd * inv / safe_r2**2)[:, None] * d)
-            grad_quad = 0.5 * (
-                s * (s + 2) * (2 * md * (inv / safe_r2**2)[:, None] - (s + 4) * (dmd * inv / safe_r2**3)[:, None] * d)
-                - s * trace[:, None] * (-(s + 2) * (inv / safe_r2**2)[:, None] * d)
-            )
-            force = force + coupling * (grad_dipole + grad_quad)
-        force = jnp.where(occupied[:, None], force, 0.0)
-        return jnp.sum(force, axis=0), jnp.sum(jnp.where(occupied, potential, 0.0))
+            potential = potential - (s * pd * u + 0.5 * (s * (s + 2) * dmd * u2 - s * trace * u))
+            g = g - s * (s + 2) * pd * u2 + 0.5 * s * (s + 2) * (trace * u2 - (s + 4) * dmd * u2 / safe_r2)
+            force = [s * dipole[a] * u + s * (s + 2) * md[a] * u2 for a in range(3)]
+        return tuple(coupling * (force[a] + g * d[a]) for a in range(3)) + (coupling * potential,)
 
     def _exact(self, i, cell, positions, charges, strength, table):
         n = positions.shape[0] - 1
@@ -378,6 +417,35 @@ class HLC:
         forces = forces + strength * charges[:, None] * density * (4.0 * math.pi / 3.0) * offset
         potentials = potentials - strength * charges * density * (2.0 * math.pi / 3.0) * jnp.sum(offset**2, axis=1)
         return forces, potentials
+
+
+def _total(parts):
+    """Force [3] and potential on one target from parts of (fx, fy, fz, potential) arrays, in one
+    variadic reduction: separate sums would each recompute the pair terms they reduce."""
+    *force, potential = _sum_rows(tuple(jnp.concatenate(column)[None] for column in zip(*parts)))
+    return jnp.concatenate(force), potential[0]
+
+
+_PSEUDO = 14  # per pseudo particle: occupied, q, centre (3), dipole (3), second moment xx yy zz xy xz yz
+
+
+def _pseudo_particles(moments):
+    """Pseudo particles [..., 14] from block moments [..., 18]: occupied (1 or 0), charge q, the
+    centre of |c| (eq 2.13; in the moments' frame), and the dipole and second moment about that
+    centre (eq 2.14).
+    Empty blocks (no particle or no |c|) get zeros and occupied = 0."""
+    count, q, a = moments[..., 0], moments[..., 1], moments[..., 2]
+    occupied = (count > 0.5) & (a > 0.0)
+    centre = moments[..., 3:6] / jnp.where(occupied, a, 1.0)[..., None]
+    first = moments[..., 6:9]
+    dipole = first - q[..., None] * centre
+    second = moments[..., 9:18]
+    pairs = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+    quadrupole = [second[..., 3 * i + j] - first[..., i] * centre[..., j] - first[..., j] * centre[..., i]
+                  + q * centre[..., i] * centre[..., j] for i, j in pairs]
+    columns = [occupied.astype(moments.dtype), q, *(centre[..., a] for a in range(3)),
+               *(dipole[..., a] for a in range(3)), *quadrupole]
+    return jnp.where(occupied[..., None], jnp.stack(columns, axis=-1), 0.0)
 
 
 def _shifted(grid, amount, axis):
