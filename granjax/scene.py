@@ -12,8 +12,8 @@ from importlib import resources
 
 from granjax._validation import require_choice, require_in_range, require_toml
 from granjax.constants import (
-    P3M_PRECISIONS,
     P3M_REACHABLE_TOLERANCE,
+    PRECISIONS,
     strength_from_thesis,
 )
 from granjax.memory import contact_pairs_per_particle, require_memory, run_bytes
@@ -117,14 +117,14 @@ class LongRangeSection:
     cover: str = "full"                # HLC, walls/open: "full" | "thesis"
     flat: bool = False                 # HLC: 3^H x 3^H x 1 cells, for thin boxes (rings)
     tolerance: float = 1e-3            # P3M: relative RMS force error to meet (periodic: vs Ewald)
-    precision: str = "float64"         # P3M: "float64" | "float32" (checked against the tolerance as such)
+    precision: str = "float64"         # direct, HLC, P3M: "float64" | "float32" (P3M checks its tolerance as such)
     every: int = 1                     # steps between long-range kicks (impulse multiple time stepping)
     during_equilibration: bool = False # thesis ch 4: long-range forces start with dissipation
 
     def validate(self):
         require_choice("long_range.method", self.method, {"none", *LONG_RANGE_METHODS})
         require_in_range("long_range.tolerance", self.tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
-        require_choice("long_range.precision", self.precision, set(P3M_PRECISIONS))
+        require_choice("long_range.precision", self.precision, set(PRECISIONS))
         require_in_range("long_range.strength", self.strength)
         require_in_range("long_range.thesis_c", self.thesis_c)
         if self.strength != 0.0 and self.thesis_c != 0.0:
@@ -204,6 +204,9 @@ class Scene:
         p, lr = self.particles, self.long_range
         if lr.method == "pme" and self.boundary.kind != "periodic":
             raise ValueError(f"long_range.method = 'pme' needs boundary.kind = 'periodic', got {self.boundary.kind!r}")
+        if lr.method == "pme" and lr.precision != "float64":
+            raise ValueError(f"long_range.precision = {lr.precision!r} is not allowed with method = 'pme' (jax-md's "
+                             "PME runs in float64); allowed: 'float64', or method = 'p3m' for float32")
         if lr.method == "hlc" and lr.levels:
             width = min(self.box[:2] if lr.flat else self.box) / 3**lr.levels
             if width < 2.0 * p.radius:

@@ -7,7 +7,7 @@ import pytest
 
 from granjax import forces, multipole
 from granjax.forces.hlc import HLC, hlc
-from tests.reference import numpy_forces, rel_rms
+from tests.reference import hard_sphere_gas, numpy_forces, rel_rms
 
 
 def cell_image_separation(positions, box, levels, flat=False):
@@ -47,6 +47,32 @@ def test_direct_open_and_periodic_against_numpy():
     assert rel_rms(periodic, numpy_forces(positions, charges, -2.0, image)) < 1e-13
     s2 = forces.direct(positions, charges, 0.5, exponent=2.0)
     assert rel_rms(s2, numpy_forces(positions, charges, 0.5, d, exponent=2.0)) < 1e-13
+
+
+def test_float32_direct_and_hlc_add_less_than_the_smallest_tolerance():
+    """precision = "float32" (scene ``long_range.precision``) for the direct sum and HLC: in the
+    hard-sphere gas with mixed charges the force error it adds stays below 1e-5, the smallest
+    tolerance a float32 far field is offered for (float32 rounds at 6e-8; summed over ~1e3 terms
+    that largely cancel, we measure ~2e-6 at N = 5832), and forces come back in float64."""
+    import dataclasses
+
+    from granjax.forces.direct import DirectTerm
+
+    positions, side = hard_sphere_gas(1000)
+    charges = np.random.default_rng(3).choice([-1.0, 2.0], 1000)
+    d = positions[:, None] - positions[None]
+    reference = numpy_forces(positions, charges, -2.0, d - side * np.round(d / side))
+    force, energy, _ = DirectTerm("minimum_image", (side,) * 3, "float32")(positions, charges, -2.0)
+    assert force.dtype == jnp.float64
+    assert rel_rms(force, reference) < 1e-5
+    exact_energy = DirectTerm("minimum_image", (side,) * 3)(positions, charges, -2.0)[1]
+    assert abs(float(energy / exact_energy) - 1.0) < 1e-5
+    for near_field in ("sphere", "cells"):
+        structure = HLC((side,) * 3, 2, True, capacity=1, near_field=near_field)
+        structure = dataclasses.replace(structure, capacity=int(structure.cell_table(jnp.asarray(positions))[1]))
+        single = dataclasses.replace(structure, precision="float32")(positions, charges, -2.0)[0]
+        assert single.dtype == jnp.float64
+        assert rel_rms(single, structure(positions, charges, -2.0)[0]) < 1e-5
 
 
 def test_direct_cutoffs():

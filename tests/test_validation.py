@@ -18,11 +18,17 @@ from granjax.scene import Scene
         ("integration", "steps_per_contact", 20.0, r"integration.steps_per_contact = 20"),
         ("particles", "number", 1, r"particles.number"),
         ("boundary", "kind", "spherical", r"boundary.kind = 'spherical'.*periodic"),
+        ("long_range", "precision", "float16", r"long_range.precision = 'float16'.*float32"),
     ],
 )
 def test_bad_scene_values(section, key, value, match):
     with pytest.raises(ValueError, match=match):
         Scene.from_dict({section: {key: value}})
+
+
+def test_float32_is_refused_for_pme():
+    with pytest.raises(ValueError, match=r"long_range.precision = 'float32' is not allowed with method = 'pme'"):
+        Scene.from_dict({"boundary": {"kind": "periodic"}, "long_range": {"method": "pme", "precision": "float32"}})
 
 
 def test_unknown_keys_and_sections():

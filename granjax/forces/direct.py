@@ -14,6 +14,7 @@ in the 3^H-cell cube centred on the target's cell: what periodic HLC covers).
 """
 
 from dataclasses import dataclass
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -25,7 +26,7 @@ from granjax._validation import (
     require_finite,
     require_in_range,
 )
-from granjax.forces.kernel import inverse_power
+from granjax.forces.kernel import floating, in_precision, inverse_power
 from granjax.forces.term import LongRangeTerm
 
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
@@ -79,16 +80,18 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
     coordinates are split into components and the four sums are one variadic reduction,
     which is ~7x faster on CPU than summing [T, S, 3] arrays (2.5 ns per pair, N = 4096).
     """
-    positions = jnp.asarray(positions, dtype=float)
-    charges = jnp.asarray(charges, dtype=float)
+    positions = floating(positions)
+    charges = floating(charges, positions)
+    strength = floating(strength, positions)
+    dtype = positions.dtype
     n = positions.shape[0]
     tile = int(min(tile, max(n, 1)))
     chunk = int(min(source_tile, -(-n // tile) * tile))
     chunk = -(-chunk // tile) * tile
     padded = -(-n // chunk) * chunk
-    pos = jnp.concatenate([positions, jnp.zeros((padded - n, 3))])
-    chg = jnp.concatenate([charges, jnp.zeros((padded - n,))])
-    box_array = None if box is None else jnp.broadcast_to(jnp.asarray(box, dtype=float), (3,))
+    pos = jnp.concatenate([positions, jnp.zeros((padded - n, 3), dtype)])
+    chg = jnp.concatenate([charges, jnp.zeros((padded - n,), dtype)])
+    box_array = None if box is None else jnp.broadcast_to(jnp.asarray(box, dtype=dtype), (3,))
     cutoff = None if box_array is None else 0.5 * jnp.min(box_array)
     if images == "cell_image":
         cells = 3**levels
@@ -121,7 +124,7 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
             sums = _sum_rows((g * d[0], g * d[1], g * d[2], p))
             return tuple(c + s for c, s in zip(carry, sums)), None
 
-        zeros = (jnp.zeros(tile),) * 4
+        zeros = (jnp.zeros(tile, dtype),) * 4
         (fx, fy, fz, p), _ = jax.lax.scan(source_chunk, zeros, jnp.arange(0, padded, chunk))
         return jnp.stack([fx, fy, fz], axis=1), p
 
@@ -175,18 +178,21 @@ class DirectTerm(LongRangeTerm):
       images: "open" (walls, open boxes) or a periodic choice ("minimum_image", "sphere",
         "shifted"; eqs 3.17-3.18), as in :func:`direct`.
       box: box edges [m] (periodic images only).
+      precision: "float64", or "float32" for the pair sum (forces returned in the caller's).
     """
 
     images: str = "open"
     box: tuple | None = None
+    precision: str = "float64"
 
     def __call__(self, positions, charges, strength):
-        force, potentials = pair_sum(positions, charges, strength, box=self.box, images=self.images)
+        force, potentials = in_precision(partial(pair_sum, box=self.box, images=self.images), self.precision,
+                                         positions, charges, strength)
         return force, 0.5 * jnp.sum(potentials), jnp.zeros((), bool)
 
     @classmethod
     def for_run(cls, settings, *, box, periodic, positions, charges, radius):
-        return cls(images=settings.images if periodic else "open", box=tuple(box))
+        return cls(images=settings.images if periodic else "open", box=tuple(box), precision=settings.precision)
 
 
 def direct_energy(positions, charges, strength, *, box=None, periodic=False, images=None, exponent=1.0):

@@ -31,16 +31,17 @@ import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cached_property, lru_cache, partial
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from granjax._validation import require_choice, require_finite, require_in_range
+from granjax.constants import PRECISIONS
 from granjax.forces.cells import cell_table
 from granjax.forces.direct import _sum_rows
-from granjax.forces.kernel import inverse_power
+from granjax.forces.kernel import in_precision, inverse_power
 from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, INDEX, require_memory
 
@@ -72,6 +73,8 @@ class HLC:
       background: neutralising background (periodic only; default on when periodic).
       flat: 3^H x 3^H x 1 cells, 8 pseudo particles per level.
       exponent: s of eq 2.1.
+      precision: "float64", or "float32" for the whole evaluation (results returned in the
+        caller's precision).
     """
 
     box: tuple
@@ -84,9 +87,11 @@ class HLC:
     background: bool | None = None
     flat: bool = False
     exponent: float = 1.0
+    precision: str = "float64"
 
     def __post_init__(self):
         require_choice("order", self.order, ORDERS)
+        require_choice("precision", self.precision, PRECISIONS)
         require_choice("near_field", self.near_field, NEAR_FIELDS)
         require_choice("cover", self.cover, COVERS)
         require_in_range("levels", self.levels, 1, 8)
@@ -231,7 +236,7 @@ class HLC:
         with T translating moments by j b cell widths (``_shift_moments``).
         """
         cell = self.cell_of(positions)
-        local = positions - (cell + 0.5) * jnp.asarray(self.width)
+        local = positions - (cell + 0.5) * jnp.asarray(self.width, positions.dtype)
         moments = jax.ops.segment_sum(self._particle_moments(local, charges), self._flat_id(cell), int(np.prod(self.cells)))
         grid = jnp.pad(moments.reshape(self.cells + (_K,)), [(p, p) for p in self.padding] + [(0, 0)])
         grids = [grid]
@@ -242,7 +247,8 @@ class HLC:
                 if self.divided[axis]:
                     step = np.zeros(3)
                     step[axis] = b * self.width[axis]
-                    g = sum(self._shift_moments(self._ahead(g, j * b, axis), jnp.asarray(j * step)) for j in range(3))
+                    g = sum(self._shift_moments(self._ahead(g, j * b, axis), jnp.asarray(j * step, g.dtype))
+                            for j in range(3))
             grids.append(g)
         return grids
 
@@ -284,12 +290,12 @@ class HLC:
     def __call__(self, positions, charges, strength, tile=256):
         """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag.
 
-        Targets go in cell order, so that the targets of one tile read the same cells and blocks;
-        each far level's pseudo particles (centre, charge, dipole, second moment) are formed once
-        per cell of its grid (:func:`_pseudo_particles`), not once per target and block.
+        Targets go in cell order, so that the targets of one tile read the same cells and blocks.
         """
-        positions = jnp.asarray(positions, dtype=float)
-        charges = jnp.asarray(charges, dtype=float)
+        return in_precision(partial(self._evaluate, tile=tile), self.precision, positions, charges, strength)
+
+    def _evaluate(self, positions, charges, strength, tile):
+        dtype = positions.dtype
         n = positions.shape[0]
         table, occupancy = self.cell_table(positions)
         pseudo = None
@@ -300,21 +306,21 @@ class HLC:
             # from gathered moments: formed per cell, XLA fused the moment grids' sums into
             # each of their 14 columns and recomputed them (45 ms instead of 2 at H = 3, N = 5832)
             pseudo = (grids[0] if self.near_field == "sphere" else None,
-                      jnp.concatenate([g.reshape(-1, _K) for g in grids[1:]]) if len(grids) > 1 else jnp.zeros((0, _K)))
+                      jnp.concatenate([g.reshape(-1, _K) for g in grids[1:]]) if len(grids) > 1 else jnp.zeros((0, _K), dtype))
         tile = int(min(tile, n))
         padded = -(-n // tile) * tile
         order = jnp.argsort(self._flat_id(self.cell_of(positions)))
         index = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
-        ext_positions = jnp.concatenate([positions, jnp.zeros((1, 3))])  # slot N: padding, zero charge
-        ext_charges = jnp.concatenate([charges, jnp.zeros((1,))])
+        ext_positions = jnp.concatenate([positions, jnp.zeros((1, 3), dtype)])  # slot N: padding, zero charge
+        ext_charges = jnp.concatenate([charges, jnp.zeros((1,), dtype)])
 
         def one_tile(ids):
             return jax.vmap(lambda i: self._one(i, ext_positions, ext_charges, strength, table, pseudo))(ids)
 
         force, potential = jax.lax.map(one_tile, index)
         index = index.reshape(-1)
-        forces = jnp.zeros((n + 1, 3)).at[index].set(force.reshape(-1, 3))[:n]
-        potentials = jnp.zeros((n + 1,)).at[index].set(potential.reshape(-1))[:n]
+        forces = jnp.zeros((n + 1, 3), dtype).at[index].set(force.reshape(-1, 3))[:n]
+        potentials = jnp.zeros((n + 1,), dtype).at[index].set(potential.reshape(-1))[:n]
         if self.background:
             forces, potentials = self._add_background(positions, charges, strength, forces, potentials)
         return forces, potentials, occupancy > self.capacity
@@ -345,7 +351,7 @@ class HLC:
         near = np.concatenate([np.zeros((1, 3), int), self.offsets])  # own cell first, then the level-1 blocks
         ids, shift, valid = self._neighbour_cells(cell, near)
         members = table[ids]  # [27, capacity]
-        source = positions[members] + shift[:, None, :]
+        source = positions[members] + shift[:, None, :].astype(positions.dtype)
         use = valid[:, None] & (members < n) & (members != i)
         if self.near_field == "sphere":
             r2 = jnp.sum((target - source) ** 2, axis=-1)
@@ -354,7 +360,7 @@ class HLC:
             exact = use
         parts = [self._pair(target, charges[i], source, charges[members], strength, exact)]
         first, rest = pseudo
-        width = jnp.asarray(self.width)
+        width = jnp.asarray(self.width, positions.dtype)
         if first is not None:
             start = cell + jnp.asarray(self._level_offsets[0])
             reference = (start + 0.5) * width  # the blocks' cell centres, through the image of each
@@ -406,13 +412,13 @@ class HLC:
         n = positions.shape[0] - 1
         ids, shift, valid = self._neighbour_cells(cell, self.covered_offsets)
         members = table[ids]
-        source = positions[members] + shift[:, None, :]
+        source = positions[members] + shift[:, None, :].astype(positions.dtype)
         use = valid[:, None] & (members < n) & (members != i)
         return self._pair(positions[i], charges[i], source, charges[members], strength, use)
 
     def _add_background(self, positions, charges, strength, forces, potentials):
         density = jnp.sum(charges) / float(np.prod(self.box))
-        centre = (self.cell_of(positions) + 0.5) * jnp.asarray(self.width)
+        centre = (self.cell_of(positions) + 0.5) * jnp.asarray(self.width, positions.dtype)
         offset = positions - centre
         forces = forces + strength * charges[:, None] * density * (4.0 * math.pi / 3.0) * offset
         potentials = potentials - strength * charges * density * (2.0 * math.pi / 3.0) * jnp.sum(offset**2, axis=1)
@@ -519,7 +525,7 @@ class HLCTerm(CellTerm):
             levels -= 1
         structure = HLC(tuple(box), levels, periodic, capacity=1, order=settings.order,
                         near_field=settings.near_field, cover=settings.cover,
-                        background=settings.background and periodic, flat=flat)
+                        background=settings.background and periodic, flat=flat, precision=settings.precision)
         occupancies = [int(structure.cell_table(jnp.asarray(x))[1]) for x in positions]
         return cls(dataclasses.replace(structure, capacity=headroom_capacity(occupancies)))
 

@@ -4,6 +4,24 @@ import jax
 import jax.numpy as jnp
 
 
+def floating(x, like=None):
+    """``x`` as a JAX array in the floating dtype of ``like`` (an array), else its own floating
+    dtype (float64 for integers and Python numbers): float32 inputs stay float32."""
+    x = jnp.asarray(x)
+    if like is not None:
+        return x.astype(like.dtype)
+    return x if jnp.issubdtype(x.dtype, jnp.floating) else x.astype(float)
+
+
+def in_precision(evaluate, precision, positions, charges, strength):
+    """``evaluate(positions, charges, strength)`` with all three cast to ``precision``
+    ("float64" | "float32"), and its array results cast back to the caller's precision."""
+    caller = floating(positions).dtype
+    dtype = jnp.dtype(precision)
+    results = evaluate(jnp.asarray(positions, dtype), jnp.asarray(charges, dtype), jnp.asarray(strength, dtype))
+    return tuple(r.astype(caller) if jnp.issubdtype(r.dtype, jnp.floating) else r for r in results)
+
+
 def reciprocal_sqrt(r2):
     """1/sqrt(r2), to a few ulp in float64: a float32 seed refined by two Newton steps
     ``y (3 - r2 y^2)/2`` (each doubles the correct bits: 24 -> 48 -> full precision).
@@ -33,4 +51,4 @@ def inverse_power(r2, exponent):
     return r2 ** (-0.5 * exponent)
 
 
-__all__ = ["inverse_power", "reciprocal_sqrt"]
+__all__ = ["floating", "in_precision", "inverse_power", "reciprocal_sqrt"]

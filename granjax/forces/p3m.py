@@ -37,7 +37,8 @@ import numpy as np
 from jax import lax
 
 from granjax._validation import require_choice, require_in_range
-from granjax.constants import P3M_PRECISIONS, P3M_REACHABLE_TOLERANCE
+from granjax.constants import P3M_REACHABLE_TOLERANCE, PRECISIONS
+from granjax.forces.kernel import in_precision
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, MemoryLimitError, require_memory
@@ -172,7 +173,7 @@ class P3M:
         object.__setattr__(self, "periodic", bool(self.periodic))
         if self.order not in ORDERS:
             raise ValueError(f"order = {self.order!r} is not allowed; allowed: {list(ORDERS)}")
-        require_choice("precision", self.precision, P3M_PRECISIONS)
+        require_choice("precision", self.precision, PRECISIONS)
         _ = self.pairs  # validates the short-range cells
         require_memory(f"P3M mesh spacing = {self.spacing:.3g} m (FFT grid {self.fft_shape}) with capacity = "
                        f"{self.capacity} per cell", self.memory_estimate(),
@@ -373,14 +374,12 @@ class P3M:
 
     def __call__(self, positions, charges, strength):
         """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag."""
-        caller = jnp.asarray(positions, dtype=float).dtype
-        dtype = jnp.dtype(self.precision)
-        positions = jnp.asarray(positions, dtype)
-        charges = jnp.asarray(charges, dtype)
-        strength = jnp.asarray(strength, dtype)
+        return in_precision(self._evaluate, self.precision, positions, charges, strength)
+
+    def _evaluate(self, positions, charges, strength):
         short_force, short_potential, overflow = self.pairs(positions, charges, strength)
         mesh_force, mesh_potential = self._mesh(positions, charges, strength)
-        return (short_force + mesh_force).astype(caller), (short_potential + mesh_potential).astype(caller), overflow
+        return short_force + mesh_force, short_potential + mesh_potential, overflow
 
 
 # (a = r_s/h, kappa = r_c/r_s) from cheap to accurate, with the relative RMS force error measured
