@@ -11,14 +11,10 @@ as a ratio to the contact-only step timed in the same process.
 
 import argparse
 import json
-import os
 import pathlib
-import platform
-
-import jax
 
 import granjax
-from benchmarks.timing import scene_step_time
+from benchmarks.timing import machine, scene_step_time
 
 THESIS_SECONDS = {"direct": 2.26, "hlc H=2": 1.59, "hlc H=3": 0.25}
 
@@ -39,6 +35,11 @@ def main(argv=None):
         "direct": base.replace(long_range={"method": "direct", "thesis_c": 2e8}),
         "hlc H=2": base.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels": 2, "near_field": "cells"}),
         "hlc H=3": base.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels": 3, "near_field": "cells"}),
+        "hlc H=3 sphere": base.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels": 3}),
+        # float32 pair sums and moments (adds ~2e-6 to the force error)
+        "direct float32": base.replace(long_range={"method": "direct", "thesis_c": 2e8, "precision": "float32"}),
+        "hlc H=3 float32": base.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels": 3, "near_field": "cells",
+                                                    "precision": "float32"}),
         # the periodic, accuracy-controlled method: relative RMS force error against the Ewald sum
         "p3m tol=1e-2": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-2}),
         "p3m tol=1e-3": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-3}),
@@ -60,7 +61,7 @@ def main(argv=None):
             row["days_for_9e6_steps"] = row["seconds_per_step"] * 9e6 / 86400
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__}, "rows": rows}
+    report = {"machine": machine(), "rows": rows}
     (out / "thesis_step.json").write_text(json.dumps(report, indent=2))
 
 
