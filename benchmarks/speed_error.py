@@ -26,8 +26,6 @@ reported per method. Writes ``speed_error.json`` and ``speed_error.png``.
 """
 
 import json
-import os
-import platform
 import time
 
 import jax
@@ -36,7 +34,7 @@ import numpy as np
 
 from benchmarks.longrange import configuration
 from benchmarks.p3m import chosen
-from benchmarks.timing import arguments, median_time
+from benchmarks.timing import arguments, machine, median_time
 from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels
 from granjax.forces.hlc import compiled as hlc_compiled
@@ -166,8 +164,7 @@ def main(argv=None):
                 seconds, force = _measure(fn, repeats)
                 add(name, seconds, force, reference, **parameters)
 
-    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__,
-                          "peers": _peer_versions()},
+    report = {"machine": {**machine(), "peers": _peer_versions()},
               "repeats": args.repeats, "rows": rows, "scaling": scaling(rows)}
     (out / "speed_error.json").write_text(json.dumps(report, indent=2))
     plot(rows, out / "speed_error.png")

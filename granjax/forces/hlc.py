@@ -228,15 +228,16 @@ class HLC:
 
     def block_moments(self, positions, charges):
         """Moment grids, one per far level, [*grid_shape, 18]: at cell x, the moments of the block
-        of b^3 cells starting at x (b = 3^(h-1) per divided axis), about the centre of cell x.
+        of b^3 cells starting at x (b = 3^(h-1) per divided axis), about :meth:`_origin` of x.
 
-        Moments about each block's own corner cell are translation invariant, so a periodic grid
-        wraps (``roll``) with no image shifts and needs no extension; without periodicity the
-        grid has empty fringe cells. ``B_(h+1)[x] = sum_j T(j b w) B_h[x + j b]`` per axis, j = 0..2,
-        with T translating moments by j b cell widths (``_shift_moments``).
+        Periodic: moments about each block's own corner cell, which are translation invariant, so
+        the grid wraps (``roll``) with no image shifts and needs no extension;
+        ``B_(h+1)[x] = sum_j T(j b w) B_h[x + j b]`` per axis, j = 0..2, with T translating the
+        moments by j b cell widths. Without periodicity: moments about the box origin on a grid
+        with empty fringe cells, where the sums need no translation.
         """
         cell = self.cell_of(positions)
-        local = positions - (cell + 0.5) * jnp.asarray(self.width, positions.dtype)
+        local = positions - self._origin(cell, positions.dtype)
         moments = jax.ops.segment_sum(self._particle_moments(local, charges), self._flat_id(cell), int(np.prod(self.cells)))
         grid = jnp.pad(moments.reshape(self.cells + (_K,)), [(p, p) for p in self.padding] + [(0, 0)])
         grids = [grid]
@@ -244,26 +245,32 @@ class HLC:
             b = self.block_sizes[h - 1]
             g = grids[-1]
             for axis in range(3):
-                if self.divided[axis]:
+                if not self.divided[axis]:
+                    continue
+                if self.periodic:
                     step = np.zeros(3)
                     step[axis] = b * self.width[axis]
-                    g = sum(self._shift_moments(self._ahead(g, j * b, axis), jnp.asarray(j * step, g.dtype))
+                    g = sum(self._shift_moments(jnp.roll(g, -j * b, axis), jnp.asarray(j * step, g.dtype))
                             for j in range(3))
+                else:
+                    g = g + _shifted(g, b, axis) + _shifted(g, 2 * b, axis)
             grids.append(g)
         return grids
 
-    def _ahead(self, grid, amount, axis):
-        """grid[x + amount] along ``axis``: wrapped when periodic, else zeros past the end."""
-        return jnp.roll(grid, -amount, axis) if self.periodic else _shifted(grid, amount, axis)
+    def _origin(self, start, dtype):
+        """The point block moments are taken about, for blocks starting at cells ``start``
+        [..., 3] (unwrapped): their corner cell's centre when periodic, else the box origin."""
+        if self.periodic:
+            return (start + 0.5) * jnp.asarray(self.width, dtype)
+        return jnp.zeros(start.shape, dtype)
 
     def _block_index(self, start):
-        """Flat index into a moment grid of the blocks starting at cells ``start`` [..., 3]."""
+        """Per-axis indices into a moment grid of the blocks starting at cells ``start`` [..., 3]."""
         if self.periodic:
             start = jnp.mod(start, jnp.asarray(self.cells))
         else:
             start = start + jnp.asarray(self.padding)
-        _, gy, gz = self.grid_shape
-        return (start[..., 0] * gy + start[..., 1]) * gz + start[..., 2]
+        return start[..., 0], start[..., 1], start[..., 2]
 
     # cell table ----------------------------------------------------------------------------
     def cell_table(self, positions):
@@ -302,11 +309,10 @@ class HLC:
         if self.order != "exact":
             grids = self.block_moments(positions, charges)
             # level 1 of the sphere loses, per target, the particles it treats exactly; the
-            # levels above are stacked into one table. Pseudo particles are formed per target
+            # levels above are gathered together. Pseudo particles are formed per target
             # from gathered moments: formed per cell, XLA fused the moment grids' sums into
             # each of their 14 columns and recomputed them (45 ms instead of 2 at H = 3, N = 5832)
-            pseudo = (grids[0] if self.near_field == "sphere" else None,
-                      jnp.concatenate([g.reshape(-1, _K) for g in grids[1:]]) if len(grids) > 1 else jnp.zeros((0, _K), dtype))
+            pseudo = (grids[0] if self.near_field == "sphere" else None, tuple(grids[1:]))
         tile = int(min(tile, n))
         padded = -(-n // tile) * tile
         order = jnp.argsort(self._flat_id(self.cell_of(positions)))
@@ -360,21 +366,21 @@ class HLC:
             exact = use
         parts = [self._pair(target, charges[i], source, charges[members], strength, exact)]
         first, rest = pseudo
-        width = jnp.asarray(self.width, positions.dtype)
         if first is not None:
             start = cell + jnp.asarray(self._level_offsets[0])
-            reference = (start + 0.5) * width  # the blocks' cell centres, through the image of each
+            reference = self._origin(start, positions.dtype)
             removed = jax.vmap(self._particle_moments)(source[1:] - reference[:, None, :],
                                                        jnp.where(exact[1:], charges[members[1:]], 0.0))
             removed = removed.at[..., 0].set(jnp.where(exact[1:], 1.0, 0.0))
-            block = first.reshape(-1, _K)[self._block_index(start)] - jnp.sum(removed, axis=1)
+            block = first[self._block_index(start)] - jnp.sum(removed, axis=1)
             parts.append(self._far(target, charges[i], _pseudo_particles(block), reference, strength))
-        if rest.shape[0]:
-            # every far level's blocks in one gather from the stacked per-cell tables
+        if rest:
+            # the blocks of every far level above the first, evaluated together
             start = cell + jnp.asarray(self._level_offsets[1:])  # [levels - 1, blocks, 3]
-            flat = self._block_index(start) + jnp.asarray(np.arange(self.far_levels - 1) * math.prod(self.grid_shape))[:, None]
-            reference = ((start + 0.5) * width).reshape(-1, 3)
-            parts.append(self._far(target, charges[i], _pseudo_particles(rest[flat.reshape(-1)]), reference, strength))
+            index = self._block_index(start)
+            block = jnp.concatenate([grid[tuple(axis[h] for axis in index)] for h, grid in enumerate(rest)])
+            reference = self._origin(start, positions.dtype).reshape(-1, 3)
+            parts.append(self._far(target, charges[i], _pseudo_particles(block), reference, strength))
         return _total(parts)
 
     def _far(self, target, target_charge, pseudo, reference, strength):
