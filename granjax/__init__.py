@@ -12,7 +12,8 @@ Importing granjax also tunes XLA's CPU backend, unless ``GRANJAX_KEEP_XLA_FLAGS`
 - it lets XLA reassociate floating-point sums (``--xla_cpu_enable_fast_math=true`` with every
   ``--xla_cpu_fast_math_honor_*`` flag on, unless ``XLA_FLAGS`` already names fast math), so
   that reductions over many pairs run vectorised: the direct sum goes from 3.7 to 0.7 ns per
-  pair at N = 5832. NaN and infinity keep their IEEE meaning (the non-finite checks hold),
+  pair at N = 5832 on an AVX-512 host (on AVX2 its float64 1/sqrt needs
+  ``granjax.forces.kernel.reciprocal_sqrt`` as well). NaN and infinity keep their IEEE meaning (the non-finite checks hold),
   divisions and library functions stay exact; only the order in which sums are added changes;
 - it makes every core a JAX CPU device (``JAX_NUM_CPU_DEVICES``, unless set), so that an
   ensemble whose member count divides over them runs each core's members on that core
