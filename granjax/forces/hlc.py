@@ -438,13 +438,10 @@ def _total(parts):
     return jnp.concatenate(force), potential[0]
 
 
-_PSEUDO = 14  # per pseudo particle: occupied, q, centre (3), dipole (3), second moment xx yy zz xy xz yz
-
-
 def _pseudo_particles(moments):
     """Pseudo particles [..., 14] from block moments [..., 18]: occupied (1 or 0), charge q, the
-    centre of |c| (eq 2.13; in the moments' frame), and the dipole and second moment about that
-    centre (eq 2.14).
+    centre of |c| (3; eq 2.13, in the moments' frame), and the dipole (3) and second moment
+    (xx, yy, zz, xy, xz, yz) about that centre (eq 2.14).
     Empty blocks (no particle or no |c|) get zeros and occupied = 0."""
     count, q, a = moments[..., 0], moments[..., 1], moments[..., 2]
     occupied = (count > 0.5) & (a > 0.0)
