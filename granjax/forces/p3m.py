@@ -112,6 +112,25 @@ def _fold(grid, half, order):
     return grid
 
 
+def _separable(tensor, weight, slope):
+    """``sum_ijk T_ijk x_i y_j z_k`` [N] and its gradient [N, 3] (the slopes in place of one axis's
+    weights), one axis at a time: z, then y, then x. ``weight`` and ``slope`` are [N, 3, k];
+    ``tensor`` is [N, k, k, k], or [k, k, k] shared by every particle (its z contraction then one
+    matrix product)."""
+    wx, wy, wz = weight[:, 0], weight[:, 1], weight[:, 2]
+    sx, sy, sz = slope[:, 0], slope[:, 1], slope[:, 2]
+    if tensor.ndim == 3:
+        columns = tensor.reshape(-1, tensor.shape[-1]).T
+        along_z, slope_z = ((w @ columns).reshape(-1, *tensor.shape[:2]) for w in (wz, sz))
+    else:
+        along_z, slope_z = (jnp.sum(tensor * w[:, None, None, :], axis=-1) for w in (wz, sz))
+    along_zy = jnp.sum(along_z * wy[:, None, :], axis=-1)
+    gradient = jnp.stack([jnp.sum(along_zy * sx, axis=-1),
+                          jnp.sum(jnp.sum(along_z * sy[:, None, :], axis=-1) * wx, axis=-1),
+                          jnp.sum(jnp.sum(slope_z * wy[:, None, :], axis=-1) * wx, axis=-1)], axis=1)
+    return jnp.sum(along_zy * wx, axis=-1), gradient
+
+
 def _green(k2, split):
     """Ewald's reciprocal Green's function ``4 pi exp(-k^2 r_s^2)/k^2``, with k = 0 left out."""
     return np.where(k2 > 0, 4 * np.pi * np.exp(-k2 * split**2) / np.where(k2 > 0, k2, 1.0), 0.0)
@@ -198,12 +217,6 @@ class P3M:
         if self.periodic:
             return tuple(_fft_size(int(math.ceil(b / self.spacing - 1e-9))) for b in self.box)
         return tuple(2 * (int(math.ceil(0.5 * b / self.spacing)) + (self.order - 1) // 2) + 1 for b in self.box)
-
-    @property
-    def stencil(self):
-        """Node offsets per axis of one particle's cloud, around its nearest node."""
-        half = (self.order - 1) // 2
-        return np.arange(-half, half + 1)
 
     @property
     def cloud(self):
@@ -325,7 +338,6 @@ class P3M:
         # padding holds the half nodes on either side of the mesh
         corner = jnp.mod(nearest, jnp.asarray(self.nodes)) if self.periodic else nearest - half
         wx, wy, wz = weight[:, 0], weight[:, 1], weight[:, 2]
-        sx, sy, sz = slope[:, 0], slope[:, 1], slope[:, 2]
         cloud = (charges[:, None, None, None] * wx[:, :, None, None] * wy[:, None, :, None] * wz[:, None, None, :])
         window = (self.order,) * 3
         if self.periodic:
@@ -339,32 +351,16 @@ class P3M:
         if self.periodic:
             potential_grid = jnp.pad(potential_grid, [(half, self.order - 1 - half)] * 3, mode="wrap")
         at_cloud = lax.gather(potential_grid, corner, _GATHER_WINDOW, slice_sizes=window, mode="clip")
-        # interpolation and its gradient, one axis at a time: z, then y, then x
-        along_z = jnp.sum(at_cloud * wz[:, None, None, :], axis=-1)
-        slope_z = jnp.sum(at_cloud * sz[:, None, None, :], axis=-1)
-        along_zy = jnp.sum(along_z * wy[:, None, :], axis=-1)
-        field = jnp.stack([jnp.sum(along_zy * sx, axis=-1),
-                           jnp.sum(jnp.sum(along_z * sy[:, None, :], axis=-1) * wx, axis=-1),
-                           jnp.sum(jnp.sum(slope_z * wy[:, None, :], axis=-1) * wx, axis=-1)], axis=1)
-        interpolated = jnp.sum(along_zy * wx, axis=-1)
+        interpolated, field = _separable(at_cloud, weight, slope)
         # a particle's own cloud acts on it through the mesh (a position-dependent self-force and
         # self-energy, ~0.3 % of 1/r_s^2 at r_s = h for TSC: as large as the pair force at 8 r_s);
         # removed exactly. Its energy c^T S c = sum_o S(o) A_x(o_x) A_y(o_y) A_z(o_z) goes through the
         # separable autocorrelations A(o) = sum_j w_j w_(j+o) of the cloud weights: O(p^3) per
         # particle where the [p^3, p^3] product cost O(p^6) (26 ms of 125 at order 5, N = 5832).
         own, own_slope = _autocorrelation(weight, slope)  # [N, axis, 2p - 1]
-        ox, oy, oz = own[:, 0], own[:, 1], own[:, 2]
-        kernel = jnp.asarray(self.self_kernel, dtype)
-        width = kernel.shape[0]
-        # contracted over z by one matrix product, shared by the energy and the x and y forces
-        self_z = (oz @ kernel.reshape(-1, width).T).reshape(-1, width, width)
-        self_zs = (own_slope[:, 2] @ kernel.reshape(-1, width).T).reshape(-1, width, width)
-        self_zy = jnp.sum(self_z * oy[:, None, :], axis=-1)
-        self_field = 0.5 * jnp.stack([jnp.sum(self_zy * own_slope[:, 0], axis=-1),
-                                      jnp.sum(jnp.sum(self_z * own_slope[:, 1, None, :], axis=-1) * ox, axis=-1),
-                                      jnp.sum(jnp.sum(self_zs * oy[:, None, :], axis=-1) * ox, axis=-1)], axis=1)
-        field = field - charges[:, None] * self_field
-        interpolated = interpolated - charges * jnp.sum(self_zy * ox, axis=-1)
+        self_energy, self_gradient = _separable(jnp.asarray(self.self_kernel, dtype), own, own_slope)
+        field = field - 0.5 * charges[:, None] * self_gradient
+        interpolated = interpolated - charges * self_energy
         if self.periodic:
             # Ewald's self and background terms: -alpha/sqrt(pi) sum c^2 - pi Q^2/(2 V alpha^2)
             # with alpha = 1/(2 r_s), shared out per particle (the energy is half the sum)
