@@ -40,7 +40,7 @@ import numpy as np
 from granjax._validation import require_choice, require_finite, require_in_range
 from granjax.constants import PRECISIONS
 from granjax.forces.cells import cell_table
-from granjax.forces.direct import _pair_terms, _sum_rows
+from granjax.forces.direct import _sum_rows
 from granjax.forces.kernel import in_precision, inverse_power
 from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, INDEX, require_memory
@@ -334,8 +334,14 @@ class HLC:
     def _pair(self, target, target_charge, sources, source_charges, strength, mask):
         """Force components and potentials of each of ``sources`` [..., 3] on one target (four [S] arrays)."""
         d = [target[a] - sources[..., a] for a in range(3)]
-        g, potential = _pair_terms(d, target_charge, source_charges, strength, self.exponent, mask, "open", None)
-        return tuple((g * x).reshape(-1) for x in d) + (potential.reshape(-1),)
+        r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        ok = mask & (r2 > 0.0)
+        safe = jnp.where(ok, r2, 1.0)
+        s = self.exponent
+        inv = inverse_power(safe, s)
+        coupling = jnp.where(ok, strength * target_charge * source_charges, 0.0)
+        g = -s * coupling * inv / safe
+        return tuple((g * x).reshape(-1) for x in d) + ((-coupling * inv).reshape(-1),)
 
     @cached_property
     def _level_offsets(self):
