@@ -30,7 +30,8 @@ from granjax.boundary import Boundary
 from granjax.forces.direct import pair_sum
 from granjax.forces.ewald import ewald_on
 from granjax.forces.p3m import P3M, PERIODIC_SETTINGS, compiled, for_tolerance
-from granjax.forces.pme import pme_sum
+from granjax.forces.pme import PME
+from granjax.forces.pme import compiled as pme_compiled
 from granjax.initial import box_side, random_gas
 
 TOLERANCES = (1e-2, 1e-3, 1e-4)
@@ -107,10 +108,11 @@ def speed(sizes, repeats, lammps=False):
         direct = jax.jit(lambda x: pair_sum(x, c, 1.0, box=(side,) * 3, images="minimum_image")[0])
         baseline, force = median_time(lambda: direct(x), repeats)
         row = {"N": number, "direct": {"seconds": baseline, "error": relative_error(force, targets, exact)}}
-        pme = jax.jit(lambda x: pme_sum(x, c, 1.0, box=side)[0])
-        seconds, force = median_time(lambda: pme(x), repeats)
+        pme = PME.for_positions(positions, side)
+        seconds, (force, *_) = median_time(lambda: pme_compiled(pme)(x, c, 1.0), repeats)
         row["pme"] = {"seconds": seconds, "ratio_to_direct": seconds / baseline,
-                      "error": relative_error(force, targets, exact)}
+                      "error": relative_error(force, targets, exact), "cells": pme.cells, "mesh": pme.points,
+                      "capacity": pme.capacity}
         for tolerance in TOLERANCES:
             structure, sampled = for_tolerance(positions, charges, 1.0, box=side, tolerance=tolerance, periodic=True)
             evaluate = compiled(structure)

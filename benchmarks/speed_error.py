@@ -11,11 +11,11 @@ thesis ring's Keplerian placement, each at N = 1e3, 1e4, 1e5 with equal charges.
 - open and ring: P3M at tolerances 1e-2 and 1e-3 (with the seconds its parameter search took)
   and the peer codes fmm3dpy (eps 1e-2, 1e-3, 1e-6) and pytreegrav (theta 0.5, 0.7, 1.0,
   monopole tree, both cores), from the optional ``peers`` extra;
-- periodic: the true periodic sum (Ewald/PME, 32 mesh points) timed, and, up to N = 1e4, a
-  PME reference on 64 mesh points (7.9e-6 from an independent Ewald sum, tests/test_pme.py) from
+- periodic: the true periodic sum (Ewald/PME at its default mesh) timed, and, up to N = 1e4, a
+  PME reference at refinement 2 (6e-6 from an independent Ewald sum, tests/test_pme.py) from
   which the minimum image, the spherical cut-off (eq 3.17), the shifted form (eq 3.18), HLC and
   PME itself are measured (``*_vs_periodic_sum``); at N = 1e5 HLC is measured against the
-  minimum image only, and PME (whose real-space part is the O(N^2) pair sum) is not run.
+  minimum image only, and PME is not run.
 
 Errors: relative RMS and 99th-percentile force error over the RMS reference force. Medians
 over ``--repeats`` after a warm-up call; at N = 1e5 one call each (the direct sum compiled ahead
@@ -39,7 +39,8 @@ from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels
 from granjax.forces.hlc import compiled as hlc_compiled
 from granjax.forces.p3m import compiled as p3m_compiled
-from granjax.forces.pme import pme_sum
+from granjax.forces.pme import PME, pme_sum
+from granjax.forces.pme import compiled as pme_compiled
 
 TOLERANCES = (1e-2, 1e-3)
 FMM_EPS = (1e-2, 1e-3, 1e-6)
@@ -128,7 +129,7 @@ def main(argv=None):
                 direct_time, direct_force = _single_call(direct_fn.lower(positions).compile(), positions)
             reference = {"": direct_force}
             if periodic and number <= PME_REFERENCE_UP_TO:
-                reference["_vs_periodic_sum"] = np.asarray(pme_sum(positions, charges, 1.0, box=box, grid_points=64)[0])
+                reference["_vs_periodic_sum"] = np.asarray(pme_sum(positions, charges, 1.0, box=box, refinement=2)[0])
             add("direct minimum image" if periodic else "direct", direct_time, direct_force,
                 {name: ref for name, ref in reference.items() if name})
             if periodic and number <= PME_REFERENCE_UP_TO:
@@ -136,8 +137,8 @@ def main(argv=None):
                                            ("shifted", "direct shifted cut-off (eq 3.18)")):
                     fn = jax.jit(lambda p, i=images_kind: pair_sum(p, charges, 1.0, box=tuple(box), images=i)[0])
                     add(label, *_measure(lambda: fn(positions), repeats), reference)
-                pme_fn = jax.jit(lambda p: pme_sum(p, charges, 1.0, box=box)[0])
-                add("pme (32 mesh points)", *_measure(lambda: pme_fn(positions), repeats), reference)
+                pme_fn = pme_compiled(PME.for_positions(positions, box))
+                add("pme", *_measure(lambda: pme_fn(positions, charges, 1.0)[0], repeats), reference)
 
             levels = choose_levels(number, flat)
             probe = HLC(tuple(box), levels, periodic, capacity=1, flat=flat)

@@ -2,7 +2,7 @@
 
 Thesis (Xeon 3.06 GHz, 2007): direct 2.26 s, HLC H = 2 1.59 s, HLC H = 3 0.25 s per step
 (235, 166 and 26 days for 9e6 steps). Here: the homogeneous periodic gas, nu = 0.076,
-the thesis's methods and the periodic P3M at three tolerances,
+the thesis's methods, PME (the true periodic sum) and the periodic P3M at three tolerances,
 c_b = 2e8, r = 0.85, dt = t_c/50; medians over repeats of a jitted block of steps, each also
 as a ratio to the contact-only step timed in the same process.
 
@@ -40,6 +40,8 @@ def main(argv=None):
         "direct float32": base.replace(long_range={"method": "direct", "thesis_c": 2e8, "precision": "float32"}),
         "hlc H=3 float32": base.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels": 3, "near_field": "cells",
                                                     "precision": "float32"}),
+        # the true periodic sum (Ewald: real space through cells, smooth PME), 5e-5 from Ewald
+        "pme": base.replace(long_range={"method": "pme", "thesis_c": 2e8}),
         # the periodic, accuracy-controlled method: relative RMS force error against the Ewald sum
         "p3m tol=1e-2": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-2}),
         "p3m tol=1e-3": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-3}),

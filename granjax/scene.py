@@ -205,8 +205,8 @@ class Scene:
         if lr.method == "pme" and self.boundary.kind != "periodic":
             raise ValueError(f"long_range.method = 'pme' needs boundary.kind = 'periodic', got {self.boundary.kind!r}")
         if lr.method == "pme" and lr.precision != "float64":
-            raise ValueError(f"long_range.precision = {lr.precision!r} is not allowed with method = 'pme' (jax-md's "
-                             "PME runs in float64); allowed: 'float64', or method = 'p3m' for float32")
+            raise ValueError(f"long_range.precision = {lr.precision!r} is not allowed with method = 'pme' (the "
+                             "reference sum runs in float64 only); allowed: 'float64', or method = 'p3m' for float32")
         if lr.method == "hlc" and lr.levels:
             width = min(self.box[:2] if lr.flat else self.box) / 3**lr.levels
             if width < 2.0 * p.radius:

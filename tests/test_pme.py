@@ -10,14 +10,30 @@ def test_pme_matches_numpy_ewald():
     rng = np.random.default_rng(0)
     box = 0.0127  # N = 300 spheres of a = 0.5 mm at nu = 0.076
     positions = rng.uniform(0, box, (300, 3))
+    for charges in (np.ones(300), rng.choice([-1.0, 1.0], 300)):
+        reference, reference_energy = numpy_ewald(positions, charges, -1.0, box, alpha=7.0 / box)
+        force, energy = forces.pme_sum(positions, charges, -1.0, box=box)
+        # measured: 5.2e-5 and 5.4e-5 (forces), 1.0e-4 and 4.0e-5 (energy) at 3 cells, 60 mesh points
+        assert rel_rms(force, reference) < 2e-4
+        assert abs(float(energy) / reference_energy - 1) < 5e-4
+        fine, fine_energy = forces.pme_sum(positions, charges, -1.0, box=box, refinement=2)
+        assert rel_rms(fine, reference) < rel_rms(force, reference) / 4  # the mesh error converges (8x measured)
+
+
+def test_pme_with_more_cells_than_the_minimum_image_needs():
+    """8 cells per axis: 1/19 of the pairs in real space and a 160-point mesh (not a power of two,
+    where jax's in-graph frequencies under fast math once gave the k = 0 term a 5e26 weight).
+    The mesh carries more of the force there, and its error grows (measured 2.9e-4; 3.4e-5 at
+    refinement 2), still well below the minimum image's 4-8 %."""
+    rng = np.random.default_rng(0)
+    box = 0.0127
+    positions = rng.uniform(0, box, (300, 3))
     charges = np.ones(300)
-    reference, reference_energy = numpy_ewald(positions, charges, -1.0, box, alpha=7.0 / box)
-    force, energy = forces.pme_sum(positions, charges, -1.0, box=box)
-    # measured: 6.8e-5 (forces) and 1.8e-4 (energy) at 32 mesh points, 7.9e-6 and 1.0e-5 at 64
-    assert rel_rms(force, reference) < 2e-4
-    assert abs(float(energy) / reference_energy - 1) < 5e-4
-    fine, fine_energy = forces.pme_sum(positions, charges, -1.0, box=box, grid_points=64)
-    assert rel_rms(fine, reference) < rel_rms(force, reference) / 4  # the mesh error converges
+    reference, _ = numpy_ewald(positions, charges, -1.0, box, alpha=7.0 / box)
+    force = forces.pme(positions, charges, -1.0, box=box, cells=8)
+    assert rel_rms(force, reference) < 5e-4
+    fine = forces.pme(positions, charges, -1.0, box=box, cells=8, refinement=2)
+    assert rel_rms(fine, reference) < rel_rms(force, reference) / 4
 
 
 def test_periodic_shortcuts_against_the_true_periodic_sum():

@@ -404,14 +404,20 @@ PERIODIC_SETTINGS = (
     (7, 1.0, 6.0, 5.2e-5),
     (7, 1.25, 7.0, 3.0e-5),
 )
-# per short-range slot: an effective weight, above the 6.6 ns a slot measured at N = 5832 (its
-# gathers and the cell table grow with the capacity), which chose structures 1.6x faster there; a
-# least-squares fit over 80 structures of 15 .. 30 cells per axis gave 6.2 ns and, extrapolated to
-# 9 .. 10 cells (capacity 11 .. 14), chose 1.2-1.7x slower structures at tolerances 1e-3 and 1e-4
-_PAIR_SECONDS = 15e-9
-_MESH_SECONDS = 60e-9  # per point of the padded FFT grid, assignment and interpolation included
-_FFT_SECONDS = 16e-9  # per point of the periodic grid, forward and inverse transform
-_CLOUD_SECONDS = 13e-9  # per cloud node of a particle, assignment and interpolation
+# seconds per short-range slot (27 N capacity), per point of the open padded FFT grid (assignment
+# and interpolation included), per point of the periodic grid (both transforms) and per cloud
+# node of a particle (periodic assignment and interpolation): non-negative least squares over
+# 96 structures, the four cheapest of every setting at N = 5832 and 1e4, periodic gas and open
+# cube, on the 2-core AVX2 host of issue 16 (benchmarks/p3m_cost_model.py; the slot constant
+# from the open fit, held for the periodic one). Per setting, the structure these pick ran on
+# average 1.09x and 1.16x the fastest measured in two runs (worst 1.41x, 1.54x); the constants
+# before (15, 60, 16, 13 ns, fitted on an AVX-512 host before the 1/sqrt and window changes),
+# 1.14x and 1.20x (worst 1.66x, 1.91x). A refit on the second run alone moved the FFT constant
+# from 46 to 13 ns: the machine's ±30 % drift bounds what such a fit can tell
+_PAIR_SECONDS = 7.9e-9
+_MESH_SECONDS = 27e-9
+_FFT_SECONDS = 46e-9
+_CLOUD_SECONDS = 18e-9
 _MAX_MESH_POINTS = 2**25
 
 
