@@ -1,5 +1,9 @@
 """Ewald/PME against an independent numpy Ewald sum; how far the cheaper periodic sums are."""
 
+import importlib
+
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from granjax import forces
@@ -47,3 +51,20 @@ def test_periodic_shortcuts_against_the_true_periodic_sum():
     minimum_image = np.asarray(forces.direct(positions, charges, -1.0, box=box, periodic=True))
     error = rel_rms(minimum_image, ewald)
     assert error > 100 * 2e-4, error  # far beyond PME's own error
+
+
+def test_the_mesh_energy_gradient_is_autodiff_of_the_full_transform():
+    """The one-inverse-FFT gradient of ``sum w |rfftn(Q)|^2`` against jax's autodiff of the same
+    energy written over the full fftn, with w(m) = w(-m), on even and odd meshes (rounding: 1e-12)."""
+    pme_module = importlib.import_module("granjax.forces.pme")  # granjax.forces.pme is the function
+    rng = np.random.default_rng(3)
+    for points in (8, 9):
+        mesh = jnp.asarray(rng.normal(size=(points,) * 3))
+        mirror = np.ix_(*[(-np.arange(points)) % points] * 3)
+        full = rng.uniform(size=(points,) * 3)
+        full = full + full[mirror]
+        half = full[..., : points // 2 + 1].copy()
+        half[..., 1:(points + 1) // 2] *= 2.0  # the rfft half space stands for m and -m
+        reference = jax.grad(lambda q: jnp.sum(jnp.asarray(full) * jnp.abs(jnp.fft.fftn(q)) ** 2))(mesh)
+        ours = jax.jit(jax.grad(pme_module._mesh_energy))(mesh, jnp.asarray(half))
+        assert float(jnp.max(jnp.abs(ours - reference)) / jnp.max(jnp.abs(reference))) < 1e-12
