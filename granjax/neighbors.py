@@ -84,6 +84,13 @@ class ContactSearch:
 
     @cached_property
     def _fns(self):
+        # evaluated eagerly even when first asked for inside a trace (a step's rebuild under
+        # lax.cond): jax-md converts the box when the functions are made, and a traced box kept
+        # here leaked into the next allocate outside jit (UnexpectedTracerError after a resume)
+        with jax.ensure_compile_time_eval():
+            return self._make_fns()
+
+    def _make_fns(self):
         return partition.neighbor_list(
             self.boundary.displacement_fn(),
             np.asarray(self.boundary.box),

@@ -92,3 +92,16 @@ def test_a_box_too_thin_for_three_cells_is_named():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         ring.allocate(positions * jnp.array([1.0, 1.0, scene.box_height / 0.004]))
+
+
+def test_a_search_first_used_inside_jit_still_allocates_outside():
+    """jax-md converts the box when the list functions are made: made first inside a trace (a
+    step's rebuild), they kept a traced box, and the next allocate outside jit (after an overflow,
+    on resume) raised UnexpectedTracerError."""
+    boundary = Boundary("periodic", (0.02, 0.02, 0.02))
+    positions = jnp.asarray(np.random.default_rng(0).uniform(0, 0.02, (500, 3)))
+    contacts = ContactSearch(boundary, 0.001, 0.0005).allocate(positions)
+    fresh = ContactSearch(boundary, 0.001, 0.0005)
+    rebuilt = jax.jit(fresh.rebuild)(positions, contacts)
+    allocated = fresh.allocate(positions)
+    assert np.array_equal(np.asarray(rebuilt.idx), np.asarray(allocated.idx))
