@@ -20,6 +20,7 @@ cost model measured on a 2-core CPU, keeping at least 12 particles per cell (the
 grows as the real space holds fewer). Exponent s = 1 only; float64 only.
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
@@ -174,14 +175,13 @@ class PME:
         axis up to N/12 particles per cell (or with the given ``cells``), with the capacity
         their fullest short-range cell needs."""
         positions = np.asarray(positions, dtype=float)
-        side = float(np.broadcast_to(np.asarray(box, float), (3,))[0])
         most = max(3, int((len(positions) / _MIN_PER_CELL) ** (1 / 3)))
         options = [cells] if cells is not None else range(3, most + 1)
         best = None
         for count in options:
-            probe = ScreenedPairs((side,) * 3, 1.0, side / count * (1.0 - 1e-9), 1, periodic=True)
             try:
-                structure = cls(box, count, probe.occupancy(positions), refinement)
+                trial = cls(box, count, 1, refinement)
+                structure = dataclasses.replace(trial, capacity=trial.pairs.occupancy(positions))
             except MemoryLimitError:
                 if cells is not None:
                     raise
