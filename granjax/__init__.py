@@ -19,7 +19,14 @@ Importing granjax also tunes XLA's CPU backend, unless ``GRANJAX_KEEP_XLA_FLAGS`
   ensemble whose member count divides over them runs each core's members on that core
   (:mod:`granjax.sharding`); a single run is unaffected.
 
-All act on the first computation of the process, so import granjax before running any JAX
+On glibc, importing granjax also keeps freed memory for reuse (``mallopt``: no ``mmap`` for
+large blocks, no trimming of the heap), unless ``GRANJAX_KEEP_ALLOCATOR`` is set. XLA's CPU
+executables allocate their temporary buffer afresh on every call, and glibc serves blocks over
+32 MB by ``mmap`` and unmaps them on free, so every call paid a page fault for each 4 kB it
+touched: ~2 us each here, 19 of the 61 ms of a periodic P3M evaluation at N = 1e4 (39 MB of
+temporaries). The price is that the process's resident memory stays at its peak.
+
+All XLA settings act on the first computation of the process, so import granjax before running any JAX
 code (jax-md's full import runs some); docs/performance.md has the measurements.
 
 The names below load on first use (PEP 562), so ``import granjax`` and the command line's
@@ -52,6 +59,20 @@ if "GRANJAX_KEEP_XLA_FLAGS" not in os.environ:
                 pass
     else:
         os.environ.setdefault("JAX_NUM_CPU_DEVICES", str(_CORES))
+
+if "GRANJAX_KEEP_ALLOCATOR" not in os.environ and sys.platform.startswith("linux"):
+    import ctypes
+
+    try:
+        _libc = ctypes.CDLL("libc.so.6")
+    except OSError:  # not glibc (musl, ...): its allocator is left as it is
+        _libc = None
+    if _libc is not None and hasattr(_libc, "mallopt"):
+        _M_TRIM_THRESHOLD, _M_MMAP_MAX, _M_ARENA_MAX = -1, -4, -8  # glibc's malloc.h
+        # one arena: a thread's own arena maps blocks over 64 MB whatever M_MMAP_MAX says
+        _libc.mallopt(_M_ARENA_MAX, 1)
+        _libc.mallopt(_M_MMAP_MAX, 0)
+        _libc.mallopt(_M_TRIM_THRESHOLD, 2**31 - 1)  # an int: the largest top block kept
 
 __version__ = "0.1.0"
 
