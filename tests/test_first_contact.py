@@ -151,9 +151,10 @@ def test_memory_limit_is_the_one_given(monkeypatch):
 def test_hlc_memory_estimate_matches_xla(levels, periodic, order, flat, capacity, number):
     """The estimate is at least 1/1.5 and at most 2x XLA's memory analysis of the compiled evaluation.
 
-    XLA's figure depends on its fusion configuration: the periodic m+q case asks for 15.9 MB with
-    XLA's YNN library fusions and 9.2 MB without them (granjax turns them off), the estimate
-    being 17.4 MB; the other cases move by less than 15 %."""
+    XLA's figure depends on its fusion configuration: the periodic m+q case asked for 15.9 MB with
+    XLA's YNN library fusions and 9.2 MB without them (granjax turns them off) before the
+    evaluation read its sources column by column; it now asks for 4.8 MB, the estimate being
+    5.4 MB (the other cases: 18.1 / 22.3, 62.8 / 67.2 and 6.9 / 7.9 MB)."""
     from granjax.forces.hlc import HLC
 
     box = (0.06, 0.06, 0.003) if flat else (0.02,) * 3

@@ -49,6 +49,7 @@ ORDERS = ("m", "m+q", "exact")
 NEAR_FIELDS = ("sphere", "cells")
 COVERS = ("full", "thesis")
 _K = 18  # moments per cell: count, q, |q|, |q| r (3), q r (3), q r r^T (9)
+_PSEUDO = 14  # pseudo-particle columns: occupied, q, centre (3), dipole (3), second moment (6)
 
 
 def _offsets(flat):
@@ -117,16 +118,19 @@ class HLC:
 
     def memory_estimate(self, tile=256):
         """Peak bytes of one evaluation (see :mod:`granjax.memory`): the far levels' moment grids on
-        the extended cell grid (18 float64 moments per cell, with XLA's temporaries of the box
-        filter: far_levels + 3 grids) and a tile of targets' gathered slots (27 cells, 9 when flat,
-        or every covered cell for "exact", times the capacity). Within 25 % of XLA's memory analysis for
-        H = 2-4, periodic, walls and flat (tests/test_memory.py)."""
+        the extended cell grid (18 float64 moments per cell; periodic: with the pseudo-particle
+        grids of the levels above the first and one roll temporary) and a tile of targets'
+        gathered slots (27 cells, 9 when flat, or every covered cell for "exact", times the
+        capacity; ~90 bytes a slot, 60 for "exact").
+        Within 30 % of XLA's memory analysis for H = 2-4, periodic, walls and flat
+        (tests/test_first_contact.py)."""
         slots = len(self.covered_offsets) if self.order == "exact" else 1 + len(self.offsets)
-        per_slot = 80 if self.order == "exact" else 250
+        per_slot = 60 if self.order == "exact" else 90
         gathered = tile * slots * self.capacity * per_slot
         if self.order == "exact":
             return gathered
-        return (self.far_levels + 3) * math.prod(self.grid_shape) * _K * FLOAT + gathered + math.prod(self.cells) * self.capacity * INDEX
+        grids = self.far_levels + ((self.far_levels - 1) * _PSEUDO / _K + 1 if self.periodic else 0)
+        return int(grids * math.prod(self.grid_shape) * _K * FLOAT) + gathered + math.prod(self.cells) * self.capacity * INDEX
 
     # geometry ---------------------------------------------------------------------------
     @property
@@ -203,32 +207,34 @@ class HLC:
         return (cell[..., 0] * ny + cell[..., 1]) * nz + cell[..., 2]
 
     @staticmethod
-    def _particle_moments(positions, charges):
+    def _moments(offset, charges):
+        """The 18 moments (:data:`_K`) of charges ``charges`` [...] at ``offset`` (3 arrays [...])
+        from a reference point: count (1 each), q, |q|, |q| r (3), q r (3), q r r^T (9)."""
         weight = jnp.abs(charges)
-        return jnp.concatenate(
-            [
-                jnp.ones_like(charges)[:, None],
-                charges[:, None],
-                weight[:, None],
-                weight[:, None] * positions,
-                charges[:, None] * positions,
-                (charges[:, None, None] * positions[:, :, None] * positions[:, None, :]).reshape(-1, 9),
-            ],
-            axis=1,
-        )
+        return [jnp.ones_like(charges), charges, weight,
+                *(weight * x for x in offset), *(charges * x for x in offset),
+                *(charges * x * y for x in offset for y in offset)]
 
     @staticmethod
     def _shift_moments(m, shift):
-        """Moments of the same charges translated by ``shift`` [.., 3]."""
-        count, q, a = m[..., 0:1], m[..., 1:2], m[..., 2:3]
-        s1, d, m2 = m[..., 3:6], m[..., 6:9], m[..., 9:18].reshape(m.shape[:-1] + (3, 3))
-        outer = d[..., :, None] * shift[..., None, :]
-        m2 = m2 + outer + jnp.swapaxes(outer, -1, -2) + q[..., None] * shift[..., :, None] * shift[..., None, :]
-        return jnp.concatenate([count, q, a, s1 + a * shift, d + q * shift, m2.reshape(m.shape[:-1] + (9,))], axis=-1)
+        """Moments [18, ...] of the same charges translated by ``shift`` (three numbers [m])."""
+        q, a = m[1], m[2]
+        first = [m[6 + i] + q * shift[i] if shift[i] else m[6 + i] for i in range(3)]
+        second = []
+        for i in range(3):
+            for j in range(3):
+                terms = [m[9 + 3 * i + j]]
+                terms += [m[6 + i] * shift[j]] if shift[j] else []
+                terms += [m[6 + j] * shift[i]] if shift[i] else []
+                terms += [q * (shift[i] * shift[j])] if shift[i] and shift[j] else []
+                second.append(sum(terms[1:], terms[0]))
+        absolute = [m[3 + i] + a * shift[i] if shift[i] else m[3 + i] for i in range(3)]
+        return jnp.stack([m[0], q, a, *absolute, *first, *second])
 
     def block_moments(self, positions, charges):
-        """Moment grids, one per far level, [*grid_shape, 18]: at cell x, the moments of the block
-        of b^3 cells starting at x (b = 3^(h-1) per divided axis), about :meth:`_origin` of x.
+        """Moment grids, one per far level, [18, *grid_shape] (moment-major): at cell x, the
+        moments of the block of b^3 cells starting at x (b = 3^(h-1) per divided axis), about
+        :meth:`_origin` of x.
 
         Periodic: moments about each block's own corner cell, which are translation invariant, so
         the grid wraps (``roll``) with no image shifts and needs no extension;
@@ -238,22 +244,24 @@ class HLC:
         """
         cell = self.cell_of(positions)
         local = positions - self._origin(cell, positions.dtype)
-        moments = jax.ops.segment_sum(self._particle_moments(local, charges), self._flat_id(cell), int(np.prod(self.cells)))
-        grid = jnp.pad(moments.reshape(self.cells + (_K,)), [(p, p) for p in self.padding] + [(0, 0)])
+        moments = jnp.stack(self._moments([local[:, a] for a in range(3)], charges), axis=1)
+        moments = jax.ops.segment_sum(moments, self._flat_id(cell), int(np.prod(self.cells)))
+        grid = jnp.pad(moments.T.reshape((_K,) + self.cells), [(0, 0)] + [(p, p) for p in self.padding])
         grids = [grid]
         for h in range(1, self.far_levels):
             b = self.block_sizes[h - 1]
             g = grids[-1]
-            for axis in range(3):
-                if not self.divided[axis]:
-                    continue
-                if self.periodic:
-                    step = np.zeros(3)
-                    step[axis] = b * self.width[axis]
-                    g = sum(self._shift_moments(jnp.roll(g, -j * b, axis), jnp.asarray(j * step, g.dtype))
+            if self.periodic:
+                for axis in np.flatnonzero(self.divided):
+                    g = sum(self._shift_moments(jnp.roll(g, -j * b, axis + 1),
+                                                [j * b * self.width[axis] if k == axis else 0.0 for k in range(3)])
                             for j in range(3))
-                else:
-                    g = g + _shifted(g, b, axis) + _shifted(g, 2 * b, axis)
+            else:
+                # g[x] + g[x + b] + g[x + 2b] along every divided axis, zeros past the fringe, in
+                # one windowed sum (three shifted copies per axis kept 13 grids alive at once)
+                window = (1,) + tuple(3 if d else 1 for d in self.divided)
+                g = jax.lax.reduce_window(g, 0.0, jax.lax.add, window, (1,) * 4, [(0, 0)] + [(0, 2 * b if d else 0) for d in self.divided],
+                                          window_dilation=(1,) + (b,) * 3)
             grids.append(g)
         return grids
 
@@ -264,13 +272,11 @@ class HLC:
             return (start + 0.5) * jnp.asarray(self.width, dtype)
         return jnp.zeros(start.shape, dtype)
 
-    def _block_index(self, start):
-        """Per-axis indices into a moment grid of the blocks starting at cells ``start`` [..., 3]."""
-        if self.periodic:
-            start = jnp.mod(start, jnp.asarray(self.cells))
-        else:
-            start = start + jnp.asarray(self.padding)
-        return start[..., 0], start[..., 1], start[..., 2]
+    def _grid_index(self, start):
+        """Flat index into a moment grid of the blocks starting at cells ``start`` [..., 3]."""
+        start = jnp.mod(start, jnp.asarray(self.cells)) if self.periodic else start + jnp.asarray(self.padding)
+        _, ny, nz = self.grid_shape
+        return (start[..., 0] * ny + start[..., 1]) * nz + start[..., 2]
 
     # cell table ----------------------------------------------------------------------------
     def cell_table(self, positions):
@@ -301,108 +307,131 @@ class HLC:
         """
         return in_precision(partial(self._evaluate, tile=tile), self.precision, positions, charges, strength)
 
-    def _evaluate(self, positions, charges, strength, tile):
-        dtype = positions.dtype
-        n = positions.shape[0]
-        table, occupancy = self.cell_table(positions)
-        pseudo = None
-        if self.order != "exact":
-            grids = self.block_moments(positions, charges)
-            # level 1 of the sphere loses, per target, the particles it treats exactly; the
-            # levels above are gathered together. Pseudo particles are formed per target
-            # from gathered moments: formed per cell, XLA fused the moment grids' sums into
-            # each of their 14 columns and recomputed them (45 ms instead of 2 at H = 3, N = 5832)
-            pseudo = (grids[0] if self.near_field == "sphere" else None, tuple(grids[1:]))
-        tile = int(min(tile, n))
-        padded = -(-n // tile) * tile
-        order = jnp.argsort(self._flat_id(self.cell_of(positions)))
-        index = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
-        ext_positions = jnp.concatenate([positions, jnp.zeros((1, 3), dtype)])  # slot N: padding, zero charge
-        ext_charges = jnp.concatenate([charges, jnp.zeros((1,), dtype)])
-
-        def one_tile(ids):
-            return jax.vmap(lambda i: self._one(i, ext_positions, ext_charges, strength, table, pseudo))(ids)
-
-        force, potential = jax.lax.map(one_tile, index)
-        index = index.reshape(-1)
-        forces = jnp.zeros((n + 1, 3), dtype).at[index].set(force.reshape(-1, 3))[:n]
-        potentials = jnp.zeros((n + 1,), dtype).at[index].set(potential.reshape(-1))[:n]
-        if self.background:
-            forces, potentials = self._add_background(positions, charges, strength, forces, potentials)
-        return forces, potentials, occupancy > self.capacity
-
-    def _pair(self, target, target_charge, sources, source_charges, strength, mask):
-        """Force components and potentials of each of ``sources`` [..., 3] on one target (four [S] arrays)."""
-        d = [target[a] - sources[..., a] for a in range(3)]
-        r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-        ok = mask & (r2 > 0.0)
-        safe = jnp.where(ok, r2, 1.0)
-        s = self.exponent
-        inv = inverse_power(safe, s)
-        coupling = jnp.where(ok, strength * target_charge * source_charges, 0.0)
-        g = -s * coupling * inv / safe
-        return tuple((g * x).reshape(-1) for x in d) + ((-coupling * inv).reshape(-1),)
-
     @cached_property
     def _level_offsets(self):
         """[levels, blocks, 3] start of each block relative to the target's cell."""
         return np.stack([[self.block_start(h, o) for o in self.offsets] for h in range(self.far_levels)])
 
-    def _one(self, i, positions, charges, strength, table, pseudo):
-        n = positions.shape[0] - 1
-        target = positions[i]
-        cell = self.cell_of(target)
-        if self.order == "exact":
-            return _total([self._exact(i, cell, positions, charges, strength, table)])
-        near = np.concatenate([np.zeros((1, 3), int), self.offsets])  # own cell first, then the level-1 blocks
-        ids, shift, valid = self._neighbour_cells(cell, near)
-        members = table[ids]  # [27, capacity]
-        source = positions[members] + shift[:, None, :].astype(positions.dtype)
-        use = valid[:, None] & (members < n) & (members != i)
-        if self.near_field == "sphere":
-            r2 = jnp.sum((target - source) ** 2, axis=-1)
-            exact = use & (jnp.arange(len(near))[:, None] == 0) | use & (r2 < self.inner_cutoff**2)
-        else:
-            exact = use
-        parts = [self._pair(target, charges[i], source, charges[members], strength, exact)]
-        first, rest = pseudo
-        if first is not None:
-            start = cell + jnp.asarray(self._level_offsets[0])
-            reference = self._origin(start, positions.dtype)
-            removed = jax.vmap(self._particle_moments)(source[1:] - reference[:, None, :],
-                                                       jnp.where(exact[1:], charges[members[1:]], 0.0))
-            removed = removed.at[..., 0].set(jnp.where(exact[1:], 1.0, 0.0))
-            block = first[self._block_index(start)] - jnp.sum(removed, axis=1)
-            parts.append(self._far(target, charges[i], _pseudo_particles(block), reference, strength))
-        if rest:
-            # the blocks of every far level above the first, evaluated together
-            start = cell + jnp.asarray(self._level_offsets[1:])  # [levels - 1, blocks, 3]
-            index = self._block_index(start)
-            block = jnp.concatenate([grid[tuple(axis[h] for axis in index)] for h, grid in enumerate(rest)])
-            reference = self._origin(start, positions.dtype).reshape(-1, 3)
-            parts.append(self._far(target, charges[i], _pseudo_particles(block), reference, strength))
-        return _total(parts)
+    def _evaluate(self, positions, charges, strength, tile):
+        """Per tile of targets: the near field, the level-1 blocks of the "sphere" (their
+        moments summed from the near field's gathered members) and the levels above (pseudo
+        particles formed once per cell), each summed in one variadic reduction. Sources and
+        pseudo particles are read column by column from flat tables; gathering [tile, blocks,
+        18] moment rows and forming the pseudo particles per target took ~50 kernels of
+        [tile, blocks] temporaries, 1.4-1.6x the time at H = 3, N = 5832."""
+        dtype = positions.dtype
+        n = positions.shape[0]
+        table, occupancy = self.cell_table(positions)
+        cell = self.cell_of(positions)
+        rest = None
+        if self.order != "exact" and self.far_levels > 1:
+            # the levels above the first are read as pseudo particles, formed once per cell;
+            # materialised: fused into their readers, XLA recomputed the box filter and the
+            # pseudo-particle columns for every read
+            grids = self.block_moments(positions, charges)[1:]
+            rest = jax.lax.optimization_barrier(tuple(_pseudo_particles(g).reshape(_PSEUDO, -1) for g in grids))
+        tile = int(min(tile, n))
+        padded = -(-n // tile) * tile
+        order = jnp.argsort(self._flat_id(cell))
+        index = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
+        # slot N: padding, zero charge
+        sources = [jnp.concatenate([positions[:, a], jnp.zeros((1,), dtype)]) for a in range(3)]
+        ext_charges = jnp.concatenate([charges, jnp.zeros((1,), dtype)])
+        ext_cell = jnp.concatenate([cell, jnp.zeros((1, 3), cell.dtype)])
 
-    def _far(self, target, target_charge, pseudo, reference, strength):
-        """Multipole force components and potentials of each pseudo particle of ``pseudo`` [P, 14]
-        (:func:`_pseudo_particles`, centres relative to ``reference`` [P, 3]) on one target (four
-        [P] arrays): eq 2.13 (m) and 2.14 (m+q)."""
-        occupied, q = pseudo[:, 0] > 0.5, pseudo[:, 1]
-        d = [target[a] - reference[:, a] - pseudo[:, 2 + a] for a in range(3)]
+        def one_tile(ids):
+            target = [x[ids][:, None] for x in sources]
+            coupling = strength * ext_charges[ids][:, None]
+            at = ext_cell[ids]
+            if self.order == "exact":
+                parts = [self._near(ids, at, target, coupling, sources, ext_charges, table, self.covered_offsets)[0]]
+            else:
+                near, remaining = self._near(ids, at, target, coupling, sources, ext_charges, table,
+                                           np.concatenate([np.zeros((1, 3), int), self.offsets]))
+                parts = [near]
+                if remaining is not None:
+                    start = at[:, None, :] + jnp.asarray(self._level_offsets[0])
+                    parts.append(self._far(target, coupling, _pseudo_particles(remaining), self._origin(start, dtype)))
+                for offsets, grid in zip(self._level_offsets[1:], rest or ()):
+                    start = at[:, None, :] + jnp.asarray(offsets)
+                    flat = self._grid_index(start)
+                    parts.append(self._far(target, coupling, [grid[k][flat] for k in range(_PSEUDO)],
+                                           self._origin(start, dtype)))
+            return tuple(sum(column[1:], column[0]) for column in zip(*parts))
+
+        fx, fy, fz, potential = jax.lax.map(one_tile, index)
+        index = index.reshape(-1)
+        force = jnp.stack([fx.reshape(-1), fy.reshape(-1), fz.reshape(-1)], axis=1)
+        forces = jnp.zeros((n + 1, 3), dtype).at[index].set(force)[:n]
+        potentials = jnp.zeros((n + 1,), dtype).at[index].set(potential.reshape(-1))[:n]
+        if self.background:
+            forces, potentials = self._add_background(positions, charges, strength, forces, potentials)
+        return forces, potentials, occupancy > self.capacity
+
+    def _near(self, ids, cell, target, coupling, sources, charges, table, relative):
+        """Exact pair sums [tile] x 4 (force components, potential) of the tile's targets with the
+        members of the cells at ``relative`` offsets, and, for the "sphere", the moments [18] x
+        [tile, K - 1] of the members each target leaves to the multipoles in the cells after the
+        first (those outside the inner cut-off), about those cells' :meth:`_origin` (None otherwise).
+
+        ``target`` (3 x [tile, 1]), ``coupling`` k c_i [tile, 1]; sources: 3 x [N + 1] components
+        and charges [N + 1] with slot N empty."""
+        n = charges.shape[0] - 1
+        neighbours, shift, valid = self._neighbour_cells(cell, relative)
+        members = table[neighbours]  # [tile, K, capacity]
+        dtype = target[0].dtype
+        source = [sources[a][members] + shift[..., a:a + 1].astype(dtype) for a in range(3)]
+        use = valid[..., None] & (members < n) & (members != ids[:, None, None])
+        d = [target[a][..., None] - source[a] for a in range(3)]
+        r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        remaining = None
+        if self.order != "exact" and self.near_field == "sphere":
+            own = jnp.arange(len(relative))[:, None] == 0
+            exact = use & (own | (r2 < self.inner_cutoff**2))
+            # the level-1 blocks are these cells without their exact members; the table holds
+            # every member (capacity >= occupancy, else the overflow flag), so their moments
+            # are summed here rather than subtracted from the cell moments
+            left = (use & ~exact)[:, 1:]
+            reference = self._origin(cell[:, None, :] + jnp.asarray(relative[1:]), dtype)
+            local = [source[a][:, 1:] - reference[..., a:a + 1] for a in range(3)]
+            moments = self._moments(local, jnp.where(left, charges[members[:, 1:]], 0.0))
+            moments[0] = left.astype(dtype)
+            remaining = [jnp.sum(m, axis=-1) for m in moments]
+            use = exact
+        pair = self._pair(d, r2, coupling[..., None] * charges[members], use)
+        return _sum_rows(tuple(x.reshape(x.shape[0], -1) for x in pair)), remaining
+
+    def _pair(self, d, r2, coupling, mask):
+        """Force components and potentials (four arrays) of pairs at separations ``d`` (3 arrays)."""
+        ok = mask & (r2 > 0.0)
+        safe = jnp.where(ok, r2, 1.0)
+        s = self.exponent
+        inv = inverse_power(safe, s)
+        coupling = jnp.where(ok, coupling, 0.0)
+        g = -s * coupling * inv / safe
+        return g * d[0], g * d[1], g * d[2], -coupling * inv
+
+    def _far(self, target, coupling, pseudo, reference):
+        """Row sums [tile] x 4 (force components, potential) of the multipole terms of pseudo
+        particles ``pseudo`` (:func:`_pseudo_particles`: 14 columns [tile, P], centres relative
+        to ``reference`` [tile, P, 3]) on targets ``target`` (3 x [tile, 1]) with ``coupling``
+        k c_i [tile, 1]: eq 2.13 (m) and 2.14 (m+q)."""
+        occupied, q = pseudo[0] > 0.5, pseudo[1]
+        d = [target[a] - reference[..., a] - pseudo[2 + a] for a in range(3)]
         r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         occupied = occupied & (r2 > 0.0)
         safe_r2 = jnp.where(occupied, r2, 1.0)
         s = self.exponent
         inv = inverse_power(safe_r2, s)
         u = inv / safe_r2  # r^-(s+2)
-        coupling = jnp.where(occupied, strength * target_charge, 0.0)
+        weight = jnp.where(occupied, coupling, 0.0)
         # monopole
         potential = -q * inv
         g = -s * q * u  # force along d
         force = [0.0, 0.0, 0.0]
         if self.order == "m+q":
-            dipole = [pseudo[:, 5 + a] for a in range(3)]
-            xx, yy, zz, xy, xz, yz = (pseudo[:, 8 + k] for k in range(6))
+            dipole = pseudo[5:8]
+            xx, yy, zz, xy, xz, yz = pseudo[8:14]
             md = [xx * d[0] + xy * d[1] + xz * d[2], xy * d[0] + yy * d[1] + yz * d[2], xz * d[0] + yz * d[1] + zz * d[2]]
             pd = dipole[0] * d[0] + dipole[1] * d[1] + dipole[2] * d[2]
             dmd = md[0] * d[0] + md[1] * d[1] + md[2] * d[2]
@@ -412,15 +441,7 @@ class HLC:
             potential = potential - (s * pd * u + 0.5 * (s * (s + 2) * dmd * u2 - s * trace * u))
             g = g - s * (s + 2) * pd * u2 + 0.5 * s * (s + 2) * (trace * u2 - (s + 4) * dmd * u2 / safe_r2)
             force = [s * dipole[a] * u + s * (s + 2) * md[a] * u2 for a in range(3)]
-        return tuple(coupling * (force[a] + g * d[a]) for a in range(3)) + (coupling * potential,)
-
-    def _exact(self, i, cell, positions, charges, strength, table):
-        n = positions.shape[0] - 1
-        ids, shift, valid = self._neighbour_cells(cell, self.covered_offsets)
-        members = table[ids]
-        source = positions[members] + shift[:, None, :].astype(positions.dtype)
-        use = valid[:, None] & (members < n) & (members != i)
-        return self._pair(positions[i], charges[i], source, charges[members], strength, use)
+        return _sum_rows(tuple(weight * (force[a] + g * d[a]) for a in range(3)) + (weight * potential,))
 
     def _add_background(self, positions, charges, strength, forces, potentials):
         density = jnp.sum(charges) / float(np.prod(self.box))
@@ -431,39 +452,24 @@ class HLC:
         return forces, potentials
 
 
-def _total(parts):
-    """Force [3] and potential on one target from parts of (fx, fy, fz, potential) arrays, in one
-    variadic reduction: separate sums would each recompute the pair terms they reduce."""
-    *force, potential = _sum_rows(tuple(jnp.concatenate(column)[None] for column in zip(*parts)))
-    return jnp.concatenate(force), potential[0]
-
-
 def _pseudo_particles(moments):
-    """Pseudo particles [..., 14] from block moments [..., 18]: occupied (1 or 0), charge q, the
-    centre of |c| (3; eq 2.13, in the moments' frame), and the dipole (3) and second moment
-    (xx, yy, zz, xy, xz, yz) about that centre (eq 2.14).
-    Empty blocks (no particle or no |c|) get zeros and occupied = 0."""
-    count, q, a = moments[..., 0], moments[..., 1], moments[..., 2]
+    """Pseudo particles, 14 columns, from block moments (18 columns, moment-major: an [18, ...]
+    array or a list of 18 arrays): occupied (1 or 0), charge q, the centre of |c| (3; eq 2.13,
+    in the moments' frame), and the dipole (3) and second moment (xx, yy, zz, xy, xz, yz) about
+    that centre (eq 2.14). Empty blocks (no particle or no |c|) get zeros and occupied = 0.
+    An array in gives an [14, ...] array; a list, a list."""
+    count, q, a = moments[0], moments[1], moments[2]
     occupied = (count > 0.5) & (a > 0.0)
-    centre = moments[..., 3:6] / jnp.where(occupied, a, 1.0)[..., None]
-    first = moments[..., 6:9]
-    dipole = first - q[..., None] * centre
-    second = moments[..., 9:18]
+    safe = jnp.where(occupied, a, 1.0)
+    centre = [moments[3 + i] / safe for i in range(3)]
+    first = moments[6:9]
+    dipole = [first[i] - q * centre[i] for i in range(3)]
     pairs = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
-    quadrupole = [second[..., 3 * i + j] - first[..., i] * centre[..., j] - first[..., j] * centre[..., i]
-                  + q * centre[..., i] * centre[..., j] for i, j in pairs]
-    columns = [occupied.astype(moments.dtype), q, *(centre[..., a] for a in range(3)),
-               *(dipole[..., a] for a in range(3)), *quadrupole]
-    return jnp.where(occupied[..., None], jnp.stack(columns, axis=-1), 0.0)
-
-
-def _shifted(grid, amount, axis):
-    """grid[x + amount] along ``axis`` with zeros past the end (same shape)."""
-    if amount == 0:
-        return grid
-    tail = [(0, 0)] * grid.ndim
-    tail[axis] = (0, amount)
-    return jnp.pad(jax.lax.slice_in_dim(grid, amount, grid.shape[axis], axis=axis), tail)
+    quadrupole = [moments[9 + 3 * i + j] - first[i] * centre[j] - first[j] * centre[i] + q * centre[i] * centre[j]
+                  for i, j in pairs]
+    columns = [jnp.ones_like(q), q, *centre, *dipole, *quadrupole]
+    columns = [jnp.where(occupied, c, 0.0) for c in columns]
+    return jnp.stack(columns) if isinstance(moments, jax.Array) else columns
 
 
 def choose_levels(number, flat=False, particles_per_cell=10.0):
