@@ -257,11 +257,12 @@ class HLC:
                                                 [j * b * self.width[axis] if k == axis else 0.0 for k in range(3)])
                             for j in range(3))
             else:
-                # g[x] + g[x + b] + g[x + 2b] along every divided axis, zeros past the fringe, in
-                # one windowed sum (three shifted copies per axis kept 13 grids alive at once)
-                window = (1,) + tuple(3 if d else 1 for d in self.divided)
-                g = jax.lax.reduce_window(g, 0.0, jax.lax.add, window, (1,) * 4, [(0, 0)] + [(0, 2 * b if d else 0) for d in self.divided],
-                                          window_dilation=(1,) + (b,) * 3)
+                # g[x] + g[x + b] + g[x + 2b] along each divided axis, zeros past the fringe, as
+                # windowed sums (three shifted copies per axis kept 13 grids alive at once)
+                for axis in np.flatnonzero(self.divided):
+                    window, padding, dilation = [1] * 4, [(0, 0)] * 4, [1] * 4
+                    window[axis + 1], padding[axis + 1], dilation[axis + 1] = 3, (0, 2 * b), b
+                    g = jax.lax.reduce_window(g, 0.0, jax.lax.add, window, (1,) * 4, padding, window_dilation=dilation)
             grids.append(g)
         return grids
 
