@@ -153,7 +153,7 @@ def test_hlc_memory_estimate_matches_xla(levels, periodic, order, flat, capacity
 
     XLA's figure depends on its fusion configuration: the periodic m+q case asked for 15.9 MB with
     XLA's YNN library fusions and 9.2 MB without them (granjax turns them off) before the
-    evaluation read its sources column by column; it now asks for 4.8 MB, the estimate being
+    evaluation was restructured into fused per-tile reductions; it now asks for 4.5 MB, the estimate being
     5.4 MB (the other cases: 18.1 / 22.3, 62.8 / 67.2 and 6.9 / 7.9 MB)."""
     from granjax.forces.hlc import HLC
 
