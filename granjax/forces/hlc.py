@@ -217,7 +217,9 @@ class HLC:
 
     @staticmethod
     def _shift_moments(m, shift):
-        """Moments [18, ...] of the same charges translated by ``shift`` (three numbers [m])."""
+        """Moments [18, ...] of the same charges translated by ``shift`` (three numbers [m]).
+
+        Terms of zero components are left out: XLA honours NaN here, so it cannot fold x * 0."""
         q, a = m[1], m[2]
         first = [m[6 + i] + q * shift[i] if shift[i] else m[6 + i] for i in range(3)]
         second = []
