@@ -26,8 +26,8 @@ executables allocate their temporary buffer afresh on every call, and glibc serv
 touched: ~2 us each here, 19 of the 61 ms of a periodic P3M evaluation at N = 1e4 (39 MB of
 temporaries). The price is that the process's resident memory stays at its peak.
 
-All XLA settings act on the first computation of the process, so import granjax before running any JAX
-code (jax-md's full import runs some); docs/performance.md has the measurements.
+All XLA settings act on the first computation of the process, so import granjax before
+running any JAX code (jax-md's full import runs some); docs/performance.md has the measurements.
 
 The names below load on first use (PEP 562), so ``import granjax`` and the command line's
 scene validation cost no JAX import; ``granjax.run`` and the rest import what they need.
@@ -60,19 +60,25 @@ if "GRANJAX_KEEP_XLA_FLAGS" not in os.environ:
     else:
         os.environ.setdefault("JAX_NUM_CPU_DEVICES", str(_CORES))
 
-if "GRANJAX_KEEP_ALLOCATOR" not in os.environ and sys.platform.startswith("linux"):
+
+def _keep_freed_memory():
+    """glibc only: serve every block from one heap that is never trimmed (see the module doc)."""
     import ctypes
 
     try:
-        _libc = ctypes.CDLL("libc.so.6")
+        libc = ctypes.CDLL("libc.so.6")
     except OSError:  # not glibc (musl, ...): its allocator is left as it is
-        _libc = None
-    if _libc is not None and hasattr(_libc, "mallopt"):
-        _M_TRIM_THRESHOLD, _M_MMAP_MAX, _M_ARENA_MAX = -1, -4, -8  # glibc's malloc.h
+        return
+    if hasattr(libc, "mallopt"):
+        trim_threshold, mmap_max, arena_max = -1, -4, -8  # glibc's malloc.h
         # one arena: a thread's own arena maps blocks over 64 MB whatever M_MMAP_MAX says
-        _libc.mallopt(_M_ARENA_MAX, 1)
-        _libc.mallopt(_M_MMAP_MAX, 0)
-        _libc.mallopt(_M_TRIM_THRESHOLD, 2**31 - 1)  # an int: the largest top block kept
+        libc.mallopt(arena_max, 1)
+        libc.mallopt(mmap_max, 0)
+        libc.mallopt(trim_threshold, 2**31 - 1)  # an int: the largest top block kept
+
+
+if "GRANJAX_KEEP_ALLOCATOR" not in os.environ and sys.platform.startswith("linux"):
+    _keep_freed_memory()
 
 __version__ = "0.1.0"
 

@@ -88,18 +88,15 @@ class ContactSearch:
         # lax.cond): jax-md converts the box when the functions are made, and a traced box kept
         # here leaked into the next allocate outside jit (UnexpectedTracerError after a resume)
         with jax.ensure_compile_time_eval():
-            return self._make_fns()
-
-    def _make_fns(self):
-        return partition.neighbor_list(
-            self.boundary.displacement_fn(),
-            np.asarray(self.boundary.box),
-            r_cutoff=self.cutoff + self.skin,
-            dr_threshold=0.0,  # always rebuild when asked: the skin test is ours (see module doc)
-            capacity_multiplier=self.capacity_multiplier,
-            disable_cell_list=self.brute_force,
-            format=partition.OrderedSparse,
-        )
+            return partition.neighbor_list(
+                self.boundary.displacement_fn(),
+                np.asarray(self.boundary.box),
+                r_cutoff=self.cutoff + self.skin,
+                dr_threshold=0.0,  # always rebuild when asked: the skin test is ours (see module doc)
+                capacity_multiplier=self.capacity_multiplier,
+                disable_cell_list=self.brute_force,
+                format=partition.OrderedSparse,
+            )
 
     def allocate(self, position, extra_capacity=0):
         """New list for ``position`` [N, 3] (outside jit); ``extra_capacity`` pairs per particle."""

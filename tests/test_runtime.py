@@ -17,12 +17,16 @@ import jax.numpy as jnp
 fn = jax.jit(lambda x: jnp.sum(jax.lax.optimization_barrier(2.0 * x)))
 x = jnp.ones(2**23)
 assert fn.lower(x).compile().memory_analysis().temp_size_in_bytes >= 2**26
-for _ in range(15):  # the heap settles over the first ~10 calls
-    jax.block_until_ready(fn(x))
-before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-for _ in range(5):
-    jax.block_until_ready(fn(x))
-print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 5)
+jax.block_until_ready(fn(x))
+# the heap settles over the first ~10-20 calls (how many varies); the fewest faults of eight
+# windows of five calls is the settled state
+windows = []
+for _ in range(8):
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(5):
+        jax.block_until_ready(fn(x))
+    windows.append((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 5)
+print(min(windows))
 """
 
 
