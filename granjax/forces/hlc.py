@@ -16,12 +16,14 @@ particle's cell exactly once (``tests/test_hlc.py`` checks the tables).
   pseudo particle by its members (the coverage reference).
 * Block moments come from cell moments (segment sums over cell ids) and box-filter sums over the
   cell grid, ``B_(h+1)[x] = B_h[x] + B_h[x + b] + B_h[x + 2b]`` per axis, exact and cheap.
-* Periodic: moments are kept about each block's corner cell, so the grids wrap; each other
-  particle acts once, through the image whose cell lies in the cube centred on the target's
-  cell (not the particle-centred minimum image of the direct sum). ``background=True`` adds the
-  field of a neutralising uniform background over that cube, ``+k c_i rho (4 pi/3) delta_i``
-  with delta_i the offset of i from its cell centre, which removes the spurious field of the
-  mean density inside an off-centre cube (SPEC sec 2).
+* Periodic: the cell grid is extended past its end by its own cells, their moments taken in the
+  unwrapped frame, so the box filter needs no wrapping; pseudo-particle centres are kept
+  relative to each block's corner cell, so a block reads the same whichever image a target
+  sees. Each other particle acts once, through the image whose cell lies in the cube centred
+  on the target's cell (not the particle-centred minimum image of the direct sum).
+  ``background=True`` adds the field of a neutralising uniform background over that cube,
+  ``+k c_i rho (4 pi/3) delta_i`` with delta_i the offset of i from its cell centre, which
+  removes the spurious field of the mean density inside an off-centre cube (SPEC sec 2).
 * Walls/open: the grid is extended by empty fringe cells (sec 3.6.4). ``cover="full"`` adds a
   level H + 1 so that the whole box is covered for every particle; ``cover="thesis"`` stops at
   H and leaves part of the box uncovered near walls, as the thesis does.
@@ -48,8 +50,9 @@ from granjax.memory import FLOAT, INDEX, require_memory
 ORDERS = ("m", "m+q", "exact")
 NEAR_FIELDS = ("sphere", "cells")
 COVERS = ("full", "thesis")
-_K = 18  # moments per cell: count, q, |q|, |q| r (3), q r (3), q r r^T (9)
+_K = 14  # moments per cell: q, |q|, |q| r (3), q r (3), q r r^T (6: xx, yy, zz, xy, xz, yz)
 _PSEUDO = 14  # pseudo-particle columns: occupied, q, centre (3), dipole (3), second moment (6)
+_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))  # the second moments' components
 
 
 def _offsets(flat):
@@ -118,8 +121,9 @@ class HLC:
 
     def memory_estimate(self, tile=256):
         """Peak bytes of one evaluation (see :mod:`granjax.memory`): the far levels' moment grids on
-        the extended cell grid (18 float64 moments per cell; periodic: with the pseudo-particle
-        grids of the levels above the first and one roll temporary) and a tile of targets'
+        the cell grid with its fringe (14 float64 moments per cell and XLA's temporaries, 18
+        doubles in all; periodic: with the pseudo-particle grids of the levels above the first
+        and the grid extended for the box filter, :attr:`_extension`) and a tile of targets'
         gathered slots (27 cells, 9 when flat, or every covered cell for "exact", times the
         capacity; ~90 bytes a slot, 60 for "exact").
         Within 30 % of XLA's memory analysis for H = 2-4, periodic, walls and flat
@@ -129,8 +133,10 @@ class HLC:
         gathered = tile * slots * self.capacity * per_slot
         if self.order == "exact":
             return gathered
-        grids = self.far_levels + ((self.far_levels - 1) * _PSEUDO / _K + 1 if self.periodic else 0)
-        return int(grids * math.prod(self.grid_shape) * _K * FLOAT) + gathered + math.prod(self.cells) * self.capacity * INDEX
+        extended = math.prod(c + e for c, e in zip(self.cells, self._extension)) / math.prod(self.cells)
+        grids = self.far_levels + ((self.far_levels - 1) * _PSEUDO / _K + extended if self.periodic else 0)
+        # 18 doubles a cell and grid: the 14 moments and XLA's temporaries beside them (fitted)
+        return int(grids * math.prod(self.grid_shape) * 18 * FLOAT) + gathered + math.prod(self.cells) * self.capacity * INDEX
 
     # geometry ---------------------------------------------------------------------------
     @property
@@ -200,7 +206,7 @@ class HLC:
     # moments ------------------------------------------------------------------------------
     def cell_of(self, positions):
         width = jnp.asarray(self.width)
-        return jnp.clip(jnp.floor(positions / width).astype(jnp.int32), 0, jnp.asarray(self.cells) - 1)
+        return jnp.clip(jnp.floor(positions / width).astype(jnp.int32), 0, jnp.asarray(self.cells, jnp.int32) - 1)
 
     def _flat_id(self, cell):
         _, ny, nz = self.cells
@@ -208,76 +214,90 @@ class HLC:
 
     @staticmethod
     def _moments(offset, charges):
-        """The 18 moments (:data:`_K`) of charges ``charges`` [...] at ``offset`` (3 arrays [...])
-        from a reference point: count (1 each), q, |q|, |q| r (3), q r (3), q r r^T (9)."""
+        """The 14 moments (:data:`_K`) of charges ``charges`` [...] at ``offset`` (3 arrays [...])
+        from a reference point: q, |q|, |q| r (3), q r (3), q r r^T (xx, yy, zz, xy, xz, yz)."""
         weight = jnp.abs(charges)
-        return [jnp.ones_like(charges), charges, weight,
-                *(weight * x for x in offset), *(charges * x for x in offset),
-                *(charges * x * y for x in offset for y in offset)]
+        return [charges, weight, *(weight * x for x in offset), *(charges * x for x in offset),
+                *(charges * offset[i] * offset[j] for i, j in _PAIRS)]
 
     @staticmethod
-    def _shift_moments(m, shift):
-        """Moments [18, ...] of the same charges translated by ``shift`` (three numbers [m]).
+    def _translated(moments, shift):
+        """Moments (a list of 14) of the same charges about a reference point moved by ``-shift``
+        (three arrays or numbers [m]): |q| r += |q| s, q r += q s, q r r^T += q r s^T + s (q r)^T + q s s^T."""
+        q, a = moments[0], moments[1]
+        first = moments[5:8]
+        return [q, a, *(moments[2 + i] + a * shift[i] for i in range(3)), *(first[i] + q * shift[i] for i in range(3)),
+                *(m + first[i] * shift[j] + first[j] * shift[i] + q * shift[i] * shift[j]
+                  for m, (i, j) in zip(moments[8:], _PAIRS))]
 
-        Terms of zero components are left out: XLA honours NaN here, so it cannot fold x * 0."""
-        q, a = m[1], m[2]
-        first = [m[6 + i] + q * shift[i] if shift[i] else m[6 + i] for i in range(3)]
-        second = []
-        for i in range(3):
-            for j in range(3):
-                terms = [m[9 + 3 * i + j]]
-                terms += [m[6 + i] * shift[j]] if shift[j] else []
-                terms += [m[6 + j] * shift[i]] if shift[i] else []
-                terms += [q * (shift[i] * shift[j])] if shift[i] and shift[j] else []
-                second.append(sum(terms[1:], terms[0]))
-        absolute = [m[3 + i] + a * shift[i] if shift[i] else m[3 + i] for i in range(3)]
-        return jnp.stack([m[0], q, a, *absolute, *first, *second])
+    @property
+    def _extension(self):
+        """Cells a periodic grid is extended by past the end of each divided axis, so that every
+        box-filter step reads its three slices without wrapping: 2b for each step from blocks
+        of b cells."""
+        return tuple(2 * sum(self.block_sizes[:-1]) if d else 0 for d in self.divided)
 
     def block_moments(self, positions, charges):
-        """Moment grids, one per far level, [18, *grid_shape] (moment-major): at cell x, the
-        moments of the block of b^3 cells starting at x (b = 3^(h-1) per divided axis), about
-        :meth:`_origin` of x.
+        """Moment grids, one per far level, each [14, *grid_shape] (moment-major): at cell x, the
+        moments of the block of b^3 cells starting at x (b = 3^(h-1) per divided axis), about the
+        box origin.
 
-        Periodic: moments about each block's own corner cell, which are translation invariant, so
-        the grid wraps (``roll``) with no image shifts and needs no extension;
-        ``B_(h+1)[x] = sum_j T(j b w) B_h[x + j b]`` per axis, j = 0..2, with T translating the
-        moments by j b cell widths. Without periodicity: moments about the box origin on a grid
-        with empty fringe cells, where the sums need no translation.
-        """
+        ``B_(h+1)[x] = B_h[x] + B_h[x + b] + B_h[x + 2b]`` per divided axis, as three slices of a
+        longer grid: a periodic grid is extended once by its own cells (:attr:`_extension`), their
+        moments translated to the unwrapped frame (x beyond the box). One summed slice triple per
+        axis and level is one XLA loop over all 14 moments: the earlier wrapped and translated
+        copies ran as ~130 kernels, 7.7-10.9 ms at H = 3, N = 5832. With walls, past the fringe
+        are empty cells, and each step is one windowed sum (``reduce_window`` with dilation b),
+        which keeps the open cube's grids at their size (padded slices took 2.7x the memory)."""
         cell = self.cell_of(positions)
-        local = positions - self._origin(cell, positions.dtype)
+        dtype = positions.dtype
+        # periodic: cell moments about each cell's centre, copied into the extension and then
+        # moved to the box origin of the unwrapped frame; walls: about the box origin directly
+        local = positions - self._origin(cell, dtype)
         moments = jnp.stack(self._moments([local[:, a] for a in range(3)], charges), axis=1)
         moments = jax.ops.segment_sum(moments, self._flat_id(cell), int(np.prod(self.cells)))
-        grid = jnp.pad(moments.T.reshape((_K,) + self.cells), [(0, 0)] + [(p, p) for p in self.padding])
+        grid = moments.T.reshape((_K,) + self.cells)
+        if self.periodic:
+            grid = jnp.pad(grid, [(0, 0)] + [(0, e) for e in self._extension], mode="wrap")
+            centre = [((jnp.arange(n, dtype=dtype) + 0.5) * w).reshape([-1 if k == a else 1 for k in range(3)])
+                      for a, (n, w) in enumerate(zip(grid.shape[1:], self.width))]
+            grid = jnp.stack(self._translated(list(grid), centre))
+        else:
+            grid = jnp.pad(grid, [(0, 0)] + [(p, p) for p in self.padding])
         grids = [grid]
-        for h in range(1, self.far_levels):
-            b = self.block_sizes[h - 1]
+        for b in self.block_sizes[:-1]:
             g = grids[-1]
-            if self.periodic:
-                for axis in np.flatnonzero(self.divided):
-                    g = sum(self._shift_moments(jnp.roll(g, -j * b, axis + 1),
-                                                [j * b * self.width[axis] if k == axis else 0.0 for k in range(3)])
-                            for j in range(3))
-            else:
-                # g[x] + g[x + b] + g[x + 2b] along each divided axis, zeros past the fringe, as
-                # windowed sums (three shifted copies per axis kept 13 grids alive at once)
-                for axis in np.flatnonzero(self.divided):
+            for axis in np.flatnonzero(self.divided) + 1:
+                if self.periodic:
+                    length = g.shape[axis] - 2 * b
+                    g = sum(jax.lax.slice_in_dim(g, j * b, j * b + length, axis=axis) for j in range(3))
+                else:
                     window, padding, dilation = [1] * 4, [(0, 0)] * 4, [1] * 4
-                    window[axis + 1], padding[axis + 1], dilation[axis + 1] = 3, (0, 2 * b), b
+                    window[axis], padding[axis], dilation[axis] = 3, (0, 2 * b), b
                     g = jax.lax.reduce_window(g, 0.0, jax.lax.add, window, (1,) * 4, padding, window_dilation=dilation)
             grids.append(g)
-        return grids
+        return [g[(slice(None),) + tuple(slice(0, n) for n in self.grid_shape)] for g in grids]
+
+    def _pseudo_grid(self, moments):
+        """Pseudo particles (:func:`_pseudo_particles`) [cells, 14] of a block-moment grid, their
+        centres relative to :meth:`_origin` of each block."""
+        origin = None
+        if self.periodic:
+            corner = jnp.stack(jnp.meshgrid(*[jnp.arange(n) for n in self.grid_shape], indexing="ij"))
+            origin = (corner + 0.5) * jnp.asarray(self.width, moments.dtype).reshape((3,) + (1,) * 3)
+        return jnp.stack([c.reshape(-1) for c in _pseudo_particles(moments, origin)], axis=1)
 
     def _origin(self, start, dtype):
-        """The point block moments are taken about, for blocks starting at cells ``start``
-        [..., 3] (unwrapped): their corner cell's centre when periodic, else the box origin."""
+        """The point pseudo-particle centres are given relative to, for blocks starting at cells
+        ``start`` [..., 3] (unwrapped): their corner cell's centre when periodic (so that the
+        centres do not depend on the image a target reads), else the box origin."""
         if self.periodic:
             return (start + 0.5) * jnp.asarray(self.width, dtype)
         return jnp.zeros(start.shape, dtype)
 
     def _grid_index(self, start):
         """Flat index into a moment grid of the blocks starting at cells ``start`` [..., 3]."""
-        start = jnp.mod(start, jnp.asarray(self.cells)) if self.periodic else start + jnp.asarray(self.padding)
+        start = _wrap(start, self.cells) if self.periodic else start + jnp.asarray(self.padding, jnp.int32)
         _, ny, nz = self.grid_shape
         return (start[..., 0] * ny + start[..., 1]) * nz + start[..., 2]
 
@@ -288,11 +308,11 @@ class HLC:
 
     def _neighbour_cells(self, cell, relative):
         """Flat ids [.., K] of cells at ``relative`` [K, 3] offsets, their image shifts [.., K, 3], validity."""
-        target = cell[..., None, :] + jnp.asarray(relative)
-        cells = jnp.asarray(self.cells)
+        target = cell[..., None, :] + jnp.asarray(relative, jnp.int32)
+        cells = jnp.asarray(self.cells, jnp.int32)
         if self.periodic:
-            wrapped = jnp.mod(target, cells)
-            image = jnp.floor_divide(target, cells)
+            wrapped = _wrap(target, self.cells)
+            image = (target >= cells).astype(jnp.int32) - (target < 0).astype(jnp.int32)
             valid = jnp.ones(target.shape[:-1], bool)
             if self.flat:
                 valid = target[..., 2] == 0
@@ -332,10 +352,10 @@ class HLC:
             # materialised: fused into their readers, XLA recomputed the box filter and the
             # pseudo-particle columns for every read
             grids = self.block_moments(positions, charges)[1:]
-            rest = jax.lax.optimization_barrier(tuple(_pseudo_particles(g).reshape(_PSEUDO, -1) for g in grids))
+            rest = jax.lax.optimization_barrier(tuple(self._pseudo_grid(g) for g in grids))
         tile = int(min(tile, n))
         padded = -(-n // tile) * tile
-        order = jnp.argsort(self._flat_id(cell))
+        order = jnp.argsort(self._flat_id(cell), stable=True)  # the cell table's sort: computed once
         index = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
         # slot N: padding, zero charge
         sources = jnp.concatenate([jnp.concatenate([positions, charges[:, None]], axis=1), jnp.zeros((1, 4), dtype)])
@@ -352,12 +372,14 @@ class HLC:
                                              np.concatenate([np.zeros((1, 3), int), self.offsets]))
                 parts = [near]
                 if remaining is not None:
-                    start = at[:, None, :] + jnp.asarray(self._level_offsets[0])
-                    parts.append(self._far(target, coupling, _pseudo_particles(remaining), self._origin(start, dtype)))
+                    start = at[:, None, :] + jnp.asarray(self._level_offsets[0], jnp.int32)
+                    parts.append(self._far(target, coupling, _pseudo_particles(remaining),
+                                           self._origin(start, dtype)))
                 for offsets, grid in zip(self._level_offsets[1:], rest or ()):
-                    start = at[:, None, :] + jnp.asarray(offsets)
+                    start = at[:, None, :] + jnp.asarray(offsets, jnp.int32)
                     flat = self._grid_index(start)
-                    parts.append(self._far(target, coupling, [grid[k][flat] for k in range(_PSEUDO)],
+                    rows = grid[flat]  # [tile, blocks, 14]: one gather of pseudo-particle rows
+                    parts.append(self._far(target, coupling, [rows[..., k] for k in range(_PSEUDO)],
                                            self._origin(start, dtype)))
             return tuple(sum(column[1:], column[0]) for column in zip(*parts))
 
@@ -397,10 +419,9 @@ class HLC:
             # every member (capacity >= occupancy, else the overflow flag), so their moments
             # are summed here rather than subtracted from the cell moments
             left = (use & ~exact)[:, 1:]
-            reference = self._origin(cell[:, None, :] + jnp.asarray(relative[1:]), dtype)
+            reference = self._origin(cell[:, None, :] + jnp.asarray(relative[1:], jnp.int32), dtype)
             local = [source[a][:, 1:] - reference[..., a:a + 1] for a in range(3)]
             moments = self._moments(local, jnp.where(left, member_charges[:, 1:], 0.0))
-            moments[0] = left.astype(dtype)
             remaining = [jnp.sum(m, axis=-1) for m in moments]
             use = exact
         pair = self._pair(d, r2, coupling[..., None] * member_charges, use)
@@ -457,24 +478,33 @@ class HLC:
         return forces, potentials
 
 
-def _pseudo_particles(moments):
-    """Pseudo particles, 14 columns, from block moments (18 columns, moment-major: an [18, ...]
-    array or a list of 18 arrays): occupied (1 or 0), charge q, the centre of |c| (3; eq 2.13,
-    in the moments' frame), and the dipole (3) and second moment (xx, yy, zz, xy, xz, yz) about
-    that centre (eq 2.14). Empty blocks (no particle or no |c|) get zeros and occupied = 0.
-    An array in gives an [14, ...] array; a list, a list."""
-    count, q, a = moments[0], moments[1], moments[2]
-    occupied = (count > 0.5) & (a > 0.0)
+def _wrap(index, size):
+    """``index mod size`` per axis for integer cells ``index`` [..., 3] within one box of the box
+    (-size <= index < 2 size, true of every offset the hierarchy reads), by selects: x86 has no
+    vector integer division, and the int64 remainders of the cell offsets took ~1/8 of an H = 3
+    evaluation."""
+    size = jnp.asarray(size, index.dtype)
+    return jnp.where(index < 0, index + size, jnp.where(index >= size, index - size, index))
+
+
+def _pseudo_particles(moments, origin=None):
+    """Pseudo particles, 14 columns (a list), from block moments (14, a list or an array's first
+    axis; :meth:`HLC._moments`, any frame): occupied (1 or 0), charge q, the centre of |c| (3;
+    eq 2.13, relative to ``origin`` (3) when given), and the dipole (3) and second moment (xx,
+    yy, zz, xy, xz, yz) about that centre (eq 2.14). Blocks without |c| (empty, or only neutral
+    members) get zeros and occupied = 0."""
+    q, a = moments[0], moments[1]
+    occupied = a > 0.0
     safe = jnp.where(occupied, a, 1.0)
-    centre = [moments[3 + i] / safe for i in range(3)]
-    first = moments[6:9]
+    centre = [moments[2 + i] / safe for i in range(3)]
+    first = [moments[5 + i] for i in range(3)]
     dipole = [first[i] - q * centre[i] for i in range(3)]
-    pairs = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
-    quadrupole = [moments[9 + 3 * i + j] - first[i] * centre[j] - first[j] * centre[i] + q * centre[i] * centre[j]
-                  for i, j in pairs]
+    quadrupole = [moments[8 + k] - first[i] * centre[j] - first[j] * centre[i] + q * centre[i] * centre[j]
+                  for k, (i, j) in enumerate(_PAIRS)]
+    if origin is not None:
+        centre = [c - o for c, o in zip(centre, origin)]
     columns = [jnp.ones_like(q), q, *centre, *dipole, *quadrupole]
-    columns = [jnp.where(occupied, c, 0.0) for c in columns]
-    return jnp.stack(columns) if isinstance(moments, jax.Array) else columns
+    return [jnp.where(occupied, c, 0.0) for c in columns]
 
 
 def choose_levels(number, flat=False, particles_per_cell=10.0):
