@@ -1,5 +1,7 @@
 """Long-range forces: direct sum, multipole terms and HLC against independent numpy sums."""
 
+import itertools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -67,8 +69,10 @@ def test_float32_direct_and_hlc_add_less_than_the_smallest_tolerance():
     assert rel_rms(force, reference) < 1e-5
     exact_energy = DirectTerm("minimum_image", (side,) * 3)(positions, charges, -2.0)[1]
     assert abs(float(energy / exact_energy) - 1.0) < 1e-5
-    for near_field in ("sphere", "cells"):
-        structure = HLC((side,) * 3, 2, True, capacity=1, near_field=near_field)
+    # H = 3 too: the block moments are summed about the box origin, and in float32 their
+    # cancellation gave 1.8e-5 there (7.6e-7 at H = 2) until they were kept in float64
+    for levels, near_field in itertools.product((2, 3), ("sphere", "cells")):
+        structure = HLC((side,) * 3, levels, True, capacity=1, near_field=near_field)
         structure = dataclasses.replace(structure, capacity=int(structure.cell_table(jnp.asarray(positions))[1]))
         single = dataclasses.replace(structure, precision="float32")(positions, charges, -2.0)[0]
         assert single.dtype == jnp.float64

@@ -350,9 +350,13 @@ class HLC:
         if self.order != "exact" and self.far_levels > 1:
             # the levels above the first are read as pseudo particles, formed once per cell;
             # materialised: fused into their readers, XLA recomputed the box filter and the
-            # pseudo-particle columns for every read
-            grids = self.block_moments(positions, charges)[1:]
-            rest = jax.lax.optimization_barrier(tuple(self._pseudo_grid(g) for g in grids))
+            # pseudo-particle columns for every read. In float64 whatever the precision: the
+            # second moments about the box origin cancel by ~(grid / block)^2 in the pseudo
+            # particles, which in float32 made the force error 10x larger (1.1e-5 against
+            # 1.1e-6 at H = 3, N = 5832); the tables are read in the evaluation's precision
+            wide = jnp.promote_types(dtype, jnp.float64)
+            grids = self.block_moments(positions.astype(wide), charges.astype(wide))[1:]
+            rest = jax.lax.optimization_barrier(tuple(self._pseudo_grid(g).astype(dtype) for g in grids))
         tile = int(min(tile, n))
         padded = -(-n // tile) * tile
         order = jnp.argsort(self._flat_id(cell), stable=True)  # the cell table's sort: computed once
