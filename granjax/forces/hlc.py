@@ -426,7 +426,9 @@ class HLC:
             reference = self._origin(cell[:, None, :] + jnp.asarray(relative[1:], jnp.int32), dtype)
             local = [source[a][:, 1:] - reference[..., a:a + 1] for a in range(3)]
             moments = self._moments(local, jnp.where(left, member_charges[:, 1:], 0.0))
-            remaining = [jnp.sum(m, axis=-1) for m in moments]
+            # one variadic reduction over the slots: 14 sums re-derived the pair geometry each
+            shape = moments[0].shape
+            remaining = [m.reshape(shape[:-1]) for m in _sum_rows(tuple(m.reshape(-1, shape[-1]) for m in moments))]
             use = exact
         pair = self._pair(d, r2, coupling[..., None] * member_charges, use)
         return _sum_rows(tuple(x.reshape(x.shape[0], -1) for x in pair)), remaining
