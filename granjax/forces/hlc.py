@@ -222,13 +222,12 @@ class HLC:
 
     @staticmethod
     def _translated(moments, shift):
-        """Moments (a list of 14) of the same charges about a reference point moved by ``-shift``
-        (three arrays or numbers [m]): |q| r += |q| s, q r += q s, q r r^T += q r s^T + s (q r)^T + q s s^T."""
-        q, a = moments[0], moments[1]
-        first = moments[5:8]
-        return [q, a, *(moments[2 + i] + a * shift[i] for i in range(3)), *(first[i] + q * shift[i] for i in range(3)),
-                *(m + first[i] * shift[j] + first[j] * shift[i] + q * shift[i] * shift[j]
-                  for m, (i, j) in zip(moments[8:], _PAIRS))]
+        """Moments [14, ...] of the same charges about a reference point moved by ``-shift``
+        [3, ...] [m]: |q| r += |q| s, q r += q s, q r r^T += q r s^T + s (q r)^T + q s s^T."""
+        q, a, first = moments[0:1], moments[1:2], moments[5:8]
+        i, j = (np.array(k) for k in zip(*_PAIRS))
+        second = first[i] * shift[j] + first[j] * shift[i] + q * shift[i] * shift[j]
+        return moments + jnp.concatenate([jnp.zeros_like(moments[:2]), a * shift, q * shift, second])
 
     @property
     def _extension(self):
@@ -259,9 +258,9 @@ class HLC:
         grid = moments.T.reshape((_K,) + self.cells)
         if self.periodic:
             grid = jnp.pad(grid, [(0, 0)] + [(0, e) for e in self._extension], mode="wrap")
-            centre = [((jnp.arange(n, dtype=dtype) + 0.5) * w).reshape([-1 if k == a else 1 for k in range(3)])
-                      for a, (n, w) in enumerate(zip(grid.shape[1:], self.width))]
-            grid = jnp.stack(self._translated(list(grid), centre))
+            centre = jnp.stack(jnp.meshgrid(*[(jnp.arange(n, dtype=dtype) + 0.5) * w
+                                              for n, w in zip(grid.shape[1:], self.width)], indexing="ij"))
+            grid = self._translated(grid, centre)
         else:
             grid = jnp.pad(grid, [(0, 0)] + [(p, p) for p in self.padding])
         grids = [grid]
@@ -285,7 +284,7 @@ class HLC:
         if self.periodic:
             corner = jnp.stack(jnp.meshgrid(*[jnp.arange(n) for n in self.grid_shape], indexing="ij"))
             origin = (corner + 0.5) * jnp.asarray(self.width, moments.dtype).reshape((3,) + (1,) * 3)
-        return jnp.stack([c.reshape(-1) for c in _pseudo_particles(moments, origin)], axis=1)
+        return _pseudo_particles(moments, origin).reshape(_PSEUDO, -1).T
 
     def _origin(self, start, dtype):
         """The point pseudo-particle centres are given relative to, for blocks starting at cells
@@ -377,7 +376,7 @@ class HLC:
                 parts = [near]
                 if remaining is not None:
                     start = at[:, None, :] + jnp.asarray(self._level_offsets[0], jnp.int32)
-                    parts.append(self._far(target, coupling, _pseudo_particles(remaining),
+                    parts.append(self._far(target, coupling, list(_pseudo_particles(jnp.stack(remaining))),
                                            self._origin(start, dtype)))
                 for offsets, grid in zip(self._level_offsets[1:], rest or ()):
                     start = at[:, None, :] + jnp.asarray(offsets, jnp.int32)
@@ -494,23 +493,21 @@ def _wrap(index, size):
 
 
 def _pseudo_particles(moments, origin=None):
-    """Pseudo particles, 14 columns (a list), from block moments (14, a list or an array's first
-    axis; :meth:`HLC._moments`, any frame): occupied (1 or 0), charge q, the centre of |c| (3;
-    eq 2.13, relative to ``origin`` (3) when given), and the dipole (3) and second moment (xx,
-    yy, zz, xy, xz, yz) about that centre (eq 2.14). Blocks without |c| (empty, or only neutral
-    members) get zeros and occupied = 0."""
-    q, a = moments[0], moments[1]
+    """Pseudo particles [14, ...] from block moments [14, ...] (:meth:`HLC._moments`, any
+    frame): occupied (1 or 0), charge q, the centre of |c| (3; eq 2.13, relative to ``origin``
+    [3, ...] when given), and the dipole (3) and second moment (xx, yy, zz, xy, xz, yz) about
+    that centre (eq 2.14). Blocks without |c| (empty, or only neutral members) get zeros and
+    occupied = 0. Stacked, so that XLA forms all columns in a few loops."""
+    q, a = moments[0:1], moments[1:2]
     occupied = a > 0.0
-    safe = jnp.where(occupied, a, 1.0)
-    centre = [moments[2 + i] / safe for i in range(3)]
-    first = [moments[5 + i] for i in range(3)]
-    dipole = [first[i] - q * centre[i] for i in range(3)]
-    quadrupole = [moments[8 + k] - first[i] * centre[j] - first[j] * centre[i] + q * centre[i] * centre[j]
-                  for k, (i, j) in enumerate(_PAIRS)]
+    centre = moments[2:5] / jnp.where(occupied, a, 1.0)
+    first = moments[5:8]
+    i, j = (np.array(k) for k in zip(*_PAIRS))
+    dipole = first - q * centre
+    quadrupole = moments[8:] - first[i] * centre[j] - first[j] * centre[i] + q * centre[i] * centre[j]
     if origin is not None:
-        centre = [c - o for c, o in zip(centre, origin)]
-    columns = [jnp.ones_like(q), q, *centre, *dipole, *quadrupole]
-    return [jnp.where(occupied, c, 0.0) for c in columns]
+        centre = centre - origin
+    return jnp.where(occupied, jnp.concatenate([jnp.ones_like(q), q, centre, dipole, quadrupole]), 0.0)
 
 
 def choose_levels(number, flat=False, particles_per_cell=10.0):
