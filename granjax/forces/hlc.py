@@ -53,6 +53,7 @@ COVERS = ("full", "thesis")
 _K = 14  # moments per cell: q, |q|, |q| r (3), q r (3), q r r^T (6: xx, yy, zz, xy, xz, yz)
 _PSEUDO = 14  # pseudo-particle columns: occupied, q, centre (3), dipole (3), second moment (6)
 _PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))  # the second moments' components
+_PAIR_ROWS, _PAIR_COLUMNS = (np.array(k) for k in zip(*_PAIRS))
 
 
 def _offsets(flat):
@@ -225,7 +226,7 @@ class HLC:
         """Moments [14, ...] of the same charges about a reference point moved by ``-shift``
         [3, ...] [m]: |q| r += |q| s, q r += q s, q r r^T += q r s^T + s (q r)^T + q s s^T."""
         q, a, first = moments[0:1], moments[1:2], moments[5:8]
-        i, j = (np.array(k) for k in zip(*_PAIRS))
+        i, j = _PAIR_ROWS, _PAIR_COLUMNS
         second = first[i] * shift[j] + first[j] * shift[i] + q * shift[i] * shift[j]
         return moments + jnp.concatenate([jnp.zeros_like(moments[:2]), a * shift, q * shift, second])
 
@@ -282,8 +283,8 @@ class HLC:
         centres relative to :meth:`_origin` of each block."""
         origin = None
         if self.periodic:
-            corner = jnp.stack(jnp.meshgrid(*[jnp.arange(n) for n in self.grid_shape], indexing="ij"))
-            origin = (corner + 0.5) * jnp.asarray(self.width, moments.dtype).reshape((3,) + (1,) * 3)
+            corner = jnp.stack(jnp.meshgrid(*[jnp.arange(n) for n in self.grid_shape], indexing="ij"), axis=-1)
+            origin = jnp.moveaxis(self._origin(corner, moments.dtype), -1, 0)
         return _pseudo_particles(moments, origin).reshape(_PSEUDO, -1).T
 
     def _origin(self, start, dtype):
@@ -338,9 +339,10 @@ class HLC:
         """Per tile of targets: the near field, the level-1 blocks of the "sphere" (their
         moments summed from the near field's gathered members) and the levels above (pseudo
         particles formed once per cell), each summed in one variadic reduction. Pseudo particles
-        are read column by column from flat tables, sources as rows; gathering [tile, blocks,
-        18] moment rows and forming the pseudo particles per target took ~50 kernels of
-        [tile, blocks] temporaries, 1.4-1.6x the time at H = 3, N = 5832."""
+        are read as rows of 14 from one table per level, near-field sources as (x, y, z, c)
+        rows; gathering [tile, blocks, 18] moment rows and forming the pseudo particles per
+        target (the code before) took ~50 kernels of [tile, blocks] temporaries, 1.4-1.6x the
+        time at H = 3, N = 5832."""
         dtype = positions.dtype
         n = positions.shape[0]
         table, occupancy = self.cell_table(positions)
@@ -358,7 +360,7 @@ class HLC:
             rest = jax.lax.optimization_barrier(tuple(self._pseudo_grid(g).astype(dtype) for g in grids))
         tile = int(min(tile, n))
         padded = -(-n // tile) * tile
-        order = jnp.argsort(self._flat_id(cell), stable=True)  # the cell table's sort: computed once
+        order = jnp.argsort(self._flat_id(cell), stable=True)  # the cell table's sort, so XLA sorts once
         index = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
         # slot N: padding, zero charge
         sources = jnp.concatenate([jnp.concatenate([positions, charges[:, None]], axis=1), jnp.zeros((1, 4), dtype)])
@@ -484,8 +486,8 @@ class HLC:
 
 
 def _wrap(index, size):
-    """``index mod size`` per axis for integer cells ``index`` [..., 3] within one box of the box
-    (-size <= index < 2 size, true of every offset the hierarchy reads), by selects: x86 has no
+    """``index mod size`` per axis for integer cells ``index`` [..., 3] at most one box outside
+    it (-size <= index < 2 size, true of every offset the hierarchy reads), by selects: x86 has no
     vector integer division, and the int64 remainders of the cell offsets took ~1/8 of an H = 3
     evaluation."""
     size = jnp.asarray(size, index.dtype)
@@ -502,7 +504,7 @@ def _pseudo_particles(moments, origin=None):
     occupied = a > 0.0
     centre = moments[2:5] / jnp.where(occupied, a, 1.0)
     first = moments[5:8]
-    i, j = (np.array(k) for k in zip(*_PAIRS))
+    i, j = _PAIR_ROWS, _PAIR_COLUMNS
     dipole = first - q * centre
     quadrupole = moments[8:] - first[i] * centre[j] - first[j] * centre[i] + q * centre[i] * centre[j]
     if origin is not None:
