@@ -441,7 +441,7 @@ class HLC:
         s = self.exponent
         inv = inverse_power(safe, s)
         coupling = jnp.where(ok, coupling, 0.0)
-        g = -s * coupling * inv / safe
+        g = -s * coupling * inv * _inverse_square(inv, safe, s)
         return g * d[0], g * d[1], g * d[2], -coupling * inv
 
     def _far(self, target, coupling, pseudo, reference):
@@ -456,7 +456,8 @@ class HLC:
         safe_r2 = jnp.where(occupied, r2, 1.0)
         s = self.exponent
         inv = inverse_power(safe_r2, s)
-        u = inv / safe_r2  # r^-(s+2)
+        inv_r2 = _inverse_square(inv, safe_r2, s)
+        u = inv * inv_r2  # r^-(s+2)
         weight = jnp.where(occupied, coupling, 0.0)
         # monopole
         potential = -q * inv
@@ -469,10 +470,10 @@ class HLC:
             pd = dipole[0] * d[0] + dipole[1] * d[1] + dipole[2] * d[2]
             dmd = md[0] * d[0] + md[1] * d[1] + md[2] * d[2]
             trace = xx + yy + zz
-            u2 = u / safe_r2
+            u2 = u * inv_r2
             # phi = -k c [s p.d / r^(s+2) + (s(s+2) dMd / r^(s+4) - s trM / r^(s+2)) / 2]; F = -grad phi
             potential = potential - (s * pd * u + 0.5 * (s * (s + 2) * dmd * u2 - s * trace * u))
-            g = g - s * (s + 2) * pd * u2 + 0.5 * s * (s + 2) * (trace * u2 - (s + 4) * dmd * u2 / safe_r2)
+            g = g - s * (s + 2) * pd * u2 + 0.5 * s * (s + 2) * (trace * u2 - (s + 4) * dmd * u2 * inv_r2)
             force = [s * dipole[a] * u + s * (s + 2) * md[a] * u2 for a in range(3)]
         return _sum_rows(tuple(weight * (force[a] + g * d[a]) for a in range(3)) + (weight * potential,))
 
@@ -483,6 +484,12 @@ class HLC:
         forces = forces + strength * charges[:, None] * density * (4.0 * math.pi / 3.0) * offset
         potentials = potentials - strength * charges * density * (2.0 * math.pi / 3.0) * jnp.sum(offset**2, axis=1)
         return forces, potentials
+
+
+def _inverse_square(inverse, r2, exponent):
+    """1/r^2 from r^-s = ``inverse`` when s = 1 (a product: a divide is not fused into XLA's
+    pair loops here), else from ``r2``."""
+    return inverse * inverse if exponent == 1.0 else 1.0 / r2
 
 
 def _wrap(index, size):
