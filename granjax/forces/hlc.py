@@ -487,9 +487,11 @@ class HLC:
 
 
 def _inverse_square(inverse, r2, exponent):
-    """1/r^2 from r^-s = ``inverse`` when s = 1 (a product: a divide is not fused into XLA's
-    pair loops here), else from ``r2``."""
-    return inverse * inverse if exponent == 1.0 else 1.0 / r2
+    """1/r^2 from r^-s = ``inverse`` for s = 1 and 2 (a product or the value itself: a divide
+    is not fused into XLA's pair loops here), else from ``r2``."""
+    if exponent == 1.0:
+        return inverse * inverse
+    return inverse if exponent == 2.0 else 1.0 / r2
 
 
 def _wrap(index, size):
