@@ -153,8 +153,8 @@ def test_hlc_memory_estimate_matches_xla(levels, periodic, order, flat, capacity
 
     XLA's figure depends on its fusion configuration: the periodic m+q case asked for 15.9 MB with
     XLA's YNN library fusions and 9.2 MB without them (granjax turns them off) before the
-    evaluation was restructured into fused per-tile reductions; it now asks for 4.5 MB, the estimate being
-    5.4 MB (the other cases: 18.1 / 22.3, 62.8 / 67.2 and 6.9 / 7.9 MB)."""
+    evaluation was restructured into fused per-tile reductions; it now asks for 4.7 MB, the
+    estimate being 5.5 MB (the other cases: 19.4 / 22.3, 53.9 / 67.2 and 6.8 / 7.9 MB)."""
     from granjax.forces.hlc import HLC
 
     box = (0.06, 0.06, 0.003) if flat else (0.02,) * 3

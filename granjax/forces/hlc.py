@@ -259,9 +259,7 @@ class HLC:
         grid = moments.T.reshape((_K,) + self.cells)
         if self.periodic:
             grid = jnp.pad(grid, [(0, 0)] + [(0, e) for e in self._extension], mode="wrap")
-            centre = jnp.stack(jnp.meshgrid(*[(jnp.arange(n, dtype=dtype) + 0.5) * w
-                                              for n, w in zip(grid.shape[1:], self.width)], indexing="ij"))
-            grid = self._translated(grid, centre)
+            grid = self._translated(grid, self._grid_origins(grid.shape[1:], dtype))
         else:
             grid = jnp.pad(grid, [(0, 0)] + [(p, p) for p in self.padding])
         grids = [grid]
@@ -281,11 +279,13 @@ class HLC:
     def _pseudo_grid(self, moments):
         """Pseudo particles (:func:`_pseudo_particles`) [cells, 14] of a block-moment grid, their
         centres relative to :meth:`_origin` of each block."""
-        origin = None
-        if self.periodic:
-            corner = jnp.stack(jnp.meshgrid(*[jnp.arange(n) for n in self.grid_shape], indexing="ij"), axis=-1)
-            origin = jnp.moveaxis(self._origin(corner, moments.dtype), -1, 0)
+        origin = self._grid_origins(self.grid_shape, moments.dtype) if self.periodic else None
         return _pseudo_particles(moments, origin).reshape(_PSEUDO, -1).T
+
+    def _grid_origins(self, shape, dtype):
+        """:meth:`_origin` [3, *shape] of the blocks starting at every cell of a grid of ``shape``."""
+        corner = jnp.stack(jnp.meshgrid(*[jnp.arange(n) for n in shape], indexing="ij"), axis=-1)
+        return jnp.moveaxis(self._origin(corner, dtype), -1, 0)
 
     def _origin(self, start, dtype):
         """The point pseudo-particle centres are given relative to, for blocks starting at cells
