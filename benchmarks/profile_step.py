@@ -64,7 +64,7 @@ def profile(members, number, steps):
     from granjax import runner, simulation
     from granjax.sharding import member_mesh_of
 
-    neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
+    neighbors = integrator.allocate(states)
     params = runner.parameters(scene)
     block = simulation._block_fn(integrator, steps, 1, member_mesh_of(states))
     jax.block_until_ready(block(states, neighbors, params))

@@ -1,10 +1,11 @@
 """The thesis's headline (sec 3.8): one full step (contacts + long range) at N = 5832.
 
 Thesis (Xeon 3.06 GHz, 2007): direct 2.26 s, HLC H = 2 1.59 s, HLC H = 3 0.25 s per step
-(235, 166 and 26 days for 9e6 steps). Here: the homogeneous periodic gas, nu = 0.076,
-the thesis's methods, PME (the true periodic sum) and the periodic P3M at three tolerances,
-c_b = 2e8, r = 0.85, dt = t_c/50; medians over repeats of a jitted block of steps, each also
-as a ratio to the contact-only step timed in the same process.
+(235, 166 and 26 days for 9e6 steps). Here: the homogeneous periodic gas, nu = 0.076, the
+thesis's methods, PME (the true periodic sum) and the periodic P3M at three tolerances (with
+their short-range pair lists, and without them as a baseline), c_b = 2e8, r = 0.85,
+dt = t_c/50; medians over repeats of a jitted block of steps, each also as a ratio to the
+contact-only step timed in the same process.
 
     python -m benchmarks.thesis_step [--steps 20] [--repeats 3]
 """
@@ -46,6 +47,10 @@ def main(argv=None):
         "p3m tol=1e-2": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-2}),
         "p3m tol=1e-3": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-3}),
         "p3m tol=1e-4": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-4}),
+        # the same, reading the short-range cells every step instead of the run's pair list
+        "p3m tol=1e-3 no pair list": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-3,
+                                                              "skin": 0.0}),
+        "pme no pair list": base.replace(long_range={"method": "pme", "thesis_c": 2e8, "skin": 0.0}),
         # the whole P3M evaluation in float32, checked against the same tolerance
         "p3m tol=1e-3 float32": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-3,
                                                          "precision": "float32"}),

@@ -1,6 +1,7 @@
 """Timing helper shared by the benchmarks: median wall time after a jit warm-up call."""
 
 import argparse
+import dataclasses
 import os
 import pathlib
 import platform
@@ -8,6 +9,7 @@ import statistics
 import time
 
 import jax
+import jax.numpy as jnp
 
 
 def arguments(doc, sizes, argv=None, extra=None):
@@ -64,18 +66,22 @@ def scene_step_run(scene, steps, repeats, spread=True):
 
     states = runner.initial_states(scene)
     integrator = runner.build(scene, states.position)
-    neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
+    neighbors = integrator.allocate(states)
     params = runner.parameters(scene)
     states = integrator.initialize(states, neighbors, params)
     # as granjax.run does: members spread over the devices (cores) when they divide evenly
     if spread:
         states, neighbors, params = spread_members((states, neighbors, params), scene.ensemble.members)
-    block = simulation._block_fn(integrator, steps, 1, member_mesh_of(states))
     while True:
+        block = simulation._block_fn(integrator, steps, 1, member_mesh_of(states))
         seconds, out = median_time(lambda: block(states, neighbors, params), repeats)
-        if not integrator.search.overflowed(out[1]):
+        if bool(jnp.any(out[0].overflow)):  # long-range cells or pair lists: more room, as simulate does
+            integrator = dataclasses.replace(integrator, force_fn=integrator.force_fn.grown())
+            neighbors = neighbors.set(long_range=integrator.force_fn.pair_lists(states.position, out[1].long_range))
+        elif integrator.search.overflowed(out[1]):
+            neighbors = integrator.search.grown(out[1], states.position, states.radius).set(long_range=neighbors.long_range)
+        else:
             return seconds / steps, states, out[0], integrator
-        neighbors = integrator.search.grown(out[1], states.position, states.radius)
 
 
 def scene_step_time(scene, steps, repeats, spread=True):

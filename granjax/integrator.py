@@ -75,6 +75,13 @@ class VelocityVerlet:
             overflow=state.overflow | result.overflow,
         ), result.contacts
 
+    def allocate(self, states):
+        """What the integrator carries for an ensemble at its positions (outside jit): the
+        contact lists (:meth:`ContactSearch.allocate_ensemble`) and, for a long-range term that
+        keeps one, its pair lists (:meth:`ForceModel.pair_lists`)."""
+        contacts = self.search.allocate_ensemble(states.position, states.radius)
+        return contacts.set(long_range=self.force_fn.pair_lists(states.position))
+
     def initialize(self, states, contacts, params):
         """Fill ``force`` of an ensemble of states (leading axis = member) at their positions."""
         # room for every candidate: this one evaluation cannot overflow, so no caller has to check it
@@ -84,17 +91,19 @@ class VelocityVerlet:
                             potential_energy=result.potential_energy, external_energy=result.external_energy,
                             overflow=states.overflow | result.overflow)
         if self.force_fn.multiple_time_step > 1:
-            states = member_by_member(lambda s, p: self._outer_kick(s, p, closing=False), states, params)
+            states, _ = member_by_member(lambda s, p, l: self._outer_kick(s, p, l, closing=False), states, params,
+                                         contacts.long_range)
         return states
 
-    def _outer_kick(self, state, params, closing=True):
+    def _outer_kick(self, state, params, pair_list, closing=True):
         """Long-range impulse at an outer-step boundary: the closing half kick K dt / 2 (if
-        ``closing``) and the opening half of the next outer step, carried in ``force``."""
+        ``closing``) and the opening half of the next outer step, carried in ``force``; returns
+        (state, the term's refreshed pair list)."""
         every = self.force_fn.multiple_time_step
-        force, potential, overflow = self.force_fn.long_range_term(state, params)
+        force, potential, overflow, pair_list = self.force_fn.long_range_term(state, params, pair_list)
         velocity = state.velocity + 0.5 * every * self.time_step * force / state.mass[:, None] if closing else state.velocity
         return state.set(velocity=velocity, force=state.force + every * force, potential_energy=potential,
-                         overflow=state.overflow | overflow)
+                         overflow=state.overflow | overflow), pair_list
 
     def step(self, states, contacts, params):
         """Advance every member by one time step; returns (states, contacts)."""
@@ -112,6 +121,8 @@ class VelocityVerlet:
         if every > 1:
             # decided once for the ensemble (members step in lockstep): inside vmap a cond
             # would evaluate the long-range force every step
-            states = jax.lax.cond(states.step[0] % every == 0, lambda s, p: member_by_member(self._outer_kick, s, p),
-                                  lambda s, _: s, states, params)
+            states, lists = jax.lax.cond(states.step[0] % every == 0,
+                                         lambda s, p, l: member_by_member(self._outer_kick, s, p, l),
+                                         lambda s, _, l: (s, l), states, params, contacts.long_range)
+            contacts = contacts.set(long_range=lists)
         return states, contacts

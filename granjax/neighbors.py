@@ -44,12 +44,16 @@ class ContactList:
       near: [M, C] the candidates within reach of contact at the last evaluation (P pads); its
         length C is the room the contact law is evaluated in.
       near_overflow: [M] True once more than C candidates were within reach at a step.
+      long_range: the long-range term's pair lists [M, ...] (a
+        :class:`granjax.forces.screened.PairList`), or None for a term that keeps none; they
+        ride here because they are neighbour lists too, carried and checkpointed with these.
     """
 
     candidates: object
     touching: jax.Array
     near: jax.Array
     near_overflow: jax.Array
+    long_range: object = None
 
     @property
     def idx(self):

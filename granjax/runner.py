@@ -186,7 +186,7 @@ def prepare(scene, *, extra=None, check_time_step=True):
     states = initial_states(scene, extra)
     integrator = build(scene, states.position, np.asarray(states.mass[0]), check_time_step=check_time_step)
     members = scene.ensemble.members
-    neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
+    neighbors = integrator.allocate(states)
     params = parameters(scene)
     states, neighbors, params = spread_members((states, neighbors, params), members)
     states, neighbors = equilibrate(scene, integrator, states, neighbors)

@@ -119,6 +119,7 @@ class LongRangeSection:
     tolerance: float = 1e-3            # P3M: relative RMS force error to meet (periodic: vs Ewald)
     precision: str = "float64"         # direct, HLC, P3M: "float64" | "float32" (P3M checks its tolerance as such)
     every: int = 1                     # steps between long-range kicks (impulse multiple time stepping)
+    skin: float = 0.1                  # P3M, PME: short-range pair-list skin in cut-offs r_c; 0: the cells each step
     during_equilibration: bool = False # thesis ch 4: long-range forces start with dissipation
 
     def validate(self):
@@ -136,6 +137,7 @@ class LongRangeSection:
         require_choice("long_range.near_field", self.near_field, {"sphere", "cells"})
         require_choice("long_range.cover", self.cover, {"full", "thesis"})
         require_in_range("long_range.every", self.every, 1)
+        require_in_range("long_range.skin", self.skin, 0.0, 1.0)
 
     @property
     def coupling(self):

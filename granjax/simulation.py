@@ -118,7 +118,10 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
     progress = progress or Progress()
     while bool(jnp.any(states.overflow)):  # the forces we start from were computed without room
         integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())
+        neighbors = neighbors.set(long_range=None)
         states = integrator.initialize(states.set(overflow=jnp.zeros_like(states.overflow)), neighbors, params)
+    if neighbors.long_range is None:
+        neighbors = neighbors.set(long_range=integrator.force_fn.pair_lists(states.position))
     if watchdog is not None:
         start = Records.from_states(states).values
         floor, scale = watchdog.total(start)[:, 0], start["kinetic_energy"][:, 0]
@@ -129,10 +132,14 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
         block = _block_fn(integrator, record_every, count, member_mesh_of(states))
         new_states, new_neighbors, (values, time, step) = block(states, neighbors, params)
         if integrator.search.overflowed(new_neighbors):
-            neighbors = integrator.search.grown(new_neighbors, states.position, states.radius)
+            grown = integrator.search.grown(new_neighbors, states.position, states.radius)
+            neighbors = grown.set(long_range=neighbors.long_range)
             continue
         if bool(jnp.any(new_states.overflow)):
+            # a cell or a long-range pair list ran out of room: more of both, from the block's start
             integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())
+            neighbors = neighbors.set(long_range=integrator.force_fn.pair_lists(states.position,
+                                                                                new_neighbors.long_range))
             continue
         block_records = Records(
             np.asarray(time), np.asarray(step),

@@ -168,7 +168,7 @@ def prepare_ensemble(scene, strength, temperature, *, shard=None):
     states = states.set(velocity=states.velocity * jnp.broadcast_to(scale, strength.shape)[:, None, None])
     integrator = runner.build(scene, states.position)
     params = Parameters(contact=runner.parameters(scene).contact, strength=jnp.asarray(strength))
-    neighbors = integrator.search.allocate_ensemble(states.position, states.radius)
+    neighbors = integrator.allocate(states)
     if shard:
         states, neighbors, params = shard_members((states, neighbors, params))
     elif shard is None:

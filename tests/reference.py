@@ -59,3 +59,13 @@ def hard_sphere_gas(number, volume_fraction=0.076, radius=5e-4, seed=0):
     side = box_side(number, radius, volume_fraction)
     positions = random_gas(jax.random.PRNGKey(seed), jnp.full(number, radius), Boundary("periodic", (side,) * 3))
     return np.array(positions), side
+
+
+def clustered_gas(seed=3):
+    """A hard-sphere gas (N = 1000) with a third of it pulled into a dense clump, mixed charges."""
+    positions, side = hard_sphere_gas(1000, seed=seed)
+    rng = np.random.default_rng(seed)
+    clump = rng.choice(1000, 330, replace=False)
+    positions[clump] = np.mod(0.3 * side + rng.normal(scale=0.06 * side, size=(330, 3)), side)
+    charges = rng.uniform(0.5, 1.5, 1000) * np.where(rng.uniform(size=1000) < 0.4, -1.0, 1.0)
+    return positions, charges, side

@@ -63,7 +63,12 @@ WITH_HLC = SMALL.replace(long_range={"method": "hlc", "thesis_c": 2e8, "levels":
                          integration={"duration": 0.015, "record_every": 25})
 
 
-@pytest.mark.parametrize("scene", [SMALL, WITH_HLC], ids=["contacts", "contacts+hlc"])
+# the periodic P3M keeps its short-range pair list between steps: the checkpoint must carry it
+WITH_P3M = SMALL.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-2},
+                         integration={"duration": 0.015, "record_every": 25})
+
+
+@pytest.mark.parametrize("scene", [SMALL, WITH_HLC, WITH_P3M], ids=["contacts", "contacts+hlc", "contacts+p3m"])
 def test_resume_is_bit_identical(tmp_path, scene):
     whole = tmp_path / "whole.h5"
     split = tmp_path / "split.h5"

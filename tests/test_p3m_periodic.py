@@ -8,21 +8,11 @@ import pytest
 import granjax
 from granjax import forces
 from granjax.forces.p3m import P3M, compiled
-from tests.reference import hard_sphere_gas, numpy_ewald, rel_rms
+from tests.reference import clustered_gas, hard_sphere_gas, numpy_ewald, rel_rms
 
 # the Madelung energy of a simple cubic lattice of charges in a neutralising background (one per
 # cube of side L): E = -2.837297 q^2 / (2 L) (Nijboer & De Wette 1957; the Wigner crystal value)
 SIMPLE_CUBIC = -2.837297479
-
-
-def clustered_gas(seed=3):
-    """A hard-sphere gas (N = 1000) with a third of it pulled into a dense clump, mixed charges."""
-    positions, side = hard_sphere_gas(1000, seed=seed)
-    rng = np.random.default_rng(seed)
-    clump = rng.choice(1000, 330, replace=False)
-    positions[clump] = np.mod(0.3 * side + rng.normal(scale=0.06 * side, size=(330, 3)), side)
-    charges = rng.uniform(0.5, 1.5, 1000) * np.where(rng.uniform(size=1000) < 0.4, -1.0, 1.0)
-    return positions, charges, side
 
 
 @pytest.mark.parametrize("configuration", ["gas", "clustered"])

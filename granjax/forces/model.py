@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from granjax._jax_md import dataclasses
 from granjax.contact import SpringDashpot, contact_forces
@@ -35,7 +36,8 @@ class Parameters:
 
 class ForceResult(NamedTuple):
     """Forces on an ensemble [M, N, 3] in [N], per-member onsets and energies [M] in [J], the
-    long-range overflow flags [M] and the contact list as this evaluation leaves it."""
+    long-range overflow flags [M] and the contact list (with the long-range pair lists) as this
+    evaluation leaves it."""
 
     force: jax.Array
     onsets: jax.Array
@@ -74,9 +76,31 @@ class ForceModel:
         """K: steps per outer (long-range) step; 1 when the long-range force acts every step."""
         return 1 if self.long_range is None else self.long_range_every
 
-    def long_range_term(self, state, params):
-        """(long-range forces [N, 3], potential energy [J], overflow flag) of one member."""
-        return self.long_range(state.position, state.charge, params.strength)
+    def long_range_term(self, state, params, pair_list=None):
+        """(long-range forces [N, 3], potential energy [J], overflow flag, pair list) of one
+        member; a term that keeps a pair list reads ``pair_list`` refreshed at the member's
+        positions (and returns it so), one without gets and returns None."""
+        if pair_list is None:
+            return (*self.long_range(state.position, state.charge, params.strength), None)
+        pair_list = self.long_range.refreshed(pair_list, state.position)
+        return (*self.long_range(state.position, state.charge, params.strength, pair_list), pair_list)
+
+    def pair_lists(self, positions, previous=None):
+        """The long-range term's pair lists of an ensemble at host ``positions`` [M, N, 3],
+        stacked over members with one room for all, or None for a term that keeps none.
+        ``previous`` (lists that overflowed) sets a floor: room for 1.25x the most partners
+        they ever held, plus one, so that a regrown list does not overflow again at once."""
+        if self.long_range is None:
+            return None
+        lists = [self.long_range.pair_list(x) for x in positions]
+        if lists[0] is None:
+            return None
+        rows = max(int(x.neighbours.shape[-1]) for x in lists)
+        if previous is not None:
+            rows = max(rows, int(1.25 * int(np.max(np.asarray(previous.fullest)))) + 1)
+        lists = [x if x.neighbours.shape[-1] == rows else self.long_range.pair_list(p, rows)
+                 for x, p in zip(lists, positions)]
+        return jax.tree_util.tree_map(lambda *leaves: jnp.stack(leaves), *lists)
 
     def __call__(self, states, contacts, params, time_step):
         contact = contact_forces(
@@ -86,8 +110,9 @@ class ForceModel:
         force, elastic = contact.force, contact.elastic_energy
         zero = jnp.zeros_like(elastic)
         potential, external, overflow = zero, zero, jnp.zeros(zero.shape, bool)
+        lists = contacts.long_range
         if self.multiple_time_step == 1 and self.long_range is not None:
-            long_range, potential, overflow = member_by_member(self.long_range_term, states, params)
+            long_range, potential, overflow, lists = member_by_member(self.long_range_term, states, params, lists)
             force = force + long_range
         if self.central is not None:
             body = jax.vmap(lambda s, p: self.central(p.contact, s.position, s.velocity, s.mass, s.radius, time_step))(
@@ -95,7 +120,7 @@ class ForceModel:
             force, external, elastic = force + body.force, body.potential_energy, elastic + body.elastic_energy
         # the overflow flag accumulates: one step without room spoils the block it is in
         contacts = contacts.set(touching=contact.touching, near=contact.near,
-                                near_overflow=contacts.near_overflow | contact.near_overflow)
+                                near_overflow=contacts.near_overflow | contact.near_overflow, long_range=lists)
         return ForceResult(force, contact.onsets, elastic, potential, external, overflow, contacts)
 
     def grown(self):

@@ -40,7 +40,7 @@ from granjax._validation import require_choice, require_in_range
 from granjax.constants import P3M_REACHABLE_TOLERANCE, PRECISIONS
 from granjax.forces.kernel import in_precision
 from granjax.forces.screened import ScreenedPairs
-from granjax.forces.term import CellTerm, headroom_capacity
+from granjax.forces.term import ScreenedTerm, headroom_capacity
 from granjax.memory import FLOAT, MemoryLimitError, require_memory
 
 ORDERS = (3, 5, 7)
@@ -169,6 +169,8 @@ class P3M:
       precision: "float64", or "float32" for the whole evaluation (positions, pairs, mesh and
         FFT; results returned in the caller's precision). :func:`for_tolerance` checks the
         float32 structure itself against the float64 exact sum.
+      skin: reach of a run's short-range pair list beyond r_c [m]; 0 (no list) for a single
+        evaluation. The short-range cells are then r_c + skin wide.
     """
 
     box: tuple
@@ -179,6 +181,7 @@ class P3M:
     periodic: bool = False
     order: int = 3
     precision: str = "float64"
+    skin: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "box", tuple(float(x) for x in np.broadcast_to(np.asarray(self.box, float), (3,))))
@@ -303,7 +306,7 @@ class P3M:
     @cached_property
     def pairs(self):
         """The exact short-range part: erfc(r/2r_s)/r over pairs closer than r_c."""
-        return ScreenedPairs(self.box, self.split, self.cutoff, self.capacity, self.periodic)
+        return ScreenedPairs(self.box, self.split, self.cutoff, self.capacity, self.periodic, self.skin)
 
     @property
     def cells(self):
@@ -368,12 +371,15 @@ class P3M:
             interpolated = interpolated + charges * self.self_potential - background
         return strength * charges[:, None] * field, -strength * charges * interpolated
 
-    def __call__(self, positions, charges, strength):
-        """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag."""
-        return in_precision(self._evaluate, self.precision, positions, charges, strength)
+    def __call__(self, positions, charges, strength, neighbours=None):
+        """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag;
+        with ``neighbours`` (a :class:`~granjax.forces.screened.PairList`'s partners valid at
+        ``positions``) the short range reads those instead of the cells."""
+        return in_precision(lambda *args: self._evaluate(*args, neighbours), self.precision, positions, charges,
+                            strength)
 
-    def _evaluate(self, positions, charges, strength):
-        short_force, short_potential, overflow = self.pairs(positions, charges, strength)
+    def _evaluate(self, positions, charges, strength, neighbours=None):
+        short_force, short_potential, overflow = self.pairs(positions, charges, strength, neighbours)
         mesh_force, mesh_potential = self._mesh(positions, charges, strength)
         return short_force + mesh_force, short_potential + mesh_potential, overflow
 
@@ -539,9 +545,10 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=Fals
 
 
 @dataclass(frozen=True)
-class P3MTerm(CellTerm):
+class P3MTerm(ScreenedTerm):
     """P3M as a run's long-range term (scene ``method = "p3m"``); ``structure`` is a :class:`P3M`
-    whose short-range cell capacity grows when a cell overflows."""
+    whose short-range cell capacity grows when a cell overflows, with a skin of ``settings.skin``
+    r_c (less where a periodic box has no room), so that a run keeps its short-range pair list."""
 
     structure_type = P3M
 
@@ -552,6 +559,8 @@ class P3MTerm(CellTerm):
         positions = np.asarray(positions, dtype=float)
         structure, _ = for_tolerance(positions[0], charges, 1.0, box=box, tolerance=settings.tolerance,
                                      periodic=periodic, precision=settings.precision)
+        structure = dataclasses.replace(structure, skin=ScreenedPairs.largest_skin(structure.box, structure.cutoff,
+                                                                                   settings.skin, periodic))
         occupancies = [structure.pairs.occupancy(x) for x in positions]
         return cls(dataclasses.replace(structure, capacity=headroom_capacity(occupancies)))
 

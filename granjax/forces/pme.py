@@ -33,7 +33,7 @@ from granjax._jax_md import electrostatics
 from granjax._validation import require_in_range
 from granjax.forces.direct import _check
 from granjax.forces.screened import ScreenedPairs
-from granjax.forces.term import CellTerm, headroom_capacity
+from granjax.forces.term import ScreenedTerm, headroom_capacity
 from granjax.memory import FLOAT, MemoryLimitError, require_memory
 
 # alpha r_c: the real-space pair terms beyond r_c are below erfc(3.5) ~ 7e-7 of a pair's 1/r
@@ -71,12 +71,15 @@ class PME:
       cells: short-range cells per axis (at least 3); r_c = L / cells, alpha = 3.5 / r_c.
       capacity: particle slots per short-range cell.
       refinement: mesh points per axis relative to the default ``20 x cells`` (1 .. 8).
+      skin: reach of a run's real-space pair list beyond r_c [m]; 0 (no list) for a single
+        evaluation. The real-space cells are then r_c + skin wide.
     """
 
     box: tuple
     cells: int
     capacity: int
     refinement: int = 1
+    skin: float = 0.0
 
     def __post_init__(self):
         box = tuple(float(x) for x in np.broadcast_to(np.asarray(self.box, float), (3,)))
@@ -118,7 +121,7 @@ class PME:
     @property
     def pairs(self):
         """The real-space sum (:class:`ScreenedPairs`, Gaussian split r_s = 1/(2 alpha))."""
-        return ScreenedPairs(self.box, 0.5 / self.alpha, self.cutoff, self.capacity, periodic=True)
+        return ScreenedPairs(self.box, 0.5 / self.alpha, self.cutoff, self.capacity, periodic=True, skin=self.skin)
 
     @cached_property
     def influence(self):
@@ -151,9 +154,11 @@ class PME:
                                                   np.array((self.points,) * 3), False)
         return _mesh_energy(mesh, jnp.asarray(self.influence, positions.dtype))
 
-    def __call__(self, positions, charges, strength):
-        """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag."""
-        real_force, real_potential, overflow = self.pairs(positions, charges, strength)
+    def __call__(self, positions, charges, strength, neighbours=None):
+        """Forces [N, 3], per-particle potentials [N] (energy = sum/2) and the cell overflow flag;
+        with ``neighbours`` (a :class:`~granjax.forces.screened.PairList`'s partners valid at
+        ``positions``) the real space reads those instead of the cells."""
+        real_force, real_potential, overflow = self.pairs(positions, charges, strength, neighbours)
         # jax-md's Gaussian units (like charges repel): ours is -k times them; the energy is
         # quadratic in the charges, so c_i dE/dc_i are potentials whose half-sum is E
         energy = jax.grad(lambda x, c: -strength * self._reciprocal_energy(x, c), argnums=(0, 1))
@@ -238,9 +243,11 @@ def pme(positions, charges, strength, *, box, refinement=1, cells=None):
 
 
 @dataclass(frozen=True)
-class PMETerm(CellTerm):
+class PMETerm(ScreenedTerm):
     """The neutralised periodic sum as a run's long-range term (scene ``method = "pme"``);
-    ``structure`` is a :class:`PME` whose short-range cell capacity grows when a cell overflows."""
+    ``structure`` is a :class:`PME` whose short-range cell capacity grows when a cell overflows,
+    with a skin of ``settings.skin`` r_c (less where the box has no room), so that a run keeps
+    its real-space pair list."""
 
     structure_type = PME
 
@@ -252,5 +259,7 @@ class PMETerm(CellTerm):
             raise ValueError("long_range.method = 'pme' needs a periodic boundary")
         positions = np.asarray(positions, dtype=float)
         structure = PME.for_positions(positions[0], box)
+        structure = dataclasses.replace(structure, skin=ScreenedPairs.largest_skin(structure.box, structure.cutoff,
+                                                                                   settings.skin))
         occupancies = [structure.pairs.occupancy(x) for x in positions]
         return cls(structure).with_capacity(headroom_capacity(occupancies))

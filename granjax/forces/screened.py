@@ -1,10 +1,17 @@
-"""The short-range half of an Ewald split: erfc-screened 1/r pairs through a linked-cell table.
+"""The short-range half of an Ewald split: erfc-screened 1/r pairs, through a linked-cell table
+or a pair list kept between steps.
 
 ``phi_s(r) = -k c_i c_j erfc(r/2r_s)/r`` (shifted to vanish at r_c) acts exactly between every
 pair closer than the cut-off r_c; both P3M (:mod:`granjax.forces.p3m`) and PME
 (:mod:`granjax.forces.pme`) add a mesh for the smooth rest. Pairs are found in cells at least
-r_c wide (27 neighbour cells), through the nearest image in periodic boxes; a cell fuller than
-the table's capacity raises the overflow flag, so no pair is lost silently.
+r_c + skin wide (27 neighbour cells), through the nearest image in periodic boxes; a cell fuller
+than the table's capacity raises the overflow flag, so no pair is lost silently.
+
+A run keeps a :class:`PairList` (a Verlet list): each particle's partners within r_c + skin,
+rebuilt from the cells only once some particle has moved more than skin/2 since the last build.
+Between builds every pair closer than r_c is in the list, and a step reads ~K partners a
+particle instead of the 27 x capacity cell slots (at N = 5832 and tolerance 1e-3: 60 against
+459, of which ~33 lie inside r_c).
 """
 
 import math
@@ -15,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from granjax._jax_md import dataclasses
 from granjax._validation import require_in_range
 from granjax.boundary import minimum_image
 from granjax.forces.cells import cell_table
@@ -33,6 +41,25 @@ def _erfc(x, gauss):
     return t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429)))) * gauss
 
 
+@dataclasses.dataclass
+class PairList:
+    """The pairs one member's short-range sum reads between rebuilds (a Verlet list).
+
+    Attributes:
+      neighbours: [N, K] each particle's partners within r_c + skin at the last build, in
+        cell-slot order (N pads); K is the list's room.
+      reference: [N, 3] positions at the last build [m].
+      fullest: the most partners a particle had at any build (sizes a grown list).
+      overflow: True once a build found a particle with more than K partners or a cell fuller
+        than the table's capacity; the block is then redone with more room.
+    """
+
+    neighbours: jax.Array
+    reference: jax.Array
+    fullest: jax.Array
+    overflow: jax.Array
+
+
 @dataclass(frozen=True)
 class ScreenedPairs:
     """Static description of the short-range sum (hashable: it fixes compiled shapes).
@@ -42,7 +69,9 @@ class ScreenedPairs:
       split: Gaussian split scale r_s [m] (Ewald's alpha = 1/(2 r_s)).
       cutoff: r_c [m].
       capacity: particle slots per cell.
-      periodic: pairs through the nearest image (r_c at most box/3, so the 27 cells are distinct).
+      periodic: pairs through the nearest image (r_c + skin at most box/3, so the 27 cells are
+        distinct).
+      skin: extra reach of a :class:`PairList` [m] (0: no list, pairs from the cells each call).
     """
 
     box: tuple
@@ -50,20 +79,34 @@ class ScreenedPairs:
     cutoff: float
     capacity: int
     periodic: bool = False
+    skin: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "box", tuple(float(x) for x in np.broadcast_to(np.asarray(self.box, float), (3,))))
         require_in_range("split", self.split, 0.0, low_open=True)
         require_in_range("cutoff", self.cutoff, 0.0, low_open=True)
         require_in_range("capacity", self.capacity, 1)
+        require_in_range("skin", self.skin, 0.0)
         if self.periodic and min(self.cells) < 3:
-            raise ValueError(f"cutoff = {self.cutoff:.4g} m is out of range for a periodic box {list(self.box)}: the "
-                             f"27 neighbour cells must be distinct; allowed: (0, {min(self.box) / 3:.4g}] m (box/3)")
+            name = "cutoff + skin" if self.skin else "cutoff"
+            raise ValueError(f"{name} = {self.reach:.4g} m is out of range for a periodic box {list(self.box)}: the 27 "
+                             f"neighbour cells must be distinct; allowed: (0, {min(self.box) / 3:.4g}] m (box/3)")
+
+    @property
+    def reach(self):
+        """r_c + skin [m]: how far a cell's neighbours reach."""
+        return self.cutoff + self.skin
 
     @property
     def cells(self):
-        """Linked cells per axis, each at least r_c wide."""
-        return tuple(max(1, int(b // self.cutoff)) for b in self.box)
+        """Linked cells per axis, each at least r_c + skin wide."""
+        return tuple(max(1, int(b // self.reach)) for b in self.box)
+
+    @staticmethod
+    def largest_skin(box, cutoff, fraction, periodic=True):
+        """``fraction`` r_c, less where a periodic box has no room for it (r_c + skin <= box/3) [m]."""
+        skin = fraction * cutoff
+        return max(0.0, min(skin, min(box) / 3.0 * (1.0 - 1e-9) - cutoff)) if periodic else skin
 
     def occupancy(self, positions):
         """The fullest cell's count for host positions [N, 3] (numpy)."""
@@ -94,48 +137,86 @@ class ScreenedPairs:
         inside = np.all((target >= 0) & (target < np.asarray(self.cells)), axis=-1)
         return np.where(inside, np.asarray(self._flat_id(target)), int(np.prod(self.cells)))
 
-    def __call__(self, positions, charges, strength, tile=128):
+    @cached_property
+    def _neighbours(self):
+        """:attr:`neighbour_cells` with a last row for the empty cell (the padding targets')."""
+        cells = int(np.prod(self.cells))
+        return np.concatenate([self.neighbour_cells, np.full((1, 27), cells)]).astype(np.int32)
+
+    def _displacements(self, target, sources):
+        """Components of ``target`` [3] minus ``sources`` [S, 3] (nearest image when periodic) and r^2."""
+        d = [target[a] - sources[:, a] for a in range(3)]
+        if self.periodic:
+            d = [minimum_image(component, side) for component, side in zip(d, self.box)]
+        return d, d[0] ** 2 + d[1] ** 2 + d[2] ** 2
+
+    def _pair_terms(self, d, r2, coupling):
+        """(F_x, F_y, F_z [N], phi_s [J]) on a target from sources at displacements ``d`` [m]
+        with squared distances ``r2`` and couplings k c_i c_j: the screened force and the
+        shifted potential of the pairs closer than r_c (the others give zeros)."""
+        split = 2.0 * self.split
+        use = (r2 < self.cutoff**2) & (r2 > 0.0)
+        inverse = reciprocal_sqrt(jnp.where(use, r2, 1.0))
+        scaled = r2 * inverse / split
+        gauss = jnp.exp(-scaled * scaled)
+        coupling = jnp.where(use, coupling, 0.0)
+        screened = -coupling * _erfc(scaled, gauss) * inverse  # phi_s = erfc(r/2r_s)/r
+        # F_i = k c_i c_j phi_s'(r) d/r
+        g = (screened - coupling * gauss * (2.0 / (math.sqrt(math.pi) * split))) * inverse**2
+        return g * d[0], g * d[1], g * d[2], screened + coupling * self._edge
+
+    @property
+    def _edge(self):
+        # phi_s shifted to vanish at r_c: a pair crossing the cut-off leaves the energy continuous
+        return math.erfc(self.cutoff / (2.0 * self.split)) / self.cutoff
+
+    def __call__(self, positions, charges, strength, neighbours=None, tile=128):
         """Exact erfc-screened forces [N, 3], potentials [N] of all pairs closer than r_c
         (through the nearest image when periodic) and the cell overflow flag.
 
-        Targets in cell order (neighbouring targets read the same source blocks), each against
-        the ``27 x capacity`` slots of its neighbour cells gathered as contiguous blocks;
-        coordinates split into components. This beat cell-against-cell blocks, which pay for the
-        empty slots of the target cells too (1.9 s against 3.7 s at N = 1e5, 20 slots per cell).
+        With ``neighbours`` (a :class:`PairList`'s [N, K] partners, valid at ``positions``) each
+        particle reads its K partners (the flag is then False: the list carries its own).
+        Without, targets go in cell order (neighbouring targets read the same source blocks),
+        each against the ``27 x capacity`` slots of its neighbour cells gathered as contiguous
+        blocks, coordinates split into components. This beat cell-against-cell blocks, which
+        pay for the empty slots of the target cells too (1.9 s against 3.7 s at N = 1e5, 20
+        slots per cell).
         """
+        if neighbours is None:
+            forces, potentials, overflow = self._from_cells(positions, charges, strength, tile)
+        else:
+            forces, potentials = self._from_list(positions, charges, strength, neighbours)
+            overflow = jnp.zeros((), bool)
+        if self.periodic:
+            # the neutralising background inside r_c takes its share of the shift, so that the
+            # energy of a homogeneous system is not offset by N n (4 pi/3) r_c^3 times the shift
+            background = self._edge * 4.0 * math.pi / 3.0 * self.cutoff**3 / math.prod(self.box) * jnp.sum(charges)
+            potentials = potentials - strength * charges * background
+        return forces, potentials, overflow
+
+    def _padded(self, positions, charges):
+        """[N + 1, 4] rows (x, y, z, c); row N, the padding, holds a zero charge far away."""
+        rows = jnp.concatenate([positions, charges[:, None]], axis=1)
+        return jnp.concatenate([rows, jnp.asarray([[1e3 * max(self.box)] * 3 + [0.0]], rows.dtype)])
+
+    def _from_cells(self, positions, charges, strength, tile):
         table, occupancy = self.cell_table(positions)
         n = positions.shape[0]
         cells, capacity = table.shape
         # slot N (and the extra empty cell) holds a zero charge far from everything
         slots = jnp.concatenate([table, jnp.full((1, capacity), n, jnp.int32)])
-        ext_positions = jnp.concatenate([positions, jnp.full((1, 3), 1e3 * max(self.box), positions.dtype)])
-        ext_charges = jnp.concatenate([charges, jnp.zeros((1,), charges.dtype)])
-        cell_positions, cell_charges = ext_positions[slots], ext_charges[slots]  # [cells + 1, capacity, (3)]
+        padded_rows = self._padded(positions, charges)
+        cell_positions, cell_charges = padded_rows[slots, :3], padded_rows[slots, 3]  # [cells + 1, capacity, (3)]
         ids = self._flat_id(self._cell(positions))
         order = jnp.argsort(ids)
         padded = -(-n // tile) * tile
         targets = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
         target_cells = jnp.concatenate([ids, jnp.full((1,), cells)])[targets]
-        neighbours = jnp.asarray(np.concatenate([self.neighbour_cells, np.full((1, 27), cells)]))
-        split = 2.0 * self.split
-        # phi_s shifted to vanish at r_c: a pair crossing the cut-off leaves the energy continuous
-        edge = math.erfc(self.cutoff / split) / self.cutoff
+        neighbours = jnp.asarray(self._neighbours)
 
         def one(i, cell):
-            source = cell_positions[neighbours[cell]].reshape(-1, 3)
-            d = [ext_positions[i, a] - source[:, a] for a in range(3)]
-            if self.periodic:
-                d = [minimum_image(component, side) for component, side in zip(d, self.box)]
-            r2 = d[0] ** 2 + d[1] ** 2 + d[2] ** 2
-            use = (r2 < self.cutoff**2) & (r2 > 0.0)
-            inverse = reciprocal_sqrt(jnp.where(use, r2, 1.0))
-            scaled = r2 * inverse / split
-            gauss = jnp.exp(-scaled * scaled)
-            coupling = jnp.where(use, strength * ext_charges[i] * cell_charges[neighbours[cell]].reshape(-1), 0.0)
-            screened = -coupling * _erfc(scaled, gauss) * inverse  # phi_s = erfc(r/2r_s)/r
-            # F_i = k c_i c_j phi_s'(r) d/r
-            g = (screened - coupling * gauss * (2.0 / (math.sqrt(math.pi) * split))) * inverse**2
-            return g * d[0], g * d[1], g * d[2], screened + coupling * edge
+            d, r2 = self._displacements(padded_rows[i, :3], cell_positions[neighbours[cell]].reshape(-1, 3))
+            return self._pair_terms(d, r2, strength * padded_rows[i, 3] * cell_charges[neighbours[cell]].reshape(-1))
 
         def block(x):
             # one variadic reduction of the four sums (3.5x faster with granjax's XLA flags than
@@ -147,10 +228,69 @@ class ScreenedPairs:
         index = targets.reshape(-1)
         forces = jnp.zeros((n + 1, 3), force.dtype).at[index].set(force.reshape(-1, 3))[:n]
         potentials = jnp.zeros((n + 1,), potential.dtype).at[index].set(potential.reshape(-1))[:n]
-        if self.periodic:
-            # the neutralising background inside r_c takes its share of the shift, so that the
-            # energy of a homogeneous system is not offset by N n (4 pi/3) r_c^3 times the shift
-            background = edge * 4.0 * math.pi / 3.0 * self.cutoff**3 / math.prod(self.box) * jnp.sum(charges)
-            potentials = potentials - strength * charges * background
         return forces, potentials, occupancy > self.capacity
 
+    def _from_list(self, positions, charges, strength, neighbours):
+        # one fused loop over all targets: 2.5 ms at N = 5832 and K = 60, where tiles of 128
+        # under lax.map took 4.0 ms and the cells 17-27 ms (measured)
+        rows = self._padded(positions, charges)
+
+        def one(target, partners):
+            source = rows[partners]
+            d, r2 = self._displacements(target, source)
+            return self._pair_terms(d, r2, strength * target[3] * source[:, 3])
+
+        *force, potential = _sum_rows(jax.vmap(one)(rows[:-1], neighbours))
+        return jnp.stack(force, axis=1), potential
+
+    # pair lists --------------------------------------------------------------------------------
+    def _partners(self, positions, rows, tile=128):
+        """[N, rows] partners of each particle within r_c + skin (N pads; in cell-slot order),
+        the most partners any particle has and the fullest cell's count."""
+        table, occupancy = self.cell_table(positions)
+        n = positions.shape[0]
+        cells, capacity = table.shape
+        slots = jnp.concatenate([table, jnp.full((1, capacity), n, jnp.int32)])
+        padded_positions = self._padded(positions, jnp.zeros(n, positions.dtype))[:, :3]
+        neighbours = jnp.asarray(self._neighbours)
+
+        def one(i, cell):
+            source = slots[neighbours[cell]].reshape(-1)
+            _, r2 = self._displacements(padded_positions[i], padded_positions[source])
+            partner = (r2 < self.reach**2) & (source != i) & (source < n)
+            slot = jnp.where(partner, jnp.cumsum(partner) - 1, rows)
+            return jnp.full((rows,), n, jnp.int32).at[slot].set(source, mode="drop"), jnp.sum(partner, dtype=jnp.int32)
+
+        padded = -(-n // tile) * tile
+        targets = jnp.concatenate([jnp.arange(n, dtype=jnp.int32), jnp.full((padded - n,), n, jnp.int32)])
+        target_cells = jnp.concatenate([self._flat_id(self._cell(positions)), jnp.full((1,), cells)])[targets]
+        partners, count = jax.lax.map(lambda x: jax.vmap(one)(*x), (targets.reshape(-1, tile),
+                                                                    target_cells.reshape(-1, tile)))
+        return partners.reshape(-1, rows)[:n], jnp.max(count), occupancy
+
+    def pair_list(self, positions, rows=None):
+        """A :class:`PairList` built at ``positions`` [N, 3] (outside jit), with room for
+        ``rows`` partners a particle (default: 1.25x the most found there, plus one, as jax-md's
+        neighbour lists)."""
+        positions = jnp.asarray(positions)
+        if rows is None:
+            rows = max(2, int(1.25 * int(_partners(self, positions, 1)[1])) + 1)
+        partners, most, occupancy = _partners(self, positions, int(rows))
+        return PairList(partners, positions, most, (most > rows) | (occupancy > self.capacity))
+
+    def refreshed(self, pair_list, positions):
+        """``pair_list`` rebuilt at ``positions`` [N, 3] once some particle has moved more than
+        skin/2 since its last build, else unchanged (jit-able; under ``vmap`` the rebuild would
+        run every call, so members go one by one)."""
+
+        def rebuild(old):
+            rows = old.neighbours.shape[-1]
+            partners, most, occupancy = self._partners(positions, rows)
+            return PairList(partners, positions, jnp.maximum(old.fullest, most),
+                            old.overflow | (most > rows) | (occupancy > self.capacity))
+
+        moved = jax.vmap(self._displacements)(positions, pair_list.reference[:, None, :])[1]
+        return jax.lax.cond(jnp.max(moved) > (0.5 * self.skin) ** 2, rebuild, lambda old: old, pair_list)
+
+
+_partners = jax.jit(ScreenedPairs._partners, static_argnums=(0, 2))

@@ -12,6 +12,13 @@ things, and nothing else:
   for bit (its structure and grown capacity); the classmethod ``resumed(settings, state, ...)``
   builds the term back from it.
 
+A term may also keep state between steps: ``term.pair_list(positions)`` (outside jit) gives
+one member's pair list, or None for a term without one (the default); a run carries it beside
+the contact list, passes it to ``term(positions, charges, strength, pair_list)`` after
+``term.refreshed(pair_list, positions)`` (jittable: rebuilt when stale) and stores it in its
+checkpoints. P3M and PME keep the Verlet list of their short-range pairs
+(:class:`granjax.forces.screened.PairList`); its overflow flag is the term's.
+
 A method is built from a scene's ``[long_range]`` section by the classmethod ``for_run``; the
 registry :data:`granjax.registry.LONG_RANGE_METHODS` maps the section's ``method`` name to the
 class. Adding a method is one new module with a :class:`LongRangeTerm` subclass and one line
@@ -33,6 +40,15 @@ class LongRangeTerm(abc.ABC):
     @abc.abstractmethod
     def __call__(self, positions, charges, strength):
         """(forces [N, 3] in [N], potential energy [J], overflow flag) of one member (eq 2.1)."""
+
+    def pair_list(self, positions, rows=None):
+        """One member's pair list at host ``positions`` [N, 3] (room for ``rows`` partners a
+        particle, or the term's own choice), or None: this term keeps none."""
+        return None
+
+    def refreshed(self, pair_list, positions):
+        """``pair_list`` made valid at ``positions`` (jit-able); only terms that keep one get one."""
+        return pair_list
 
     @classmethod
     @abc.abstractmethod
@@ -111,6 +127,30 @@ class CellTerm(LongRangeTerm):
             return super().resumed(settings, state, **run)
         fields = json.loads(state["long_range_structure"])
         return cls(cls.structure_type(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}))
+
+
+@dataclass(frozen=True)
+class ScreenedTerm(CellTerm):
+    """A cell term whose short range is an erfc-screened pair sum (P3M, PME): when its
+    structure has a skin, a run keeps the sum's :class:`~granjax.forces.screened.PairList`
+    between steps, and a step reads each particle's listed partners instead of its 27 cells.
+
+    Its ``structure`` has a ``pairs`` property (:class:`~granjax.forces.screened.ScreenedPairs`)
+    and takes the list's partners as a fourth argument.
+    """
+
+    def __call__(self, positions, charges, strength, pair_list=None):
+        if pair_list is None:
+            return super().__call__(positions, charges, strength)
+        force, potentials, _ = self.structure(positions, charges, strength, pair_list.neighbours)
+        return force, 0.5 * jnp.sum(potentials), pair_list.overflow
+
+    def pair_list(self, positions, rows=None):
+        pairs = self.structure.pairs
+        return pairs.pair_list(positions, rows) if pairs.skin > 0.0 else None
+
+    def refreshed(self, pair_list, positions):
+        return self.structure.pairs.refreshed(pair_list, positions)
 
 
 def headroom_capacity(occupancies, headroom=1.5):

@@ -2,8 +2,9 @@
 
 A checkpoint is an ``.npz`` file written to a temporary name and renamed over the old one
 (``os.replace`` is atomic on POSIX), so a run killed at any moment leaves either the previous
-or the new checkpoint, never a torn one. The neighbour lists are stored with their capacities,
-so a resumed run continues bit for bit like an uninterrupted one.
+or the new checkpoint, never a torn one. The neighbour lists (the contacts' and a long-range
+term's pair lists) are stored with their capacities, so a resumed run continues bit for bit
+like an uninterrupted one.
 """
 
 import dataclasses
@@ -21,6 +22,9 @@ def save_checkpoint(path, *, states, neighbors, meta):
     arrays["neighbors/cell_list_capacity"] = np.asarray(-1 if getattr(candidates, "cell_list_capacity", None) is None else candidates.cell_list_capacity)
     arrays["neighbors/touching"] = np.asarray(neighbors.touching)
     arrays["neighbors/near"] = np.asarray(neighbors.near)
+    if neighbors.long_range is not None:
+        for key, value in _fields(neighbors.long_range).items():
+            arrays[f"neighbors/long_range/{key}"] = np.asarray(value)
     for key, value in meta.items():
         arrays[f"meta/{key}"] = np.asarray(value)
     temporary = f"{path}.tmp"
@@ -86,4 +90,9 @@ def restore_run(path, search, identity):
         )
     neighbors = neighbors.set(candidates=candidates, touching=jnp.asarray(arrays["touching"]),
                               near=jnp.asarray(arrays["near"]))
+    pair_list = {k.split("/", 1)[1]: jnp.asarray(v) for k, v in arrays.items() if k.startswith("long_range/")}
+    if pair_list:
+        from granjax.forces.screened import PairList
+
+        neighbors = neighbors.set(long_range=PairList(**pair_list))
     return states, neighbors, meta
