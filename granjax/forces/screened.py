@@ -30,6 +30,7 @@ from granjax.forces.direct import _sum_rows
 from granjax.forces.kernel import reciprocal_sqrt
 
 _STENCIL = np.array([-1, 0, 1])
+LIST_TILE = 2048  # targets per pass over a pair list
 
 
 def _erfc(x, gauss):
@@ -230,18 +231,27 @@ class ScreenedPairs:
         potentials = jnp.zeros((n + 1,), potential.dtype).at[index].set(potential.reshape(-1))[:n]
         return forces, potentials, occupancy > self.capacity
 
-    def _from_list(self, positions, charges, strength, neighbours):
-        # one fused loop over all targets: 2.5 ms at N = 5832 and K = 60, where tiles of 128
-        # under lax.map took 4.0 ms and the cells 17-27 ms (measured)
+    def _from_list(self, positions, charges, strength, neighbours, tile=LIST_TILE):
+        # targets in tiles of thousands: one fused loop each, where tiles of 128 ran 1.6x slower
+        # (4.0 against 2.5 ms at N = 5832 and K = 60; the cells took 17-27 ms), while the
+        # temporaries stay bounded for a dense ring's hundreds of partners at N = 1e5
         rows = self._padded(positions, charges)
+        n, room = neighbours.shape
+        padded = -(-n // tile) * tile
+        targets = jnp.concatenate([jnp.arange(n, dtype=jnp.int32), jnp.full((padded - n,), n, jnp.int32)])
+        partners = jnp.concatenate([neighbours, jnp.full((padded - n, room), n, jnp.int32)])
 
-        def one(target, partners):
-            source = rows[partners]
+        def one(target, listed):
+            source = rows[listed]
             d, r2 = self._displacements(target, source)
             return self._pair_terms(d, r2, strength * target[3] * source[:, 3])
 
-        *force, potential = _sum_rows(jax.vmap(one)(rows[:-1], neighbours))
-        return jnp.stack(force, axis=1), potential
+        def block(x):
+            *force, potential = _sum_rows(jax.vmap(one)(rows[x[0]], x[1]))
+            return jnp.stack(force, axis=1), potential
+
+        force, potential = jax.lax.map(block, (targets.reshape(-1, tile), partners.reshape(-1, tile, room)))
+        return force.reshape(-1, 3)[:n], potential.reshape(-1)[:n]
 
     # pair lists --------------------------------------------------------------------------------
     def _partners(self, positions, rows, tile=128):
