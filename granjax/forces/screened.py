@@ -232,9 +232,9 @@ class ScreenedPairs:
         return forces, potentials, occupancy > self.capacity
 
     def _from_list(self, positions, charges, strength, neighbours, tile=LIST_TILE):
-        # targets in tiles of thousands: one fused loop each, where tiles of 128 ran 1.6x slower
-        # (4.0 against 2.5 ms at N = 5832 and K = 60; the cells took 17-27 ms), while the
-        # temporaries stay bounded for a dense ring's hundreds of partners at N = 1e5
+        # targets in tiles of thousands, one fused loop each: at N = 5832 (62 partners) 3.5 ms
+        # in tiles of 2048, 4.1 in tiles of 1024, 4.7 all at once (the cells: 17-27 ms); at
+        # N = 1e5 the temporaries stay at 52 MB where one pass needed 457 MB (measured)
         rows = self._padded(positions, charges)
         n, room = neighbours.shape
         padded = -(-n // tile) * tile
