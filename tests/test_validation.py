@@ -19,6 +19,7 @@ from granjax.scene import Scene
         ("particles", "number", 1, r"particles.number"),
         ("boundary", "kind", "spherical", r"boundary.kind = 'spherical'.*periodic"),
         ("long_range", "precision", "float16", r"long_range.precision = 'float16'.*float32"),
+        ("long_range", "skin", -0.1, r"long_range.skin = -0\.1 is out of range; allowed: \[0, 1\]"),
     ],
 )
 def test_bad_scene_values(section, key, value, match):

@@ -28,6 +28,7 @@ from granjax.boundary import minimum_image
 from granjax.forces.cells import cell_table
 from granjax.forces.direct import _sum_rows
 from granjax.forces.kernel import reciprocal_sqrt
+from granjax.memory import FLOAT, require_memory
 
 _STENCIL = np.array([-1, 0, 1])
 LIST_TILE = 2048  # targets per pass over a pair list
@@ -285,6 +286,10 @@ class ScreenedPairs:
         positions = jnp.asarray(positions)
         if rows is None:
             rows = max(2, int(1.25 * int(_partners(self, positions, 1)[1])) + 1)
+        # the list, and a tile's gathered rows and pair terms (~10 doubles a slot) in its sum
+        require_memory(f"a short-range pair list of N = {len(positions)} with room for {rows} partners "
+                       f"(r_c + skin = {self.reach:.4g} m)", len(positions) * rows * 4 + LIST_TILE * rows * 10 * FLOAT,
+                       "lower long_range.skin (0: no list, the cells each step)")
         partners, most, occupancy = _partners(self, positions, int(rows))
         return PairList(partners, positions, most, (most > rows) | (occupancy > self.capacity))
 
