@@ -73,7 +73,12 @@ def _assignment(delta, order):
     elementwise formula was fused into every cloud node by XLA (16 ms of 26 at order 5, N = 5832).
     """
     coefficients = _assignment_coefficients(order).astype(delta.dtype)
-    powers = delta[..., None] ** np.arange(order)
+    # delta^k by repeated products: a power with an array of exponents became a general pow,
+    # 1.1 ms a thesis step at order 5 (~13 ns a value)
+    powers = [jnp.ones_like(delta)]
+    for _ in range(order - 1):
+        powers.append(powers[-1] * delta)
+    powers = jnp.stack(powers, axis=-1)
     slopes = np.arange(1, order)[:, None] * coefficients[1:]
     return powers @ coefficients, powers[..., :-1] @ slopes
 
