@@ -33,7 +33,7 @@ import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
-from functools import cached_property, lru_cache, partial
+from functools import cached_property, partial
 
 import jax
 import jax.numpy as jnp
@@ -43,7 +43,7 @@ from granjax._validation import require_choice, require_finite, require_in_range
 from granjax.constants import PRECISIONS
 from granjax.forces.cells import cell_table
 from granjax.forces.direct import _sum_rows
-from granjax.forces.kernel import in_precision, inverse_power
+from granjax.forces.kernel import compiled_cache, in_precision, inverse_power
 from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, INDEX, require_memory
 
@@ -588,7 +588,4 @@ class HLCTerm(CellTerm):
         return cls(dataclasses.replace(structure, capacity=headroom_capacity(occupancies)))
 
 
-@lru_cache(maxsize=64)
-def compiled(structure):
-    """The jitted evaluation ``(positions, charges, strength) -> (forces, potentials, overflow)``."""
-    return jax.jit(structure.__call__)
+compiled = compiled_cache(64)

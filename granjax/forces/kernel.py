@@ -1,7 +1,22 @@
 """The radial kernel shared by the long-range methods."""
 
+from functools import lru_cache
+
 import jax
 import jax.numpy as jnp
+
+
+def compiled_cache(maxsize):
+    """A method's ``compiled(structure)``: the jitted ``structure.__call__``
+    ``(positions, charges, strength) -> (forces, potentials, overflow)``, one per structure, the
+    ``maxsize`` most recent kept (each holds what its structure captured, such as a mesh kernel)."""
+
+    @lru_cache(maxsize=maxsize)
+    def compiled(structure):
+        """The jitted evaluation ``(positions, charges, strength) -> (forces, potentials, overflow)``."""
+        return jax.jit(structure.__call__)
+
+    return compiled
 
 
 def floating(x, like=None):

@@ -38,7 +38,7 @@ from jax import lax
 
 from granjax._validation import require_choice, require_in_range
 from granjax.constants import P3M_REACHABLE_TOLERANCE, PRECISIONS
-from granjax.forces.kernel import in_precision
+from granjax.forces.kernel import compiled_cache, in_precision
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import ScreenedTerm, headroom_capacity
 from granjax.memory import FLOAT, MemoryLimitError, require_memory
@@ -570,10 +570,7 @@ class P3MTerm(ScreenedTerm):
         return cls(dataclasses.replace(structure, capacity=headroom_capacity(occupancies)))
 
 
-@lru_cache(maxsize=8)  # each holds its mesh kernel (134 MB for the N = 1e5 ring): keep few
-def compiled(structure):
-    """The jitted evaluation ``(positions, charges, strength) -> (forces, potentials, overflow)``."""
-    return jax.jit(structure.__call__)
+compiled = compiled_cache(8)  # each holds its mesh kernel (134 MB for the N = 1e5 ring): keep few
 
 
 def p3m(positions, charges, strength, *, box, tolerance=1e-3, periodic=False, precision="float64"):

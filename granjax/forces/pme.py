@@ -23,7 +23,7 @@ grows as the real space holds fewer). Exponent s = 1 only; float64 only.
 import dataclasses
 import math
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cached_property
 
 import jax
 import jax.numpy as jnp
@@ -32,6 +32,7 @@ import numpy as np
 from granjax._jax_md import electrostatics
 from granjax._validation import require_in_range
 from granjax.forces.direct import _check
+from granjax.forces.kernel import compiled_cache
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import ScreenedTerm, headroom_capacity
 from granjax.memory import FLOAT, MemoryLimitError, require_memory
@@ -221,10 +222,7 @@ def _mesh_energy_backward(residuals, cotangent):
 _mesh_energy.defvjp(_mesh_energy_forward, _mesh_energy_backward)
 
 
-@lru_cache(maxsize=8)
-def compiled(structure):
-    """The jitted evaluation ``(positions, charges, strength) -> (forces, potentials, overflow)``."""
-    return jax.jit(structure.__call__)
+compiled = compiled_cache(8)
 
 
 def pme_sum(positions, charges, strength, *, box, refinement=1, cells=None):
