@@ -1,7 +1,6 @@
 """Timing helper shared by the benchmarks: median wall time after a jit warm-up call."""
 
 import argparse
-import dataclasses
 import os
 import pathlib
 import platform
@@ -9,7 +8,6 @@ import statistics
 import time
 
 import jax
-import jax.numpy as jnp
 
 
 def arguments(doc, sizes, argv=None, extra=None):
@@ -75,13 +73,10 @@ def scene_step_run(scene, steps, repeats, spread=True):
     while True:
         block = simulation._block_fn(integrator, steps, 1, member_mesh_of(states))
         seconds, out = median_time(lambda: block(states, neighbors, params), repeats)
-        if bool(jnp.any(out[0].overflow)):  # long-range cells or pair lists: more room, as simulate does
-            integrator = dataclasses.replace(integrator, force_fn=integrator.force_fn.grown())
-            neighbors = neighbors.set(long_range=integrator.force_fn.pair_lists(states.position, out[1].long_range))
-        elif integrator.search.overflowed(out[1]):
-            neighbors = integrator.search.grown(out[1], states.position, states.radius).set(long_range=neighbors.long_range)
-        else:
+        redo = simulation.regrown(integrator, states, neighbors, out[0], out[1])  # more room, as a run gets
+        if redo is None:
             return seconds / steps, states, out[0], integrator
+        integrator, neighbors = redo
 
 
 def scene_step_time(scene, steps, repeats, spread=True):

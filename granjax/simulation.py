@@ -131,15 +131,9 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
         count = min(records_per_block, records - done)
         block = _block_fn(integrator, record_every, count, member_mesh_of(states))
         new_states, new_neighbors, (values, time, step) = block(states, neighbors, params)
-        if integrator.search.overflowed(new_neighbors):
-            grown = integrator.search.grown(new_neighbors, states.position, states.radius)
-            neighbors = grown.set(long_range=neighbors.long_range)
-            continue
-        if bool(jnp.any(new_states.overflow)):
-            # a cell or a long-range pair list ran out of room: more of both, from the block's start
-            integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())
-            neighbors = neighbors.set(long_range=integrator.force_fn.pair_lists(states.position,
-                                                                                new_neighbors.long_range))
+        redo = regrown(integrator, states, neighbors, new_states, new_neighbors)
+        if redo is not None:
+            integrator, neighbors = redo
             continue
         block_records = Records(
             np.asarray(time), np.asarray(step),
@@ -157,6 +151,21 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
             progress.bar.update(count * record_every)
             progress.bar.set_postfix(T_g=f"{float(np.mean(block_records['temperature'][:, -1])):.3e}")
     return states, neighbors, collected
+
+
+def regrown(integrator, states, neighbors, new_states, new_neighbors):
+    """(integrator, neighbors) to redo a block from ``states`` and ``neighbors`` with more room
+    where the block (ending at ``new_states``, ``new_neighbors``) ran out of it: the contact
+    lists, or the long-range term's cells and pair lists; None when nothing overflowed."""
+    if integrator.search.overflowed(new_neighbors):
+        grown = integrator.search.grown(new_neighbors, states.position, states.radius)
+        return integrator, grown.set(long_range=neighbors.long_range)
+    if bool(jnp.any(new_states.overflow)):
+        # a cell or a long-range pair list ran out of room: more of both, from the block's start
+        integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())
+        return integrator, neighbors.set(long_range=integrator.force_fn.pair_lists(states.position,
+                                                                                   new_neighbors.long_range))
+    return None
 
 
 def check_finite(states):
