@@ -37,10 +37,11 @@ def errors(force, targets, reference):
     return float(np.sqrt(np.mean(diff**2)) / scale), float(np.percentile(diff, 99) / scale)
 
 
-def chosen(positions, charges, box, tolerance):
+def chosen(positions, charges, box, tolerance, precision="float64"):
     """(P3M structure, its sampled error, seconds the parameter search took) for ``tolerance``."""
     start = time.perf_counter()
-    structure, sampled = for_tolerance(np.asarray(positions), np.asarray(charges), 1.0, box=box, tolerance=tolerance)
+    structure, sampled = for_tolerance(np.asarray(positions), np.asarray(charges), 1.0, box=box, tolerance=tolerance,
+                                       precision=precision)
     return structure, sampled, time.perf_counter() - start
 
 

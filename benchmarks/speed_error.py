@@ -8,9 +8,10 @@ thesis ring's Keplerian placement, each at N = 1e3, 1e4, 1e5 with equal charges.
   exact reference of every error; periodic, the minimum-image sum;
 - HLC at its default levels (<= 10 particles per cell), orders m and m+q, near field "cells"
   (the faster variant, see ``benchmarks/longrange.py`` for the sphere and level variants);
-- open and ring: P3M at tolerances 1e-2 and 1e-3 (with the seconds its parameter search took)
-  and the peer codes fmm3dpy (eps 1e-2, 1e-3, 1e-6) and pytreegrav (theta 0.5, 0.7, 1.0,
-  monopole tree, both cores), from the optional ``peers`` extra;
+- open and ring: P3M at tolerances 1e-2 and 1e-3 in float64 and float32 (each with the seconds
+  its parameter search took; the float32 structure is itself checked against the tolerance)
+  and the peer codes fmm3dpy (eps 1e-2, 1e-3, 1e-6) and pytreegrav (theta 0.5, 0.7, 1.0, the
+  monopole and the quadrupole tree, both cores), from the optional ``peers`` extra;
 - periodic: the true periodic sum (Ewald/PME at its default mesh) timed, and, up to N = 1e4, a
   PME reference at refinement 2 (6e-6 from an independent Ewald sum, tests/test_pme.py) from
   which the minimum image, the spherical cut-off (eq 3.17), the shifted form (eq 3.18), HLC and
@@ -18,7 +19,7 @@ thesis ring's Keplerian placement, each at N = 1e3, 1e4, 1e5 with equal charges.
   minimum image only, and PME is not run.
 
 Errors: relative RMS and 99th-percentile force error over the RMS reference force. Medians
-over ``--repeats`` after a warm-up call; at N = 1e5 one call each (the direct sum compiled ahead
+over ``--repeats`` after a warm-up call; at N = 1e5 the direct sum is one call (compiled ahead
 of time, so that its one call of minutes is not also its compilation). The fitted exponent of time against N is
 reported per method. Writes ``speed_error.json`` and ``speed_error.png``.
 
@@ -43,6 +44,7 @@ from granjax.forces.pme import PME, pme_sum
 from granjax.forces.pme import compiled as pme_compiled
 
 TOLERANCES = (1e-2, 1e-3)
+PRECISIONS = ("float64", "float32")  # P3M's, each checked against the float64 exact sum
 FMM_EPS = (1e-2, 1e-3, 1e-6)
 TREE_THETA = (0.5, 0.7, 1.0)
 PME_REFERENCE_UP_TO = 10_000
@@ -81,9 +83,11 @@ def peer_methods(positions, charges):
         print("pytreegrav not installed (pip install -e '.[peers]'): skipped", flush=True)
     else:
         for theta in TREE_THETA:
-            methods[f"pytreegrav theta={theta:g}"] = (
-                {"theta": theta}, lambda theta=theta: c[:, None] * pytreegrav.Accel(
-                    points, c, G=1.0, theta=theta, method="tree", parallel=True))
+            for quadrupole in (False, True):
+                methods[f"pytreegrav theta={theta:g}" + (" quadrupole" if quadrupole else "")] = (
+                    {"theta": theta, "quadrupole": quadrupole}, lambda theta=theta, quadrupole=quadrupole:
+                    c[:, None] * pytreegrav.Accel(points, c, G=1.0, theta=theta, method="tree", parallel=True,
+                                                  quadrupole=quadrupole))
     return methods
 
 
@@ -112,7 +116,7 @@ def main(argv=None):
             positions, box, periodic, flat = configuration(kind, number)
             positions = jnp.asarray(positions)
             charges = jnp.ones(number)
-            repeats = args.repeats if number < 100_000 else 1
+            repeats = args.repeats  # the O(N^2) direct sum alone is one call at N = 1e5 (below)
             base = {"config": kind, "N": number}
 
             def add(method, seconds, force, reference, **extra):
@@ -153,14 +157,16 @@ def main(argv=None):
             if periodic:
                 continue
             for tolerance in TOLERANCES:
-                try:
-                    structure, _, setup = chosen(positions, charges, box, tolerance)
-                except ValueError as error:  # the tolerance is out of P3M's reach here: say so, go on
-                    record({**base, "method": f"p3m tol={tolerance:g}", "unreachable": str(error)})
-                    continue
-                fn = p3m_compiled(structure)
-                seconds, force = _measure(lambda: fn(positions, charges, 1.0), repeats)
-                add(f"p3m tol={tolerance:g}", seconds, force, reference, setup_seconds=setup)
+                for precision in PRECISIONS:
+                    method = f"p3m tol={tolerance:g}" + ("" if precision == "float64" else f" {precision}")
+                    try:
+                        structure, _, setup = chosen(positions, charges, box, tolerance, precision)
+                    except ValueError as error:  # the tolerance is out of P3M's reach here: say so, go on
+                        record({**base, "method": method, "unreachable": str(error)})
+                        continue
+                    fn = p3m_compiled(structure)
+                    seconds, force = _measure(lambda: fn(positions, charges, 1.0), repeats)
+                    add(method, seconds, force, reference, setup_seconds=setup)
             for name, (parameters, fn) in peer_methods(positions, charges).items():
                 seconds, force = _measure(fn, repeats)
                 add(name, seconds, force, reference, **parameters)

@@ -257,7 +257,9 @@ class ScreenedPairs:
     # pair lists --------------------------------------------------------------------------------
     def _partners(self, positions, rows, tile=128):
         """[N, rows] partners of each particle within r_c + skin (N pads; in cell-slot order),
-        the most partners any particle has and the fullest cell's count."""
+        the most partners any particle has and the fullest cell's count. Targets go in cell
+        order, so that a tile reads the same cells (in index order the build took 1.28x longer
+        at N = 1e5 in the open cube, 533 against 685 ms; level at N = 5832)."""
         table, occupancy = self.cell_table(positions)
         n = positions.shape[0]
         cells, capacity = table.shape
@@ -269,15 +271,17 @@ class ScreenedPairs:
             source = slots[neighbours[cell]].reshape(-1)
             _, r2 = self._displacements(padded_positions[i], padded_positions[source])
             partner = (r2 < self.reach**2) & (source != i) & (source < n)
-            slot = jnp.where(partner, jnp.cumsum(partner) - 1, rows)
+            slot = jnp.where(partner, jnp.cumsum(partner, dtype=jnp.int32) - 1, rows)
             return jnp.full((rows,), n, jnp.int32).at[slot].set(source, mode="drop"), jnp.sum(partner, dtype=jnp.int32)
 
+        ids = self._flat_id(self._cell(positions))
         padded = -(-n // tile) * tile
-        targets = jnp.concatenate([jnp.arange(n, dtype=jnp.int32), jnp.full((padded - n,), n, jnp.int32)])
-        target_cells = jnp.concatenate([self._flat_id(self._cell(positions)), jnp.full((1,), cells)])[targets]
+        targets = jnp.concatenate([jnp.argsort(ids).astype(jnp.int32), jnp.full((padded - n,), n, jnp.int32)])
+        target_cells = jnp.concatenate([ids, jnp.full((1,), cells, ids.dtype)])[targets]
         partners, count = jax.lax.map(lambda x: jax.vmap(one)(*x), (targets.reshape(-1, tile),
                                                                     target_cells.reshape(-1, tile)))
-        return partners.reshape(-1, rows)[:n], jnp.max(count), occupancy
+        partners = jnp.zeros((n + 1, rows), jnp.int32).at[targets].set(partners.reshape(-1, rows))[:n]
+        return partners, jnp.max(count), occupancy
 
     def pair_list(self, positions, rows=None):
         """A :class:`PairList` built at ``positions`` [N, 3] (outside jit), with room for
