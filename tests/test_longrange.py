@@ -176,6 +176,26 @@ def test_multipole_error_falls_with_the_expected_power():
     assert abs(slope_q + 3) < 0.15, slope_q  # p = 2
 
 
+# --- cell tables ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("cells", [7, 10**9])  # int32 keys, and int64 ones (cells x N >= 2^31)
+def test_cell_order_is_numpys_stable_argsort(cells):
+    from granjax.forces.cells import cell_order, cell_table
+
+    rng = np.random.default_rng(3)
+    ids = rng.integers(0, min(cells, 7), 500) * (cells // 7)  # many ties, ids up to the top of the range
+    order, sorted_ids = cell_order(jnp.asarray(ids), cells)
+    expected = np.argsort(ids, kind="stable")
+    np.testing.assert_array_equal(np.asarray(order), expected)
+    np.testing.assert_array_equal(np.asarray(sorted_ids), ids[expected])
+    if cells == 7:  # every cell lists its members in index order
+        table, fullest = cell_table(jnp.asarray(ids), cells, 100)
+        for cell in range(cells):
+            members = np.asarray(table[cell])
+            np.testing.assert_array_equal(members[members < len(ids)], np.flatnonzero(ids == cell))
+        assert int(fullest) == np.bincount(ids).max()
+
+
 # --- HLC -------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("levels, flat", [(1, False), (2, False), (2, True), (3, True)])

@@ -41,7 +41,7 @@ import numpy as np
 
 from granjax._validation import require_choice, require_finite, require_in_range
 from granjax.constants import PRECISIONS
-from granjax.forces.cells import cell_table
+from granjax.forces.cells import cell_order, cell_table
 from granjax.forces.direct import _sum_rows
 from granjax.forces.kernel import compiled_cache, in_precision, inverse_power
 from granjax.forces.term import CellTerm, headroom_capacity
@@ -360,7 +360,7 @@ class HLC:
             rest = jax.lax.optimization_barrier(tuple(self._pseudo_grid(g).astype(dtype) for g in grids))
         tile = int(min(tile, n))
         padded = -(-n // tile) * tile
-        order = jnp.argsort(self._flat_id(cell), stable=True)  # the cell table's sort, so XLA sorts once
+        order, _ = cell_order(self._flat_id(cell), int(np.prod(self.cells)))  # the cell table's sort: XLA sorts once
         index = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
         # slot N: padding, zero charge
         sources = jnp.concatenate([jnp.concatenate([positions, charges[:, None]], axis=1), jnp.zeros((1, 4), dtype)])
