@@ -5,7 +5,7 @@ Geometry (SPEC sec 2, our reading of the thesis). The box holds ``3^H`` linked c
 its cell: at level h = 1..H the pseudo particles are the ``3^d - 1`` blocks of ``b = 3^(h-1)``
 cells per side around the central block of the same size (level 1: the 26 neighbour cells).
 The blocks of all levels and the central cell tile the cube of 3^H cells centred on the
-particle's cell exactly once (``tests/test_hlc.py`` checks the tables).
+particle's cell exactly once (``tests/test_longrange.py`` checks the tables).
 
 * Near field: every other particle of the particle's own cell, and the particles of the 26
   neighbour cells closer than the inner cut-off ``r_ico = l_LC`` (sec 3.6.2), act exactly; they
@@ -126,7 +126,7 @@ class HLC:
         doubles in all; periodic: with the pseudo-particle grids of the levels above the first
         and the grid extended for the box filter, :attr:`_extension`) and a tile of targets'
         gathered slots (27 cells, 9 when flat, or every covered cell for "exact", times the
-        capacity; ~90 bytes a slot, 60 for "exact").
+        capacity; ~90 bytes a slot, 60 for "exact"), and the cell table with its members' rows.
         Within 30 % of XLA's memory analysis for H = 2-4, periodic, walls and flat
         (tests/test_first_contact.py)."""
         slots = len(self.covered_offsets) if self.order == "exact" else 1 + len(self.offsets)
@@ -137,7 +137,8 @@ class HLC:
         extended = math.prod(c + e for c, e in zip(self.cells, self._extension)) / math.prod(self.cells)
         grids = self.far_levels + ((self.far_levels - 1) * _PSEUDO / _K + extended if self.periodic else 0)
         # 18 doubles a cell and grid: the 14 moments and XLA's temporaries beside them (fitted)
-        return int(grids * math.prod(self.grid_shape) * 18 * FLOAT) + gathered + math.prod(self.cells) * self.capacity * INDEX
+        table = math.prod(self.cells) * self.capacity * (INDEX + 4 * FLOAT)  # the cell table and its members' rows
+        return int(grids * math.prod(self.grid_shape) * 18 * FLOAT) + gathered + table
 
     # geometry ---------------------------------------------------------------------------
     @property
@@ -364,6 +365,7 @@ class HLC:
         index = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
         # slot N: padding, zero charge
         sources = jnp.concatenate([jnp.concatenate([positions, charges[:, None]], axis=1), jnp.zeros((1, 4), dtype)])
+        cell_rows = sources[table]  # [cells, capacity, 4]; empty slots read row N: zero charge
         ext_cell = jnp.concatenate([cell, jnp.zeros((1, 3), cell.dtype)])
 
         def one_tile(ids):
@@ -371,9 +373,9 @@ class HLC:
             coupling = strength * sources[ids, 3][:, None]
             at = ext_cell[ids]
             if self.order == "exact":
-                parts = [self._near(ids, at, target, coupling, sources, table, self.covered_offsets)[0]]
+                parts = [self._near(at, target, coupling, cell_rows, self.covered_offsets)[0]]
             else:
-                near, remaining = self._near(ids, at, target, coupling, sources, table,
+                near, remaining = self._near(at, target, coupling, cell_rows,
                                              np.concatenate([np.zeros((1, 3), int), self.offsets]))
                 parts = [near]
                 if remaining is not None:
@@ -397,23 +399,23 @@ class HLC:
             forces, potentials = self._add_background(positions, charges, strength, forces, potentials)
         return forces, potentials, occupancy > self.capacity
 
-    def _near(self, ids, cell, target, coupling, sources, table, relative):
+    def _near(self, cell, target, coupling, cell_rows, relative):
         """Exact pair sums [tile] x 4 (force components, potential) of the tile's targets with the
         members of the cells at ``relative`` offsets, and, for the "sphere", the moments [18] x
         [tile, K - 1] of the members each target leaves to the multipoles in the cells after the
         first (those outside the inner cut-off), about those cells' :meth:`_origin` (None otherwise).
 
-        ``target`` (3 x [tile, 1]), ``coupling`` k c_i [tile, 1]; ``sources`` [N + 1, 4] rows of
-        (x, y, z, c) with slot N empty, gathered a row at a time (1.1-1.3x faster at H = 3,
-        N = 5832 than four gathers of components)."""
-        n = sources.shape[0] - 1
+        ``target`` (3 x [tile, 1]), ``coupling`` k c_i [tile, 1]; ``cell_rows`` [cells, capacity,
+        4]: each cell's members as (x, y, z, c) rows, empty slots with c = 0, read a whole cell at a
+        time (gathered row by row through the table, "cells" took 1.05-1.11x as long at H = 3,
+        N = 5832, three runs; the "sphere" level within noise). The target itself, and an empty
+        slot that would coincide with it, are left out by r = 0 (:meth:`_pair`)."""
         neighbours, shift, valid = self._neighbour_cells(cell, relative)
-        members = table[neighbours]  # [tile, K, capacity]
         dtype = target[0].dtype
-        rows = sources[members]  # [tile, K, capacity, 4]: one gather of (x, y, z, c) rows
+        rows = cell_rows[neighbours]  # [tile, K, capacity, 4]: one gather of whole cells
         source = [rows[..., a] + shift[..., a:a + 1].astype(dtype) for a in range(3)]
         member_charges = rows[..., 3]
-        use = valid[..., None] & (members < n) & (members != ids[:, None, None])
+        use = jnp.broadcast_to(valid[..., None], member_charges.shape)
         d = [target[a][..., None] - source[a] for a in range(3)]
         r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         remaining = None
