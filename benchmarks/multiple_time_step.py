@@ -12,6 +12,9 @@ force from P3M at tolerance 1e-3 applied as an impulse every K steps (r-RESPA, t
   ``lcm(K) `` steps after warm-up), as a ratio to the contact-only step timed in the same process,
   and the days a 9e6-step thesis run would take.
 
+Both for P3M in float64 (rows ``p3m K=...``) and in float32 (``p3m float32 K=...``, the same
+tolerance checked in float32).
+
     python -m benchmarks.multiple_time_step [--duration 0.1] [--repeats 3]
 """
 
@@ -24,6 +27,7 @@ import granjax
 from benchmarks.timing import arguments, machine, scene_step_time
 
 EVERY = (1, 5, 10, 25, 50, 125, 250)
+PRECISIONS = {"p3m": "float64", "p3m float32": "float32"}  # row prefix -> long_range.precision
 
 
 def energy_error(scene):
@@ -43,19 +47,22 @@ def main(argv=None):
     rows = {"direct K=1": {"energy_error": energy_error(elastic.replace(
         long_range={**long_range, "method": "direct"}))}}
     print(rows, flush=True)
-    for every in EVERY:
-        rows[f"p3m K={every}"] = {"every": every,
-                                  "energy_error": energy_error(elastic.replace(long_range={**long_range, "every": every}))}
-        print(every, rows[f"p3m K={every}"], flush=True)
+    for prefix, precision in PRECISIONS.items():
+        for every in EVERY:
+            scene = elastic.replace(long_range={**long_range, "every": every, "precision": precision})
+            rows[f"{prefix} K={every}"] = {"every": every, "precision": precision, "energy_error": energy_error(scene)}
+            print(every, rows[f"{prefix} K={every}"], flush=True)
     thesis = base.replace(particles={"number": 5832}, contact={"restitution": 0.85})
     steps = math.lcm(*EVERY)  # every K sees the same number of outer steps per block
     contact = scene_step_time(thesis, steps, args.repeats)[0]
     rows["contacts only"] = {"seconds_per_step": contact}
-    for every in EVERY:
-        seconds = scene_step_time(thesis.replace(long_range={**long_range, "every": every}), steps, args.repeats)[0]
-        rows[f"p3m K={every}"].update(seconds_per_step=seconds, ratio_to_contacts_only=seconds / contact,
-                                      days_for_9e6_steps=seconds * 9e6 / 86400)
-        print(every, rows[f"p3m K={every}"], flush=True)
+    for prefix, precision in PRECISIONS.items():
+        for every in EVERY:
+            scene = thesis.replace(long_range={**long_range, "every": every, "precision": precision})
+            seconds = scene_step_time(scene, steps, args.repeats)[0]
+            rows[f"{prefix} K={every}"].update(seconds_per_step=seconds, ratio_to_contacts_only=seconds / contact,
+                                               days_for_9e6_steps=seconds * 9e6 / 86400)
+            print(every, rows[f"{prefix} K={every}"], flush=True)
     report = {"machine": machine(), "duration": args.duration, "rows": rows}
     (out / "multiple_time_step.json").write_text(json.dumps(report, indent=2))
     plot(rows, out / "multiple_time_step.png")
@@ -67,13 +74,15 @@ def plot(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    every = [rows[f"p3m K={k}"]["every"] for k in EVERY]
     fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.6))
-    left.loglog(every, [rows[f"p3m K={k}"]["energy_error"] for k in EVERY], "o-", label="P3M tol 1e-3")
+    for prefix, precision in PRECISIONS.items():
+        every = [rows[f"{prefix} K={k}"]["every"] for k in EVERY]
+        label = f"P3M tol 1e-3, {precision}"
+        left.loglog(every, [rows[f"{prefix} K={k}"]["energy_error"] for k in EVERY], "o-", label=label)
+        right.loglog(every, [rows[f"{prefix} K={k}"]["seconds_per_step"] * 1e3 for k in EVERY], "o-", label=label)
     left.axhline(rows["direct K=1"]["energy_error"], color="gray", ls="--", label="direct, K = 1")
     left.set(xlabel="K (steps per long-range kick)", ylabel="max |E/E0 - 1|", title="elastic, N = 1000")
     left.legend()
-    right.loglog(every, [rows[f"p3m K={k}"]["seconds_per_step"] * 1e3 for k in EVERY], "o-", label="P3M tol 1e-3")
     right.axhline(rows["contacts only"]["seconds_per_step"] * 1e3, color="gray", ls="--", label="contacts only")
     right.set(xlabel="K", ylabel="ms per step", title="N = 5832 (thesis size)")
     right.legend()
