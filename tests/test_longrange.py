@@ -284,6 +284,23 @@ def test_hlc_gradient_with_respect_to_strength_flows():
     np.testing.assert_allclose(jax.grad(energy)(2.0), energy(2.0) / 2.0, rtol=1e-12)
 
 
+@pytest.mark.parametrize("near_field", ["cells", "sphere"])
+def test_hlc_particle_at_the_box_origin_stays_finite(near_field):
+    """Empty cell slots read a zero row at the origin: a particle within 1e-110 m of it must
+    not meet them as 0 x inf, and its forces must be those of a particle 1e-12 m away."""
+    rng = np.random.default_rng(5)
+    positions = rng.uniform(0.05, 0.95, (300, 3))
+    charges = rng.uniform(0.5, 1.5, 300)
+    structure = HLC((1.0, 1.0, 1.0), 2, True, capacity=12, near_field=near_field)
+    forces = []
+    for offset in (1e-110, 1e-12):
+        positions[0] = offset
+        force, potential, overflow = structure(jnp.asarray(positions), jnp.asarray(charges), 1.0)
+        assert not bool(overflow) and np.all(np.isfinite(force)) and np.all(np.isfinite(potential))
+        forces.append(np.asarray(force))
+    assert rel_rms(forces[0], forces[1]) < 1e-9
+
+
 def test_hlc_rejects_bad_input():
     with pytest.raises(ValueError, match="lies outside the box"):
         hlc(np.array([[0.1, 0.1, 1.0]]), [1.0], 1.0, box=1.0, periodic=True)

@@ -408,14 +408,16 @@ class HLC:
         ``target`` (3 x [tile, 1]), ``coupling`` k c_i [tile, 1]; ``cell_rows`` [cells, capacity,
         4]: each cell's members as (x, y, z, c) rows, empty slots with c = 0, read a whole cell at a
         time (gathered row by row through the table, "cells" took 1.05-1.11x as long at H = 3,
-        N = 5832, three runs; the "sphere" level within noise). The target itself, and an empty
-        slot that would coincide with it, are left out by r = 0 (:meth:`_pair`)."""
+        N = 5832, three runs; the "sphere" level within noise). The target itself is left out by
+        r = 0 (:meth:`_pair`), empty slots and neutral members by c = 0."""
         neighbours, shift, valid = self._neighbour_cells(cell, relative)
         dtype = target[0].dtype
         rows = cell_rows[neighbours]  # [tile, K, capacity, 4]: one gather of whole cells
         source = [rows[..., a] + shift[..., a:a + 1].astype(dtype) for a in range(3)]
         member_charges = rows[..., 3]
-        use = jnp.broadcast_to(valid[..., None], member_charges.shape)
+        # empty slots (row N at the origin, c = 0) are masked, not only weighted by zero: a target
+        # within ~1e-100 m of the origin's image would give them 0 x inf
+        use = valid[..., None] & (member_charges != 0.0)
         d = [target[a][..., None] - source[a] for a in range(3)]
         r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         remaining = None
