@@ -17,6 +17,14 @@ def cell_order(ids, cells):
     return (key % n).astype(jnp.int32), (key // n).astype(jnp.int32)
 
 
+def cell_ordered_tiles(ids, cells, tile):
+    """Particle indices in cell order (:func:`cell_order`) as tiles [T, tile] of neighbouring
+    targets, the last tile padded with N."""
+    n = ids.shape[0]
+    padded = -(-n // tile) * tile
+    return jnp.concatenate([cell_order(ids, cells)[0], jnp.full((padded - n,), n, jnp.int32)]).reshape(-1, tile)
+
+
 def cell_table(ids, cells, capacity):
     """Particle indices per cell, ``[cells, capacity]`` padded with N, and the fullest cell's count.
 

@@ -41,7 +41,7 @@ import numpy as np
 
 from granjax._validation import require_choice, require_finite, require_in_range
 from granjax.constants import PRECISIONS
-from granjax.forces.cells import cell_order, cell_table
+from granjax.forces.cells import cell_ordered_tiles, cell_table
 from granjax.forces.direct import _sum_rows
 from granjax.forces.kernel import compiled_cache, in_precision, inverse_power
 from granjax.forces.term import CellTerm, headroom_capacity
@@ -359,10 +359,8 @@ class HLC:
             wide = jnp.promote_types(dtype, jnp.float64)
             grids = self.block_moments(positions.astype(wide), charges.astype(wide))[1:]
             rest = jax.lax.optimization_barrier(tuple(self._pseudo_grid(g).astype(dtype) for g in grids))
-        tile = int(min(tile, n))
-        padded = -(-n // tile) * tile
-        order, _ = cell_order(self._flat_id(cell), int(np.prod(self.cells)))  # the cell table's sort: XLA sorts once
-        index = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
+        # the cell table's sort: XLA sorts once
+        index = cell_ordered_tiles(self._flat_id(cell), int(np.prod(self.cells)), int(min(tile, n)))
         # slot N: padding, zero charge
         sources = jnp.concatenate([jnp.concatenate([positions, charges[:, None]], axis=1), jnp.zeros((1, 4), dtype)])
         cell_rows = sources[table]  # [cells, capacity, 4]; empty slots read row N: zero charge

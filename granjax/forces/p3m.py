@@ -40,7 +40,7 @@ from granjax._validation import require_choice, require_in_range
 from granjax.constants import P3M_REACHABLE_TOLERANCE, PRECISIONS
 from granjax.forces.kernel import compiled_cache, in_precision
 from granjax.forces.screened import ScreenedPairs
-from granjax.forces.term import ScreenedTerm, headroom_capacity
+from granjax.forces.term import ScreenedTerm
 from granjax.memory import FLOAT, MemoryLimitError, require_memory
 
 ORDERS = (3, 5, 7)
@@ -564,10 +564,7 @@ class P3MTerm(ScreenedTerm):
         positions = np.asarray(positions, dtype=float)
         structure, _ = for_tolerance(positions[0], charges, 1.0, box=box, tolerance=settings.tolerance,
                                      periodic=periodic, precision=settings.precision)
-        structure = dataclasses.replace(structure, skin=ScreenedPairs.largest_skin(structure.box, structure.cutoff,
-                                                                                   settings.skin, periodic))
-        occupancies = [structure.pairs.occupancy(x) for x in positions]
-        return cls(dataclasses.replace(structure, capacity=headroom_capacity(occupancies)))
+        return cls.for_structure(structure, settings, positions, periodic)
 
 
 compiled = compiled_cache(8)  # each holds its mesh kernel (134 MB for the N = 1e5 ring): keep few

@@ -34,7 +34,7 @@ from granjax._validation import require_in_range
 from granjax.forces.direct import _check
 from granjax.forces.kernel import compiled_cache
 from granjax.forces.screened import ScreenedPairs
-from granjax.forces.term import ScreenedTerm, headroom_capacity
+from granjax.forces.term import ScreenedTerm
 from granjax.memory import FLOAT, MemoryLimitError, require_memory
 
 # alpha r_c: the real-space pair terms beyond r_c are below erfc(3.5) ~ 7e-7 of a pair's 1/r
@@ -256,8 +256,4 @@ class PMETerm(ScreenedTerm):
         if not periodic:
             raise ValueError("long_range.method = 'pme' needs a periodic boundary")
         positions = np.asarray(positions, dtype=float)
-        structure = PME.for_positions(positions[0], box)
-        structure = dataclasses.replace(structure, skin=ScreenedPairs.largest_skin(structure.box, structure.cutoff,
-                                                                                   settings.skin))
-        occupancies = [structure.pairs.occupancy(x) for x in positions]
-        return cls(structure).with_capacity(headroom_capacity(occupancies))
+        return cls.for_structure(PME.for_positions(positions[0], box), settings, positions, periodic=True)

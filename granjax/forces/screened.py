@@ -25,7 +25,7 @@ import numpy as np
 from granjax._jax_md import dataclasses
 from granjax._validation import require_in_range
 from granjax.boundary import minimum_image
-from granjax.forces.cells import cell_order, cell_table
+from granjax.forces.cells import cell_ordered_tiles, cell_table
 from granjax.forces.direct import _sum_rows
 from granjax.forces.kernel import reciprocal_sqrt
 from granjax.memory import FLOAT, require_memory
@@ -210,10 +210,8 @@ class ScreenedPairs:
         padded_rows = self._padded(positions, charges)
         cell_positions, cell_charges = padded_rows[slots, :3], padded_rows[slots, 3]  # [cells + 1, capacity, (3)]
         ids = self._flat_id(self._cell(positions))
-        order, _ = cell_order(ids, cells)
-        padded = -(-n // tile) * tile
-        targets = jnp.concatenate([order, jnp.full((padded - n,), n)]).reshape(-1, tile)
-        target_cells = jnp.concatenate([ids, jnp.full((1,), cells)])[targets]
+        targets = cell_ordered_tiles(ids, cells, tile)
+        target_cells = jnp.concatenate([ids, jnp.full((1,), cells, ids.dtype)])[targets]
         neighbours = jnp.asarray(self._neighbours)
 
         def one(i, cell):
@@ -275,12 +273,10 @@ class ScreenedPairs:
             return jnp.full((rows,), n, jnp.int32).at[slot].set(source, mode="drop"), jnp.sum(partner, dtype=jnp.int32)
 
         ids = self._flat_id(self._cell(positions))
-        padded = -(-n // tile) * tile
-        targets = jnp.concatenate([cell_order(ids, cells)[0], jnp.full((padded - n,), n, jnp.int32)])
+        targets = cell_ordered_tiles(ids, cells, tile)
         target_cells = jnp.concatenate([ids, jnp.full((1,), cells, ids.dtype)])[targets]
-        partners, count = jax.lax.map(lambda x: jax.vmap(one)(*x), (targets.reshape(-1, tile),
-                                                                    target_cells.reshape(-1, tile)))
-        partners = jnp.zeros((n + 1, rows), jnp.int32).at[targets].set(partners.reshape(-1, rows))[:n]
+        partners, count = jax.lax.map(lambda x: jax.vmap(one)(*x), (targets, target_cells))
+        partners = jnp.zeros((n + 1, rows), jnp.int32).at[targets.reshape(-1)].set(partners.reshape(-1, rows))[:n]
         return partners, jnp.max(count), occupancy
 
     def pair_list(self, positions, rows=None):

@@ -152,6 +152,15 @@ class ScreenedTerm(CellTerm):
     def refreshed(self, pair_list, positions):
         return self.structure.pairs.refreshed(pair_list, positions)
 
+    @classmethod
+    def for_structure(cls, structure, settings, positions, periodic):
+        """The term of ``structure`` with a skin of ``settings.skin`` r_c (less where a periodic
+        box has no room for it) and 1.5x the fullest short-range cell of any member's
+        ``positions`` [M, N, 3] as capacity."""
+        skin = structure.pairs.largest_skin(structure.box, structure.cutoff, settings.skin, periodic)
+        structure = dataclasses.replace(structure, skin=skin)
+        return cls(structure).with_capacity(headroom_capacity([structure.pairs.occupancy(x) for x in positions]))
+
 
 def headroom_capacity(occupancies, headroom=1.5):
     """Slots per cell for a run: ``headroom`` times the fullest cell of any member, at least 2."""
