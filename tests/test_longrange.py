@@ -79,12 +79,15 @@ def test_float32_direct_and_hlc_add_less_than_the_smallest_tolerance():
         assert rel_rms(single, structure(positions, charges, -2.0)[0]) < 1e-5
 
 
-def test_reciprocal_sqrt_is_float64_accurate_over_float32s_range():
-    """The direct sum's and HLC's 1/sqrt (a float32 seed and two Newton steps, vectorised where
-    XLA's float64 rsqrt is not) agrees with numpy to 4 ulp from 1e-36 to 1e36 m^2."""
+def test_reciprocal_sqrt_is_float64_accurate_over_its_range():
+    """The pair kernels' 1/sqrt (an integer bit seed and four Newton steps, vectorised where
+    XLA's float64 rsqrt is not) agrees with numpy to 4 ulp from 1e-307 to 1e308, on a mantissa
+    grid fine enough to meet the seed's worst offsets (it is periodic in two octaves)."""
     from granjax.forces.kernel import reciprocal_sqrt
 
-    r2 = np.logspace(-36, 36, 20001)
+    mantissas = np.linspace(1.0, 4.0, 20001)
+    r2 = np.concatenate([mantissas * scale for scale in (1e-307, 1e-36, 1e-12, 1.0, 1e36, 2.5e307)]
+                        + [np.logspace(-307, 308, 20001)])
     exact = 1.0 / np.sqrt(r2)
     assert np.max(np.abs(np.asarray(reciprocal_sqrt(jnp.asarray(r2))) / exact - 1.0)) < 4 * np.finfo(float).eps
 

@@ -26,7 +26,7 @@ from granjax._validation import (
     require_finite,
     require_in_range,
 )
-from granjax.forces.kernel import floating, in_precision, inverse_power
+from granjax.forces.kernel import floating, in_precision, inverse_power, inverse_square
 from granjax.forces.term import LongRangeTerm
 
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
@@ -47,13 +47,15 @@ def _pair_terms(components, target_charge, source_charge, strength, exponent, va
     inv_rs = inverse_power(safe_r2, exponent)
     potential = -coupling * inv_rs
     # F = -dphi/dr rhat with dphi/dr = s k c c / r^(s+1): g = F/|r| per unit separation
-    g = -exponent * coupling * inv_rs / safe_r2
+    g = -exponent * coupling * inv_rs * inverse_square(inv_rs, safe_r2, exponent)
     if images == "shifted":
-        r = jnp.sqrt(safe_r2)
+        # r and 1/r without a square root or a divide where r^-s is 1/r
+        r = safe_r2 * inv_rs if exponent == 1.0 else jnp.sqrt(safe_r2)
+        inverse_r = inv_rs if exponent == 1.0 else 1.0 / r
         inv_cut = cutoff ** (-exponent)
-        slope_cut = exponent * coupling * inv_cut / cutoff  # phi'(r_oco)
+        slope_cut = coupling * (exponent * inv_cut / cutoff)  # phi'(r_oco)
         potential = potential + coupling * inv_cut - (r - cutoff) * slope_cut  # phi - phi(rc) - (r - rc) phi'(rc)
-        g = g + slope_cut / r
+        g = g + slope_cut * inverse_r
     if screening:
         # phi = -k c c erfc(a r)/r; F = -k c c (erfc(a r)/r^2 + 2a/sqrt(pi) exp(-a^2 r^2)/r) rhat
         r = jnp.sqrt(safe_r2)
@@ -93,6 +95,7 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
     chg = jnp.concatenate([charges, jnp.zeros((padded - n,), dtype)])
     box_array = None if box is None else jnp.broadcast_to(jnp.asarray(box, dtype=dtype), (3,))
     cutoff = None if box_array is None else 0.5 * jnp.min(box_array)
+    inverse_box = None if box_array is None else 1.0 / box_array  # a product in the loop, not a divide
     if images == "cell_image":
         cells = 3**levels
         width = box_array / cells
@@ -103,7 +106,7 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
         for a in range(3):
             d = pos[ti, a][:, None] - pos[si, a][None, :]
             if images in ("minimum_image", "sphere", "shifted"):
-                d = d - box_array[a] * jnp.round(d / box_array[a])
+                d = d - box_array[a] * jnp.round(d * inverse_box[a])
             elif images == "cell_image":
                 offset = cell[ti, a][:, None] - cell[si, a][None, :]
                 half = (cells - 1) // 2

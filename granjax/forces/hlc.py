@@ -43,7 +43,12 @@ from granjax._validation import require_choice, require_finite, require_in_range
 from granjax.constants import PRECISIONS
 from granjax.forces.cells import cell_ordered_tiles, cell_table
 from granjax.forces.direct import _sum_rows
-from granjax.forces.kernel import compiled_cache, in_precision, inverse_power
+from granjax.forces.kernel import (
+    compiled_cache,
+    in_precision,
+    inverse_power,
+    inverse_square,
+)
 from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, INDEX, require_memory
 
@@ -443,7 +448,7 @@ class HLC:
         s = self.exponent
         inv = inverse_power(safe, s)
         coupling = jnp.where(ok, coupling, 0.0)
-        g = -s * coupling * inv * _inverse_square(inv, safe, s)
+        g = -s * coupling * inv * inverse_square(inv, safe, s)
         return g * d[0], g * d[1], g * d[2], -coupling * inv
 
     def _far(self, target, coupling, pseudo, reference):
@@ -458,7 +463,7 @@ class HLC:
         safe_r2 = jnp.where(occupied, r2, 1.0)
         s = self.exponent
         inv = inverse_power(safe_r2, s)
-        inv_r2 = _inverse_square(inv, safe_r2, s)
+        inv_r2 = inverse_square(inv, safe_r2, s)
         u = inv * inv_r2  # r^-(s+2)
         weight = jnp.where(occupied, coupling, 0.0)
         # monopole
@@ -486,14 +491,6 @@ class HLC:
         forces = forces + strength * charges[:, None] * density * (4.0 * math.pi / 3.0) * offset
         potentials = potentials - strength * charges * density * (2.0 * math.pi / 3.0) * jnp.sum(offset**2, axis=1)
         return forces, potentials
-
-
-def _inverse_square(inverse, r2, exponent):
-    """1/r^2 from r^-s = ``inverse`` for s = 1 and 2 (a product or the value itself: a divide
-    is not fused into XLA's pair loops here), else from ``r2``."""
-    if exponent == 1.0:
-        return inverse * inverse
-    return inverse if exponent == 2.0 else 1.0 / r2
 
 
 def _wrap(index, size):

@@ -38,22 +38,27 @@ def in_precision(evaluate, precision, positions, charges, strength):
 
 
 def reciprocal_sqrt(r2):
-    """1/sqrt(r2), to a few ulp in float64: a float32 seed refined by two Newton steps
-    ``y (3 - r2 y^2)/2`` (each doubles the correct bits: 24 -> 48 -> full precision).
+    """1/sqrt(r2), to a few ulp in float64: the exponent-halving bit seed (Lomont's float64
+    constant 0x5FE6EB50C7B537A9, 3.4 % off at worst) refined by four Newton steps
+    ``y (3 - r2 y^2)/2`` (each squares the relative error: 3e-2, 2e-3, 5e-6, 3e-11, ulp).
 
-    On a CPU without AVX-512 (this project's AMD EPYC with AVX2) XLA's float64 rsqrt, or a
-    sqrt and a divide, is not vectorised inside the fused pair loops: it cost 8 of the 20 ms of
-    the screened pairs at N = 5832, and half the direct sum (195 against 91 ms per thesis step);
-    the float32 seed and the steps vectorise.
-    Arguments must lie in float32's normal range (1e-38 .. 3e38), as every squared distance in
-    metres here does.
+    On a CPU without AVX-512 (this project's AMD EPYC with AVX2) XLA emits neither a vector
+    float64 rsqrt nor a vector sqrt and divide inside the fused pair loops, and its float32
+    rsqrt -- the seed used before -- is one scalar, branching routine per lane (the special
+    cases of zero, infinity and subnormals). The integer seed is two vector instructions: the
+    direct sum went from 1.88 to 1.19 ns per pair at N = 5832 (same process).
+    Arguments must lie in [1e-307, 1.8e308] (half of the argument must stay a normal number:
+    XLA flushes subnormals to zero); every squared distance in metres that is not masked does.
+    float32 keeps XLA's rsqrt, which was as fast as a float32 bit seed (8 lanes).
     """
     if r2.dtype != jnp.float64:
         return jax.lax.rsqrt(r2)
-    y = jax.lax.rsqrt(r2.astype(jnp.float32)).astype(r2.dtype)
+    bits = jax.lax.bitcast_convert_type(r2, jnp.int64)
+    y = jax.lax.bitcast_convert_type(jnp.int64(0x5FE6EB50C7B537A9) - (bits >> 1), jnp.float64)
     half = 0.5 * r2
-    y = y * (1.5 - half * y * y)
-    return y * (1.5 - half * y * y)
+    for _ in range(4):
+        y = y * (1.5 - half * y * y)
+    return y
 
 
 def inverse_power(r2, exponent):
@@ -66,4 +71,12 @@ def inverse_power(r2, exponent):
     return r2 ** (-0.5 * exponent)
 
 
-__all__ = ["floating", "in_precision", "inverse_power", "reciprocal_sqrt"]
+def inverse_square(inverse, r2, exponent):
+    """1/r^2 from r^-s = ``inverse`` for s = 1 and 2 (a product or the value itself: a divide
+    would be the slowest instruction of a pair loop), else from ``r2``."""
+    if exponent == 1.0:
+        return inverse * inverse
+    return inverse if exponent == 2.0 else 1.0 / r2
+
+
+__all__ = ["floating", "in_precision", "inverse_power", "inverse_square", "reciprocal_sqrt"]

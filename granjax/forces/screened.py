@@ -159,7 +159,7 @@ class ScreenedPairs:
         split = 2.0 * self.split
         use = (r2 < self.cutoff**2) & (r2 > 0.0)
         inverse = reciprocal_sqrt(jnp.where(use, r2, 1.0))
-        scaled = r2 * inverse / split
+        scaled = r2 * inverse * (1.0 / split)
         gauss = jnp.exp(-scaled * scaled)
         coupling = jnp.where(use, coupling, 0.0)
         screened = -coupling * _erfc(scaled, gauss) * inverse  # phi_s = erfc(r/2r_s)/r
