@@ -88,9 +88,11 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
     dtype = positions.dtype
     n = positions.shape[0]
     tile = int(min(tile, max(n, 1)))
-    chunk = int(min(source_tile, -(-n // tile) * tile))
-    chunk = -(-chunk // tile) * tile
-    padded = -(-n // chunk) * chunk
+    # equal source chunks of at most ~source_tile, whole tiles each: the padding stays under a
+    # tile per chunk (N = 2e4 in chunks of 16384 padded the sources to 32768)
+    chunks = -(-n // source_tile)
+    chunk = -(-(-(-n // chunks)) // tile) * tile
+    padded = chunks * chunk
     pos = jnp.concatenate([positions, jnp.zeros((padded - n, 3), dtype)])
     chg = jnp.concatenate([charges, jnp.zeros((padded - n,), dtype)])
     box_array = None if box is None else jnp.broadcast_to(jnp.asarray(box, dtype=dtype), (3,))
