@@ -91,7 +91,8 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
     # equal source chunks of at most ~source_tile, whole tiles each: the padding stays under a
     # tile per chunk (N = 2e4 in chunks of 16384 padded the sources to 32768)
     chunks = -(-n // source_tile)
-    chunk = -(-(-(-n // chunks)) // tile) * tile
+    per_chunk = -(-n // chunks)
+    chunk = -(-per_chunk // tile) * tile
     padded = chunks * chunk
     pos = jnp.concatenate([positions, jnp.zeros((padded - n, 3), dtype)])
     chg = jnp.concatenate([charges, jnp.zeros((padded - n,), dtype)])
