@@ -92,6 +92,19 @@ def test_reciprocal_sqrt_is_float64_accurate_over_its_range():
     assert np.max(np.abs(np.asarray(reciprocal_sqrt(jnp.asarray(r2))) / exact - 1.0)) < 4 * np.finfo(float).eps
 
 
+def test_gaussian_is_accurate_and_stays_finite_far_out():
+    """The screened pairs' exp(-x^2) (a degree-8 series times 2^n set in the exponent bits)
+    agrees with numpy to 1e-9 relative wherever the value is above 1e-300 -- the series'
+    remainder (ln 2 / 2)^9 / 9! is 2e-10 -- and far out is tiny, finite and not negative."""
+    from granjax.forces.kernel import gaussian
+
+    x = np.concatenate([np.linspace(0.0, 26.2, 200001), [1e-300, 1e-8]])
+    exact = np.exp(-x * x)
+    assert np.max(np.abs(np.asarray(gaussian(jnp.asarray(x))) / exact - 1.0)) < 1e-9
+    far = np.asarray(gaussian(jnp.asarray([27.0, 1e3, 1e200, np.inf])))
+    assert np.all(np.isfinite(far)) and np.all(far >= 0.0) and np.all(far < 1e-300)
+
+
 def test_direct_cutoffs():
     rng = np.random.default_rng(1)
     box = 0.02

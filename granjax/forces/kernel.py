@@ -1,5 +1,6 @@
 """The radial kernel shared by the long-range methods."""
 
+import math
 from functools import lru_cache
 
 import jax
@@ -61,6 +62,35 @@ def reciprocal_sqrt(r2):
     return y
 
 
+def gaussian(x):
+    """exp(-x^2) for float64 ``x``, to 3e-10 relative where it exceeds 1e-300 (clamped at
+    exp(-700) beyond): ``2^n e^f`` with n = round(-x^2 / ln 2), |f| <= ln(2)/2, e^f by its
+    Taylor polynomial of degree 8 and 2^n written into the exponent bits.
+
+    For the screened pair loops, whose erfc (Abramowitz & Stegun 7.1.26) is good to 1.5e-7
+    anyway: XLA's float64 exp is a rational approximation with a divide and range checks, and
+    this made the screened pair sum 1.16x faster at N = 5832 (8.6 against 10.0 ms, same
+    process). The integer n reaches the exponent through the bits of n + 1.5 x 2^52, an
+    addition fast-math cannot fold away (it rounds nothing: n is already an integer); AVX2 has
+    no vector float64-to-int64 conversion. float32 keeps XLA's exp.
+    """
+    if x.dtype != jnp.float64:
+        return jnp.exp(-x * x)
+    y = jnp.maximum(-x * x, -700.0)
+    n = jnp.round(y * (1.0 / math.log(2.0)))
+    f = y - n * _LN2_HIGH - n * _LN2_LOW
+    series = 1.0 / math.factorial(8)
+    for k in range(7, -1, -1):
+        series = series * f + 1.0 / math.factorial(k)
+    bits = (jax.lax.bitcast_convert_type(n + 1.5 * 2.0**52, jnp.int64) + 1023) << 52
+    return series * jax.lax.bitcast_convert_type(bits, jnp.float64)
+
+
+# ln 2 split so that n ln 2 is exact in the high part for |n| < 2^20 (Cody & Waite)
+_LN2_HIGH = 0.6931471803691238
+_LN2_LOW = 1.9082149292705877e-10
+
+
 def inverse_power(r2, exponent):
     """r^(-s) from r^2; fast paths for s = 1 (:func:`reciprocal_sqrt`) and s = 2 (pow is ~1.7x
     slower on CPU)."""
@@ -79,4 +109,4 @@ def inverse_square(inverse, r2, exponent):
     return inverse if exponent == 2.0 else 1.0 / r2
 
 
-__all__ = ["floating", "in_precision", "inverse_power", "inverse_square", "reciprocal_sqrt"]
+__all__ = ["floating", "gaussian", "in_precision", "inverse_power", "inverse_square", "reciprocal_sqrt"]

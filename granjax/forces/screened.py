@@ -27,7 +27,7 @@ from granjax._validation import require_in_range
 from granjax.boundary import minimum_image
 from granjax.forces.cells import cell_ordered_tiles, cell_table
 from granjax.forces.direct import _sum_rows
-from granjax.forces.kernel import reciprocal_sqrt
+from granjax.forces.kernel import gaussian, reciprocal_sqrt
 from granjax.memory import FLOAT, require_memory
 
 _STENCIL = np.array([-1, 0, 1])
@@ -160,7 +160,7 @@ class ScreenedPairs:
         use = (r2 < self.cutoff**2) & (r2 > 0.0)
         inverse = reciprocal_sqrt(jnp.where(use, r2, 1.0))
         scaled = r2 * inverse * (1.0 / split)
-        gauss = jnp.exp(-scaled * scaled)
+        gauss = gaussian(scaled)
         coupling = jnp.where(use, coupling, 0.0)
         screened = -coupling * _erfc(scaled, gauss) * inverse  # phi_s = erfc(r/2r_s)/r
         # F_i = k c_i c_j phi_s'(r) d/r
