@@ -105,6 +105,22 @@ def test_gaussian_is_accurate_and_stays_finite_far_out():
     assert np.all(np.isfinite(far)) and np.all(far >= 0.0) and np.all(far < 1e-300)
 
 
+def test_pair_kernel_arithmetic_differentiates():
+    """Gradients pass through the bit seeds (constants to JAX) by the Newton steps and the
+    series, so forces stay differentiable: d/dx of 1/sqrt(x) to 1e-13 and of exp(-x^2) to
+    1e-8 against their analytic derivatives (the series' derivative is of degree 7: its
+    remainder is (ln 2 / 2)^8 / 8! = 5.7e-9)."""
+    from granjax.forces.kernel import gaussian, reciprocal_sqrt
+
+    r2 = jnp.asarray(np.logspace(-12, 4, 33))
+    slope = jax.vmap(jax.grad(reciprocal_sqrt))(r2)
+    assert np.max(np.abs(np.asarray(slope) / (-0.5 * np.asarray(r2) ** -1.5) - 1.0)) < 1e-13
+    x = jnp.linspace(0.05, 5.0, 100)
+    slope = jax.vmap(jax.grad(gaussian))(x)
+    exact = -2.0 * np.asarray(x) * np.exp(-np.asarray(x) ** 2)
+    assert np.max(np.abs(np.asarray(slope) / exact - 1.0)) < 1e-8
+
+
 def test_direct_cutoffs():
     rng = np.random.default_rng(1)
     box = 0.02
