@@ -51,6 +51,30 @@ def test_direct_open_and_periodic_against_numpy():
     assert rel_rms(s2, numpy_forces(positions, charges, 0.5, d, exponent=2.0)) < 1e-13
 
 
+def test_direct_minimum_image_in_box_units_and_in_general_boxes():
+    """A cube known at trace time is summed in box units (the box folded into the coupling as
+    L^-s and into the forces as 1/L); a traced or a non-cubic box wraps by L round(d/L). Both
+    give the numpy minimum image to rounding, for s = 1 and s = 2, forces and energies."""
+    rng = np.random.default_rng(3)
+    box = np.array([0.02, 0.02, 0.02])
+    positions = rng.uniform(0, 0.02, (300, 3))
+    charges = rng.normal(size=300)
+    d = positions[:, None] - positions[None]
+    traced = jax.jit(lambda p, c, b, s: forces.pair_sum(p, c, 0.7, box=b, images="minimum_image", exponent=s),
+                     static_argnums=3)
+    for exponent in (1.0, 2.0):
+        reference = numpy_forces(positions, charges, 0.7, d - box * np.round(d / box), exponent=exponent)
+        cube = forces.pair_sum(positions, charges, 0.7, box=tuple(box), images="minimum_image", exponent=exponent)
+        general = traced(positions, charges, box, exponent)
+        assert rel_rms(cube[0], reference) < 1e-13 and rel_rms(general[0], reference) < 1e-13
+        assert rel_rms(cube[1], general[1]) < 1e-13
+    slab = np.array([0.02, 0.03, 0.05])
+    positions = positions * slab / 0.02
+    d = positions[:, None] - positions[None]
+    reference = numpy_forces(positions, charges, 0.7, d - slab * np.round(d / slab))
+    assert rel_rms(forces.direct(positions, charges, 0.7, box=slab, periodic=True), reference) < 1e-13
+
+
 def test_float32_direct_and_hlc_add_less_than_the_smallest_tolerance():
     """precision = "float32" (scene ``long_range.precision``) for the direct sum and HLC: in the
     hard-sphere gas with mixed charges the force error it adds stays below 1e-5, the smallest

@@ -86,6 +86,14 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
     charges = floating(charges, positions)
     strength = floating(strength, positions)
     dtype = positions.dtype
+    side = _cube_side(box) if images in ("minimum_image", "sphere", "shifted") else None
+    if side is not None:
+        # in box units the wrap is one rounding and one subtraction per axis; phi and F are
+        # homogeneous in r, so the box returns as L^-s in the coupling and 1/L on the forces
+        positions = positions * (1.0 / side)
+        strength = strength * side**-exponent
+        screening = screening * side
+        box = 1.0
     n = positions.shape[0]
     tile = int(min(tile, max(n, 1)))
     # equal source chunks of at most ~source_tile, whole tiles each: the padding stays under a
@@ -108,7 +116,9 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
         out = []
         for a in range(3):
             d = pos[ti, a][:, None] - pos[si, a][None, :]
-            if images in ("minimum_image", "sphere", "shifted"):
+            if side is not None:
+                d = d - jnp.round(d)
+            elif images in ("minimum_image", "sphere", "shifted"):
                 d = d - box_array[a] * jnp.round(d * inverse_box[a])
             elif images == "cell_image":
                 offset = cell[ti, a][:, None] - cell[si, a][None, :]
@@ -135,7 +145,16 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
         return jnp.stack([fx, fy, fz], axis=1), p
 
     forces, potentials = jax.lax.map(target_tile, jnp.arange(0, padded, tile))
-    return forces.reshape(-1, 3)[:n], potentials.reshape(-1)[:n]
+    forces = forces.reshape(-1, 3)[:n]
+    return (forces if side is None else forces * (1.0 / side)), potentials.reshape(-1)[:n]
+
+
+def _cube_side(box):
+    """The edge of a cubic box known at trace time, else None (a traced or non-cubic box)."""
+    if box is None or is_traced(box):
+        return None
+    edges = np.broadcast_to(np.asarray(box, dtype=float), (3,))
+    return float(edges[0]) if np.all(edges == edges[0]) else None
 
 
 def _check(positions, charges, box, periodic):
