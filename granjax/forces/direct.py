@@ -81,6 +81,7 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
     Targets are mapped in tiles of ``tile``, sources scanned in chunks of ``source_tile``;
     coordinates are split into components and the four sums are one variadic reduction,
     which is ~7x faster on CPU than summing [T, S, 3] arrays (2.5 ns per pair, N = 4096).
+    A cubic box known at trace time is summed in box units (:func:`_cube_side`).
     """
     positions = floating(positions)
     charges = floating(charges, positions)
@@ -151,7 +152,7 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
 
 def _cube_side(box):
     """The edge of a cubic box known at trace time, else None (a traced or non-cubic box)."""
-    if box is None or is_traced(box):
+    if box is None or is_traced(*jax.tree_util.tree_leaves(box)):
         return None
     edges = np.broadcast_to(np.asarray(box, dtype=float), (3,))
     return float(edges[0]) if np.all(edges == edges[0]) else None
