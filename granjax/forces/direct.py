@@ -30,6 +30,7 @@ from granjax.forces.kernel import floating, in_precision, inverse_power, inverse
 from granjax.forces.term import LongRangeTerm
 
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
+NEAREST_IMAGE = ("minimum_image", "sphere", "shifted")  # each pair through its nearest image
 
 
 def _pair_terms(components, target_charge, source_charge, strength, exponent, valid, images, cutoff, screening=0.0):
@@ -87,7 +88,7 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
     charges = floating(charges, positions)
     strength = floating(strength, positions)
     dtype = positions.dtype
-    side = _cube_side(box) if images in ("minimum_image", "sphere", "shifted") else None
+    side = _cube_side(box) if images in NEAREST_IMAGE else None
     if side is not None:
         # in box units the wrap is one rounding and one subtraction per axis; phi and F are
         # homogeneous in r, so the box returns as L^-s in the coupling and 1/L on the forces
@@ -119,7 +120,7 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
             d = pos[ti, a][:, None] - pos[si, a][None, :]
             if side is not None:
                 d = d - jnp.round(d)
-            elif images in ("minimum_image", "sphere", "shifted"):
+            elif images in NEAREST_IMAGE:
                 d = d - box_array[a] * jnp.round(d * inverse_box[a])
             elif images == "cell_image":
                 offset = cell[ti, a][:, None] - cell[si, a][None, :]
