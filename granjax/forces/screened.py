@@ -257,25 +257,50 @@ class ScreenedPairs:
         """[N, rows] partners of each particle within r_c + skin (N pads; in cell-slot order),
         the most partners any particle has and the fullest cell's count. Targets go in cell
         order, so that a tile reads the same cells (in index order the build took 1.28x longer
-        at N = 1e5 in the open cube, 533 against 685 ms; level at N = 5832)."""
+        at N = 1e5 in the open cube, 533 against 685 ms; level at N = 5832).
+
+        The list is compacted without a scatter or a cumulative sum (XLA's CPU cumsum is a
+        windowed sum, ~4.5 ns a slot; the scatter of 27 x capacity slots a target ~3.5 ns a
+        slot): each slot's rank among a target's partners comes from two small products with
+        triangular matrices of ones (within a cell, then across the 27 cells; exact in float32,
+        the counts are small integers), and output slot m reads the partner of rank m, found by
+        counting the cells and then the slots whose ranks lie below m. The same lists as the
+        cumsum and scatter, 2.2-2.8x faster at N = 5832 (15-20 against 37-55 ms, one process)."""
         table, occupancy = self.cell_table(positions)
         n = positions.shape[0]
         cells, capacity = table.shape
         slots = jnp.concatenate([table, jnp.full((1, capacity), n, jnp.int32)])
         padded_positions = self._padded(positions, jnp.zeros(n, positions.dtype))[:, :3]
+        cell_positions = padded_positions[slots]  # [cells + 1, capacity, 3]: a cell's members in one read
         neighbours = jnp.asarray(self._neighbours)
+        inclusive = jnp.triu(jnp.ones((capacity, capacity), jnp.float32))  # ranks up to a slot, within a cell
+        exclusive = jnp.triu(jnp.ones((27, 27), jnp.float32), 1)  # partners in the cells before a cell
+        rank = jnp.arange(rows, dtype=jnp.float32)
 
-        def one(i, cell):
-            source = slots[neighbours[cell]].reshape(-1)
-            _, r2 = self._displacements(padded_positions[i], padded_positions[source])
-            partner = (r2 < self.reach**2) & (source != i) & (source < n)
-            slot = jnp.where(partner, jnp.cumsum(partner, dtype=jnp.int32) - 1, rows)
-            return jnp.full((rows,), n, jnp.int32).at[slot].set(source, mode="drop"), jnp.sum(partner, dtype=jnp.int32)
+        def block(targets, target_cells):
+            around = neighbours[target_cells]  # [T, 27]
+            source = slots[around]  # [T, 27, capacity]
+            d = [padded_positions[targets, a][:, None, None] - cell_positions[around][..., a] for a in range(3)]
+            if self.periodic:
+                d = [minimum_image(component, side) for component, side in zip(d, self.box)]
+            r2 = d[0] ** 2 + d[1] ** 2 + d[2] ** 2
+            partner = (r2 < self.reach**2) & (source != targets[:, None, None]) & (source < n)
+            within = partner.astype(jnp.float32) @ inclusive  # [T, 27, capacity]: rank + 1 of each slot in its cell
+            count = within[..., -1]
+            first = count @ exclusive  # [T, 27]: rank of each cell's first partner
+            total = first[:, -1] + count[:, -1]
+            # the cell holding rank m: the number of cells whose partners all rank below m
+            cell = jnp.minimum(jnp.sum(first[:, None, :] + count[:, None, :] <= rank[:, None], axis=2), 26)
+            local = rank - jnp.take_along_axis(first, cell, axis=1)
+            slot = jnp.sum(jnp.take_along_axis(within, cell[..., None], axis=1) <= local[..., None], axis=2)
+            listed = jnp.take_along_axis(source.reshape(source.shape[0], -1),
+                                         cell * capacity + jnp.minimum(slot, capacity - 1), axis=1)
+            return jnp.where(rank < total[:, None], listed, n), total.astype(jnp.int32)
 
         ids = self._flat_id(self._cell(positions))
         targets = cell_ordered_tiles(ids, cells, tile)
         target_cells = jnp.concatenate([ids, jnp.full((1,), cells, ids.dtype)])[targets]
-        partners, count = jax.lax.map(lambda x: jax.vmap(one)(*x), (targets, target_cells))
+        partners, count = jax.lax.map(lambda x: block(*x), (targets, target_cells))
         partners = jnp.zeros((n + 1, rows), jnp.int32).at[targets.reshape(-1)].set(partners.reshape(-1, rows))[:n]
         return partners, jnp.max(count), occupancy
 
