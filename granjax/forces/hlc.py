@@ -129,7 +129,7 @@ class HLC:
         """Peak bytes of one evaluation (see :mod:`granjax.memory`): the far levels' moment grids on
         the cell grid with its fringe (14 float64 moments per cell and XLA's temporaries, 18
         doubles in all; periodic: with the pseudo-particle grids of the levels above the first
-        and the grid extended for the box filter, :attr:`_extension`) and a tile of targets'
+        and a grid extended along one axis for a box-filter step) and a tile of targets'
         gathered slots (27 cells, 9 when flat, or every covered cell for "exact", times the
         capacity; ~90 bytes a slot, 60 for "exact"), and the cell table with its members' rows.
         Within 30 % of XLA's memory analysis for H = 2-4, periodic, walls and flat
@@ -139,7 +139,8 @@ class HLC:
         gathered = tile * slots * self.capacity * per_slot
         if self.order == "exact":
             return gathered
-        extended = math.prod(c + e for c, e in zip(self.cells, self._extension)) / math.prod(self.cells)
+        # the largest periodic box-filter step extends one axis by 2b cells, b = 3^(H-2)
+        extended = 1.0 + 2.0 * self.block_sizes[-2] / self.cells[0] if self.far_levels > 1 else 1.0
         grids = self.far_levels + ((self.far_levels - 1) * _PSEUDO / _K + extended if self.periodic else 0)
         # 18 doubles a cell and grid: the 14 moments and XLA's temporaries beside them (fitted)
         table = math.prod(self.cells) * self.capacity * (INDEX + 4 * FLOAT)  # the cell table and its members' rows
@@ -236,49 +237,46 @@ class HLC:
         second = first[i] * shift[j] + first[j] * shift[i] + q * shift[i] * shift[j]
         return moments + jnp.concatenate([jnp.zeros_like(moments[:2]), a * shift, q * shift, second])
 
-    @property
-    def _extension(self):
-        """Cells a periodic grid is extended by past the end of each divided axis, so that every
-        box-filter step reads its three slices without wrapping: 2b for each step from blocks
-        of b cells."""
-        return tuple(2 * sum(self.block_sizes[:-1]) if d else 0 for d in self.divided)
-
     def block_moments(self, positions, charges):
         """Moment grids, one per far level, each [14, *grid_shape] (moment-major): at cell x, the
         moments of the block of b^3 cells starting at x (b = 3^(h-1) per divided axis), about the
         box origin.
 
-        ``B_(h+1)[x] = B_h[x] + B_h[x + b] + B_h[x + 2b]`` per divided axis, as three slices of a
-        longer grid: a periodic grid is extended once by its own cells (:attr:`_extension`), their
-        moments translated to the unwrapped frame (x beyond the box). One summed slice triple per
-        axis and level is one XLA loop over all 14 moments: the earlier wrapped and translated
-        copies ran as ~130 kernels, 7.7-10.9 ms at H = 3, N = 5832. With walls, past the fringe
-        are empty cells, and each step is one windowed sum (``reduce_window`` with dilation b),
-        which keeps the open cube's grids at their size (padded slices took 2.7x the memory)."""
+        ``B_(h+1)[x] = B_h[x] + B_h[x + b] + B_h[x + 2b]`` per divided axis, one windowed sum
+        (``reduce_window``, window 3 with dilation b) over all 14 moments. With walls, past the
+        fringe are empty cells (padded slices took 2.7x the memory). Periodic: before each axis's
+        step the grid is extended along that axis alone by its first 2b cells, their moments
+        translated by one box edge (a block starting past the box's end is a block inside it, one
+        box further on: the unwrapped frame).
+
+        Measured at H = 3, N = 5832, periodic, in one process: extending all three axes at once
+        before the first step (27 -> 35 cells per axis) made every step read 2.2x the cells, and
+        its steps as sums of three slices were fused by XLA into their readers (the pseudo-particle
+        tables, written transposed) and recomputed there. The per-axis extension with windowed
+        sums gives the same moments to 6e-16 and the same forces to 2e-13 of their RMS, and the
+        evaluation took 12.0-12.7 against 16.8-18.6 ms ("cells"; "sphere" 23.4-25.7 against
+        27.6-30.7 ms, H = 2 level). The wrapped and translated copies before that ran as ~130
+        kernels, 7.7-10.9 ms for the moments alone."""
         cell = self.cell_of(positions)
-        dtype = positions.dtype
-        # periodic: cell moments about each cell's centre, copied into the extension and then
-        # moved to the box origin of the unwrapped frame; walls: about the box origin directly
-        local = positions - self._origin(cell, dtype)
-        moments = jnp.stack(self._moments([local[:, a] for a in range(3)], charges), axis=1)
+        moments = jnp.stack(self._moments([positions[:, a] for a in range(3)], charges), axis=1)
         moments = jax.ops.segment_sum(moments, self._flat_id(cell), int(np.prod(self.cells)))
         grid = moments.T.reshape((_K,) + self.cells)
-        if self.periodic:
-            grid = jnp.pad(grid, [(0, 0)] + [(0, e) for e in self._extension], mode="wrap")
-            grid = self._translated(grid, self._grid_origins(grid.shape[1:], dtype))
-        else:
+        if not self.periodic:
             grid = jnp.pad(grid, [(0, 0)] + [(p, p) for p in self.padding])
         grids = [grid]
         for b in self.block_sizes[:-1]:
             g = grids[-1]
-            for axis in np.flatnonzero(self.divided) + 1:
+            for axis in np.flatnonzero(self.divided):
                 if self.periodic:
-                    length = g.shape[axis] - 2 * b
-                    g = sum(jax.lax.slice_in_dim(g, j * b, j * b + length, axis=axis) for j in range(3))
+                    edge = np.zeros((3, 1, 1, 1))
+                    edge[axis] = self.box[axis]
+                    head = self._translated(jax.lax.slice_in_dim(g, 0, 2 * b, axis=axis + 1), jnp.asarray(edge, g.dtype))
+                    g, pad = jnp.concatenate([g, head], axis=axis + 1), 0
                 else:
-                    window, padding, dilation = [1] * 4, [(0, 0)] * 4, [1] * 4
-                    window[axis], padding[axis], dilation[axis] = 3, (0, 2 * b), b
-                    g = jax.lax.reduce_window(g, 0.0, jax.lax.add, window, (1,) * 4, padding, window_dilation=dilation)
+                    pad = 2 * b
+                window, padding, dilation = [1] * 4, [(0, 0)] * 4, [1] * 4
+                window[axis + 1], padding[axis + 1], dilation[axis + 1] = 3, (0, pad), b
+                g = jax.lax.reduce_window(g, 0.0, jax.lax.add, window, (1,) * 4, padding, window_dilation=dilation)
             grids.append(g)
         return [g[(slice(None),) + tuple(slice(0, n) for n in self.grid_shape)] for g in grids]
 
