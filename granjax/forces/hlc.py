@@ -174,6 +174,12 @@ class HLC:
     def offsets(self):
         return _offsets(self.flat)
 
+    @cached_property
+    def _window(self):
+        """The 27 (9 when flat) cell offsets around a target's cell in raster order, the own cell
+        in the middle: :attr:`offsets` with the own cell inserted."""
+        return np.insert(self.offsets, len(self.offsets) // 2, 0, axis=0)
+
     @property
     def divided(self):
         """Axes cut into blocks (z is not when flat)."""
@@ -368,17 +374,18 @@ class HLC:
         sources = jnp.concatenate([jnp.concatenate([positions, charges[:, None]], axis=1), jnp.zeros((1, 4), dtype)])
         cell_rows = sources[table]  # [cells, capacity, 4]; empty slots read row N: zero charge
         ext_cell = jnp.concatenate([cell, jnp.zeros((1, 3), cell.dtype)])
+        padded = None if self.order == "exact" else self._padded_cells(cell_rows)
 
         def one_tile(ids):
             target = [sources[ids, a][:, None] for a in range(3)]
             coupling = strength * sources[ids, 3][:, None]
             at = ext_cell[ids]
             if self.order == "exact":
-                parts = [self._near(at, target, coupling, cell_rows, self.covered_offsets)[0]]
+                parts = [self._near(at, target, coupling, *self._members(at, cell_rows, self.covered_offsets),
+                                    self.covered_offsets)[0]]
             else:
-                near, remaining = self._near(at, target, coupling, cell_rows,
-                                             np.concatenate([np.zeros((1, 3), int), self.offsets]))
-                parts = [near]
+                pairs, remaining = self._near(at, target, coupling, *self._neighbourhood(at, padded), self._window)
+                parts = [pairs]
                 if remaining is not None:
                     start = at[:, None, :] + jnp.asarray(self._level_offsets[0], jnp.int32)
                     parts.append(self._far(target, coupling, list(_pseudo_particles(jnp.stack(remaining))),
@@ -400,41 +407,88 @@ class HLC:
             forces, potentials = self._add_background(positions, charges, strength, forces, potentials)
         return forces, potentials, occupancy > self.capacity
 
-    def _near(self, cell, target, coupling, cell_rows, relative):
+    def _padded_cells(self, cell_rows):
+        """The cells' member rows [cells, capacity, 4] as a grid [*cells + 2, capacity, 4], one
+        cell wider on each side of each divided axis: periodic, the cells of the opposite side
+        with their positions moved by one box edge (the images a target reads there); with
+        walls, empty cells (c = 0)."""
+        grid = cell_rows.reshape(self.cells + cell_rows.shape[1:])
+        for axis in np.flatnonzero(self.divided):
+            if self.periodic:
+                edge = np.zeros(4)
+                edge[axis] = self.box[axis]
+                edge = jnp.asarray(edge, grid.dtype)
+                low = jax.lax.slice_in_dim(grid, grid.shape[axis] - 1, grid.shape[axis], axis=axis) - edge
+                high = jax.lax.slice_in_dim(grid, 0, 1, axis=axis) + edge
+                grid = jnp.concatenate([low, grid, high], axis=axis)
+            else:
+                padding = [(0, 0)] * grid.ndim
+                padding[axis] = (1, 1)
+                grid = jnp.pad(grid, padding)
+        return grid
+
+    def _neighbourhood(self, cell, grid):
+        """Source components (3 x [tile, K, capacity]) and charges of the members of the K = 27
+        cells around each target's (9 when flat; in the raster of :attr:`_window`, the own cell
+        in the middle) from :meth:`_padded_cells`: one window of 3 x 3 x 3 cells a target, read
+        at its own cell, where gathering each of the 27 cells computed its wrapped index and
+        image shift. At H = 3, N = 5832, periodic, in one process (medians of 9, four rounds):
+        "cells" 6.2-7.2 against 6.7-8.2 ms, "sphere" 25.6-26.6 against 30.3-30.9 ms, float32
+        5.6-6.4 against 7.2-8.6 ms, H = 2 0.87-0.98x; the open cube (N = 2e4) and the flat ring
+        level."""
+        window = tuple(3 if d else 1 for d in self.divided)
+        numbers = jax.lax.GatherDimensionNumbers(offset_dims=(1, 2, 3, 4, 5), collapsed_slice_dims=(),
+                                                 start_index_map=(0, 1, 2))
+        rows = jax.lax.gather(grid, cell.astype(jnp.int32), numbers, window + grid.shape[3:], mode="clip")
+        rows = rows.reshape((rows.shape[0], -1) + grid.shape[3:])  # [tile, 27 (9), capacity, 4]
+        return [rows[..., a] for a in range(3)], rows[..., 3]
+
+    def _members(self, cell, cell_rows, relative):
+        """As :meth:`_neighbourhood` for any ``relative`` offsets (the "exact" cover): each cell
+        gathered whole from ``cell_rows`` [cells, capacity, 4], its image shift added; cells
+        outside walls read as empty."""
+        neighbours, shift, valid = self._neighbour_cells(cell, relative)
+        rows = cell_rows[neighbours]  # [tile, K, capacity, 4]: one gather of whole cells
+        source = [rows[..., a] + shift[..., a:a + 1].astype(rows.dtype) for a in range(3)]
+        return source, jnp.where(valid[..., None], rows[..., 3], 0.0)
+
+    def _near(self, cell, target, coupling, source, member_charges, relative):
         """Exact pair sums [tile] x 4 (force components, potential) of the tile's targets with the
         members of the cells at ``relative`` offsets, and, for the "sphere", the moments [18] x
         [tile, K - 1] of the members each target leaves to the multipoles in the cells after the
         first (those outside the inner cut-off), about those cells' :meth:`_origin` (None otherwise).
 
-        ``target`` (3 x [tile, 1]), ``coupling`` k c_i [tile, 1]; ``cell_rows`` [cells, capacity,
-        4]: each cell's members as (x, y, z, c) rows, empty slots with c = 0, read a whole cell at a
-        time (gathered row by row through the table, "cells" took 1.05-1.11x as long at H = 3,
-        N = 5832, three runs; the "sphere" level within noise). The target itself is left out by
-        r = 0 (:meth:`_pair`), empty slots and neutral members by c = 0."""
-        neighbours, shift, valid = self._neighbour_cells(cell, relative)
+        ``target`` (3 x [tile, 1]), ``coupling`` k c_i [tile, 1]; ``source`` (3 x [tile, K,
+        capacity]) and ``member_charges`` the members of those cells (:meth:`_neighbourhood`,
+        :meth:`_members`), empty slots with c = 0, read a whole cell at a time (gathered row by
+        row through the table, "cells" took 1.05-1.11x as long at H = 3, N = 5832, three runs).
+        The target itself is left out by r = 0 (:meth:`_pair`), empty slots and neutral members by
+        c = 0."""
         dtype = target[0].dtype
-        rows = cell_rows[neighbours]  # [tile, K, capacity, 4]: one gather of whole cells
-        source = [rows[..., a] + shift[..., a:a + 1].astype(dtype) for a in range(3)]
-        member_charges = rows[..., 3]
         # empty slots (row N at the origin, c = 0) are masked, not only weighted by zero: a target
         # within ~1e-100 m of the origin's image would give them 0 x inf
-        use = valid[..., None] & (member_charges != 0.0)
+        use = member_charges != 0.0
         d = [target[a][..., None] - source[a] for a in range(3)]
         r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         remaining = None
         if self.order != "exact" and self.near_field == "sphere":
-            own = jnp.arange(len(relative))[:, None] == 0
+            # the window's raster (:meth:`_neighbourhood`): the own cell in the middle, the others
+            # in the order of :attr:`offsets`
+            centre = len(relative) // 2
+            own = jnp.arange(len(relative))[:, None] == centre
             exact = use & (own | (r2 < self.inner_cutoff**2))
             # the level-1 blocks are these cells without their exact members; the table holds
             # every member (capacity >= occupancy, else the overflow flag), so their moments
-            # are summed here rather than subtracted from the cell moments
-            left = (use & ~exact)[:, 1:]
-            reference = self._origin(cell[:, None, :] + jnp.asarray(relative[1:], jnp.int32), dtype)
-            local = [source[a][:, 1:] - reference[..., a:a + 1] for a in range(3)]
-            moments = self._moments(local, jnp.where(left, member_charges[:, 1:], 0.0))
+            # are summed here rather than subtracted from the cell moments (the own cell's are 0)
+            left = use & ~exact
+            reference = self._origin(cell[:, None, :] + jnp.asarray(relative, jnp.int32), dtype)
+            local = [source[a] - reference[..., a:a + 1] for a in range(3)]
+            moments = self._moments(local, jnp.where(left, member_charges, 0.0))
             # one variadic reduction over the slots: 14 sums re-derived the pair geometry each
             shape = moments[0].shape
-            remaining = [m.reshape(shape[:-1]) for m in _sum_rows(tuple(m.reshape(-1, shape[-1]) for m in moments))]
+            others = np.delete(np.arange(len(relative)), centre)
+            remaining = [m.reshape(shape[:-1])[:, others]
+                         for m in _sum_rows(tuple(m.reshape(-1, shape[-1]) for m in moments))]
             use = exact
         pair = self._pair(d, r2, coupling[..., None] * member_charges, use)
         return _sum_rows(tuple(x.reshape(x.shape[0], -1) for x in pair)), remaining
