@@ -454,9 +454,10 @@ class HLC:
 
     def _near(self, cell, target, coupling, source, member_charges, relative):
         """Exact pair sums [tile] x 4 (force components, potential) of the tile's targets with the
-        members of the cells at ``relative`` offsets, and, for the "sphere", the moments [18] x
-        [tile, K - 1] of the members each target leaves to the multipoles in the cells after the
-        first (those outside the inner cut-off), about those cells' :meth:`_origin` (None otherwise).
+        members of the cells at ``relative`` offsets, and, for the "sphere", the moments [14] x
+        [tile, K - 1] of the members each target leaves to the multipoles in the cells other than
+        its own (those outside the inner cut-off; ``relative`` is then :attr:`_window`, the own
+        cell in the middle), about those cells' :meth:`_origin` (None otherwise).
 
         ``target`` (3 x [tile, 1]), ``coupling`` k c_i [tile, 1]; ``source`` (3 x [tile, K,
         capacity]) and ``member_charges`` the members of those cells (:meth:`_neighbourhood`,
