@@ -456,8 +456,8 @@ class HLC:
         """Exact pair sums [tile] x 4 (force components, potential) of the tile's targets with the
         members of the cells at ``relative`` offsets, and, for the "sphere", the moments [14] x
         [tile, K - 1] of the members each target leaves to the multipoles in the cells other than
-        its own (those outside the inner cut-off; ``relative`` is then :attr:`_window`, the own
-        cell in the middle), about those cells' :meth:`_origin` (None otherwise).
+        its own, in the order of ``relative`` (those outside the inner cut-off), about those
+        cells' :meth:`_origin` (None otherwise).
 
         ``target`` (3 x [tile, 1]), ``coupling`` k c_i [tile, 1]; ``source`` (3 x [tile, K,
         capacity]) and ``member_charges`` the members of those cells (:meth:`_neighbourhood`,
@@ -473,11 +473,8 @@ class HLC:
         r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         remaining = None
         if self.order != "exact" and self.near_field == "sphere":
-            # the window's raster (:meth:`_neighbourhood`): the own cell in the middle, the others
-            # in the order of :attr:`offsets`
-            centre = len(relative) // 2
-            own = jnp.arange(len(relative))[:, None] == centre
-            exact = use & (own | (r2 < self.inner_cutoff**2))
+            own = np.all(np.asarray(relative) == 0, axis=1)  # the target's cell
+            exact = use & (jnp.asarray(own)[:, None] | (r2 < self.inner_cutoff**2))
             # the level-1 blocks are these cells without their exact members; the table holds
             # every member (capacity >= occupancy, else the overflow flag), so their moments
             # are summed here rather than subtracted from the cell moments (the own cell's are 0)
@@ -487,8 +484,7 @@ class HLC:
             moments = self._moments(local, jnp.where(left, member_charges, 0.0))
             # one variadic reduction over the slots: 14 sums re-derived the pair geometry each
             shape = moments[0].shape
-            others = np.delete(np.arange(len(relative)), centre)
-            remaining = [m.reshape(shape[:-1])[:, others]
+            remaining = [m.reshape(shape[:-1])[:, np.flatnonzero(~own)]
                          for m in _sum_rows(tuple(m.reshape(-1, shape[-1]) for m in moments))]
             use = exact
         pair = self._pair(d, r2, coupling[..., None] * member_charges, use)

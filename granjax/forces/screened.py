@@ -263,9 +263,10 @@ class ScreenedPairs:
         windowed sum, ~4.5 ns a slot; the scatter of 27 x capacity slots a target ~3.5 ns a
         slot): each slot's rank among a target's partners comes from two small products with
         triangular matrices of ones (within a cell, then across the 27 cells; exact in float32,
-        the counts are small integers; the contact search's running count,
-        :func:`granjax.contact._running_count`, is the same device), and output slot m reads the partner of rank m, found by
-        counting the cells and then the slots whose ranks lie below m. The same lists as the
+        the counts are small integers), and output slot m reads the partner of rank m, found by
+        counting the cells and then the slots whose ranks lie below m. The contact search's
+        :func:`granjax.contact._running_count` is the same device; called here (float64 products
+        and a cumsum over the block totals) the build took 1.3x as long at N = 5832. The same lists as the
         cumsum and scatter, 2.2-2.8x faster at N = 5832 (15-20 against 37-55 ms, one process)."""
         table, occupancy = self.cell_table(positions)
         n = positions.shape[0]
