@@ -104,7 +104,7 @@ def test_float32_direct_and_hlc_add_less_than_the_smallest_tolerance():
 
 
 def test_reciprocal_sqrt_is_float64_accurate_over_its_range():
-    """The pair kernels' 1/sqrt (an integer bit seed and four Newton steps, vectorised where
+    """The pair kernels' 1/sqrt (an integer bit seed and two series steps, vectorised where
     XLA's float64 rsqrt is not) agrees with numpy to 4 ulp from 1e-307 to 1e308, on a mantissa
     grid fine enough to meet the seed's worst offsets (it is periodic in two octaves)."""
     from granjax.forces.kernel import reciprocal_sqrt
@@ -130,15 +130,18 @@ def test_gaussian_is_accurate_and_stays_finite_far_out():
 
 
 def test_pair_kernel_arithmetic_differentiates():
-    """Gradients pass through the bit seeds (constants to JAX) by the Newton steps and the
-    series, so forces stay differentiable: d/dx of 1/sqrt(x) to 1e-13 and of exp(-x^2) to
-    1e-8 against their analytic derivatives (the series' derivative is of degree 7: its
-    remainder is (ln 2 / 2)^8 / 8! = 5.7e-9)."""
+    """Gradients pass through the bit seeds (constants to JAX): 1/sqrt by its own rule, exp by the
+    series, so forces stay differentiable: d/dx and d^2/dx^2 of 1/sqrt(x) to 1e-14 (the rule
+    -y^3/2 carries three times the value's 8e-16) and d/dx of exp(-x^2) to 1e-8 against their
+    analytic derivatives (the series' derivative is of degree 7: its remainder is
+    (ln 2 / 2)^8 / 8! = 5.7e-9)."""
     from granjax.forces.kernel import gaussian, reciprocal_sqrt
 
     r2 = jnp.asarray(np.logspace(-12, 4, 33))
     slope = jax.vmap(jax.grad(reciprocal_sqrt))(r2)
-    assert np.max(np.abs(np.asarray(slope) / (-0.5 * np.asarray(r2) ** -1.5) - 1.0)) < 1e-13
+    assert np.max(np.abs(np.asarray(slope) / (-0.5 * np.asarray(r2) ** -1.5) - 1.0)) < 1e-14
+    curvature = jax.vmap(jax.grad(jax.grad(reciprocal_sqrt)))(r2)
+    assert np.max(np.abs(np.asarray(curvature) / (0.75 * np.asarray(r2) ** -2.5) - 1.0)) < 1e-14
     x = jnp.linspace(0.05, 5.0, 100)
     slope = jax.vmap(jax.grad(gaussian))(x)
     exact = -2.0 * np.asarray(x) * np.exp(-np.asarray(x) ** 2)

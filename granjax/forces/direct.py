@@ -37,18 +37,26 @@ def _pair_terms(components, target_charge, source_charge, strength, exponent, va
     """Per-pair (g, potential) with force = g * (dx, dy, dz), for separation components (dx, dy, dz).
 
     ``screening`` alpha > 0 (s = 1 only) gives the real-space Ewald kernel erfc(alpha r)/r.
+    ``valid=None`` (open and nearest-image sums only) promises that every pair at r = 0 has a
+    zero coupling (no self pairs among them): nothing is masked, and r^2 is only kept from zero
+    (at :func:`_floor`) so that those pairs give 0 rather than 0 x inf.
     """
     dx, dy, dz = components
     r2 = dx * dx + dy * dy + dz * dz
-    valid = valid & (r2 > 0.0)
-    if images in ("sphere", "shifted"):
-        valid = valid & (r2 < cutoff**2)
-    safe_r2 = jnp.where(valid, r2, 1.0)
-    coupling = strength * target_charge * source_charge
+    if valid is None:
+        safe_r2 = jnp.maximum(r2, _floor(r2.dtype, exponent))
+        coupling = (strength * target_charge) * source_charge
+    else:
+        valid = valid & (r2 > 0.0)
+        if images in ("sphere", "shifted"):
+            valid = valid & (r2 < cutoff**2)
+        safe_r2 = jnp.where(valid, r2, 1.0)
+        # one mask, on the coupling, zeroes every term below (a select per output cost ~4 %)
+        coupling = jnp.where(valid, (strength * target_charge) * source_charge, 0.0)
     inv_rs = inverse_power(safe_r2, exponent)
     potential = -coupling * inv_rs
     # F = -dphi/dr rhat with dphi/dr = s k c c / r^(s+1): g = F/|r| per unit separation
-    g = -exponent * coupling * inv_rs * inverse_square(inv_rs, safe_r2, exponent)
+    g = exponent * potential * inverse_square(inv_rs, safe_r2, exponent)
     if images == "shifted":
         # r and 1/r without a square root or a divide where r^-s is 1/r
         r = safe_r2 * inv_rs if exponent == 1.0 else jnp.sqrt(safe_r2)
@@ -63,7 +71,14 @@ def _pair_terms(components, target_charge, source_charge, strength, exponent, va
         screened = jax.scipy.special.erfc(screening * r)
         potential = -coupling * screened / r
         g = -coupling * (screened / r + 2.0 * screening / jnp.sqrt(jnp.pi) * jnp.exp(-(screening * r) ** 2)) / safe_r2
-    return jnp.where(valid, g, 0.0), jnp.where(valid, potential, 0.0)
+    return g, potential
+
+
+def _floor(dtype, exponent):
+    """The r^2 at which the unmasked pair terms clamp, in the sum's units: r^-(s+2) there is a
+    thousandth of the dtype's largest number (float64, s = 1: r = 1e-102; float32: 1e-12), so
+    every product of a zero coupling stays 0, whatever the order fast math picks."""
+    return float(jnp.finfo(dtype).max / 1e3) ** (-1.0 / (0.5 * exponent + 1.0))
 
 
 def _sum_rows(values):
@@ -73,7 +88,7 @@ def _sum_rows(values):
 
 
 def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=1.0, levels=None, tile=64,
-             source_tile=16384, screening=0.0):
+             source_tile=131072, screening=0.0):
     """Forces [N, 3] and per-particle potential energies [N] (phi_i summed over j != i).
 
     The total potential energy is ``0.5 * sum(potentials)``. ``levels`` is H for
@@ -82,7 +97,12 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
     Targets are mapped in tiles of ``tile``, sources scanned in chunks of ``source_tile``;
     coordinates are split into components and the four sums are one variadic reduction,
     which is ~7x faster on CPU than summing [T, S, 3] arrays (2.5 ns per pair, N = 4096).
+    The reduction is fused, so a chunk holds no [tile, chunk] array; each further chunk cost
+    ~5 % (N = 2e4: 0.93 ns a pair in one, 0.99 in two), hence chunks of up to 2^17 sources.
     A cubic box known at trace time is summed in box units (:func:`_cube_side`).
+    For "open" and "minimum_image" a target tile sums its own tile's sources (its self pairs)
+    with the mask and all others without one, the own tile's charges zeroed there: the
+    compare and select of the mask were ~7 % of a pair's time.
     """
     positions = floating(positions)
     charges = floating(charges, positions)
@@ -130,19 +150,30 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
             out.append(d)
         return out
 
+    unmasked = images in ("open", "minimum_image") and not screening
+
+    def tile_sums(ti, si, source_charges, valid):
+        d = components(ti, si)
+        g, p = _pair_terms(d, chg[ti][:, None], source_charges[None, :], strength, exponent, valid, images, cutoff,
+                           screening)
+        return _sum_rows((g * d[0], g * d[1], g * d[2], p))
+
     def target_tile(start):
         ti = start + jnp.arange(tile)
+        # self pairs have r = 0 and are dropped by the mask; padded sources carry zero charge
+        if unmasked:
+            source_charges = jax.lax.dynamic_update_slice_in_dim(chg, jnp.zeros(tile, dtype), start, 0)
+            zeros = tile_sums(ti, ti, chg[ti], jnp.ones((tile, tile), bool))
+        else:
+            source_charges = chg
+            zeros = (jnp.zeros(tile, dtype),) * 4
 
         def source_chunk(carry, source_start):
             si = source_start + jnp.arange(chunk)
-            d = components(ti, si)
-            # self pairs have r = 0 and are dropped by the kernel; padded sources carry zero charge
-            valid = jnp.ones((tile, chunk), bool)
-            g, p = _pair_terms(d, chg[ti][:, None], chg[si][None, :], strength, exponent, valid, images, cutoff, screening)
-            sums = _sum_rows((g * d[0], g * d[1], g * d[2], p))
+            valid = None if unmasked else jnp.ones((tile, chunk), bool)
+            sums = tile_sums(ti, si, source_charges[si], valid)
             return tuple(c + s for c, s in zip(carry, sums)), None
 
-        zeros = (jnp.zeros(tile, dtype),) * 4
         (fx, fy, fz, p), _ = jax.lax.scan(source_chunk, zeros, jnp.arange(0, padded, chunk))
         return jnp.stack([fx, fy, fz], axis=1), p
 

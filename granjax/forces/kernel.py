@@ -38,16 +38,22 @@ def in_precision(evaluate, precision, positions, charges, strength):
     return tuple(r.astype(caller) if jnp.issubdtype(r.dtype, jnp.floating) else r for r in results)
 
 
+@jax.custom_jvp
 def reciprocal_sqrt(r2):
-    """1/sqrt(r2), to a few ulp in float64: the exponent-halving bit seed (Lomont's float64
-    constant 0x5FE6EB50C7B537A9, 3.4 % off at worst) refined by four Newton steps
-    ``y (3 - r2 y^2)/2`` (each squares the relative error: 3e-2, 2e-3, 5e-6, 3e-11, ulp).
+    """1/sqrt(r2), to 8e-16 relative in float64: the exponent-halving bit seed (Lomont's float64
+    constant 0x5FE6EB50C7B537A9, 3.4 % off at worst) refined by a cubic and a quadratic step of
+    the series ``y (1 + e/2 + 3e^2/8 + 5e^3/16)``, e = 1 - r2 y^2 (the relative error goes
+    3.4e-2 -> 1.3e-5 -> ulp). Its derivative is -y^3/2 from the value itself, to the value's
+    accuracy (differentiated through the steps it was 2e-13 off: the seed is a constant to JAX).
 
     On a CPU without AVX-512 (this project's AMD EPYC with AVX2) XLA emits neither a vector
     float64 rsqrt nor a vector sqrt and divide inside the fused pair loops, and its float32
     rsqrt -- the seed used before -- is one scalar, branching routine per lane (the special
     cases of zero, infinity and subnormals). The integer seed is two vector instructions: the
-    direct sum went from 1.88 to 1.19 ns per pair at N = 5832 (same process).
+    direct sum went from 1.88 to 1.19 ns per pair at N = 5832 (same process). The two series
+    steps take 11 multiplies and FMAs where four Newton steps ``y (3 - r2 y^2)/2`` took 13 for
+    the same accuracy, and the seed's shift is logical (AVX2 has no 64-bit arithmetic shift; r2's
+    sign bit is 0): the minimum-image direct sum 1.12 -> 1.05 ns a pair at N = 5832.
     Arguments must lie in [1e-307, 1.8e308] (half of the argument must stay a normal number:
     XLA flushes subnormals to zero); every squared distance in metres that is not masked does.
     float32 keeps XLA's rsqrt, which was as fast as a float32 bit seed (8 lanes).
@@ -55,11 +61,18 @@ def reciprocal_sqrt(r2):
     if r2.dtype != jnp.float64:
         return jax.lax.rsqrt(r2)
     bits = jax.lax.bitcast_convert_type(r2, jnp.int64)
-    y = jax.lax.bitcast_convert_type(jnp.int64(0x5FE6EB50C7B537A9) - (bits >> 1), jnp.float64)
-    half = 0.5 * r2
-    for _ in range(4):
-        y = y * (1.5 - half * y * y)
-    return y
+    halved = jax.lax.shift_right_logical(bits, jnp.int64(1))
+    y = jax.lax.bitcast_convert_type(jnp.int64(0x5FE6EB50C7B537A9) - halved, jnp.float64)
+    e = 1.0 - (r2 * y) * y  # r2 y first: y^2 underflows near r2 = 1e308
+    y = y + (y * e) * (0.5 + e * (0.375 + 0.3125 * e))
+    e = 1.0 - (r2 * y) * y
+    return y + (y * e) * (0.5 + 0.375 * e)
+
+
+@reciprocal_sqrt.defjvp
+def _reciprocal_sqrt_jvp(primals, tangents):
+    y = reciprocal_sqrt(primals[0])
+    return y, -0.5 * y * y * y * tangents[0]
 
 
 def gaussian(x):
