@@ -13,14 +13,12 @@ each time also as a ratio to the direct sum timed in the same process.
 """
 
 import json
-import os
-import platform
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from benchmarks.timing import arguments, median_time
+from benchmarks.timing import arguments, machine, median_time
 from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels, compiled
 
@@ -117,7 +115,7 @@ def main(argv=None):
                                 row["exact_cover_vs_minimum_image"] = errors(reference, direct_force)[0]
                             rows.append(row)
                             print(json.dumps(row), flush=True)
-    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__},
+    report = {"machine": machine(),
               "repeats": args.repeats, "rows": rows}
     (out / "longrange.json").write_text(json.dumps(report, indent=2))
     plot(rows, out / "longrange.png")

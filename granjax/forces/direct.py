@@ -77,7 +77,9 @@ def _pair_terms(components, target_charge, source_charge, strength, exponent, va
 def _floor(dtype, exponent):
     """The r^2 at which the unmasked pair terms clamp, in the sum's units: r^-(s+2) there is a
     thousandth of the dtype's largest number (float64, s = 1: r = 1e-102; float32: 1e-12), so
-    every product of a zero coupling stays 0, whatever the order fast math picks."""
+    every product of a zero coupling stays 0, whatever the order fast math picks. Two distinct
+    charged particles at one point (never in a gas with contacts) then add no force but a
+    potential of ~1e102 k c c, where a mask would have dropped their pair unseen."""
     return float(jnp.finfo(dtype).max / 1e3) ** (-1.0 / (0.5 * exponent + 1.0))
 
 
@@ -163,10 +165,10 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
         # self pairs have r = 0 and are dropped by the mask; padded sources carry zero charge
         if unmasked:
             source_charges = jax.lax.dynamic_update_slice_in_dim(chg, jnp.zeros(tile, dtype), start, 0)
-            zeros = tile_sums(ti, ti, chg[ti], jnp.ones((tile, tile), bool))
+            own = tile_sums(ti, ti, chg[ti], jnp.ones((tile, tile), bool))  # the scan starts from these
         else:
             source_charges = chg
-            zeros = (jnp.zeros(tile, dtype),) * 4
+            own = (jnp.zeros(tile, dtype),) * 4
 
         def source_chunk(carry, source_start):
             si = source_start + jnp.arange(chunk)
@@ -174,7 +176,7 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
             sums = tile_sums(ti, si, source_charges[si], valid)
             return tuple(c + s for c, s in zip(carry, sums)), None
 
-        (fx, fy, fz, p), _ = jax.lax.scan(source_chunk, zeros, jnp.arange(0, padded, chunk))
+        (fx, fy, fz, p), _ = jax.lax.scan(source_chunk, own, jnp.arange(0, padded, chunk))
         return jnp.stack([fx, fy, fz], axis=1), p
 
     forces, potentials = jax.lax.map(target_tile, jnp.arange(0, padded, tile))
