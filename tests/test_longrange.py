@@ -75,6 +75,32 @@ def test_direct_minimum_image_in_box_units_and_in_general_boxes():
     assert rel_rms(forces.direct(positions, charges, 0.7, box=slab, periodic=True), reference) < 1e-13
 
 
+def test_direct_pairs_outside_the_own_tile_are_unmasked_and_stay_exact():
+    """Off each target tile's own sources the open and minimum-image sums mask nothing: the
+    padded sources (zero charge, at the origin) and the tile's own zeroed charges are kept from
+    0 x inf by a floor on r^2 alone. With a particle exactly at the origin, N = 131 (two full
+    tiles of 64 and a padded one) and s = 1, 2, 3, forces and potentials equal numpy's to
+    rounding (1e-13; float32: 1e-5) and are finite."""
+    rng = np.random.default_rng(5)
+    positions = rng.uniform(0, 0.02, (131, 3))
+    positions[70] = 0.0  # in the second tile, where the third tile's padding sits
+    charges = rng.normal(size=131)
+    d = positions[:, None] - positions[None]
+    for images, separation in (("open", d), ("minimum_image", d - 0.02 * np.round(d / 0.02))):
+        box = None if images == "open" else (0.02,) * 3
+        r = np.linalg.norm(separation, axis=-1)
+        np.fill_diagonal(r, np.inf)
+        for exponent in (1.0, 2.0, 3.0):
+            force, potential = forces.pair_sum(positions, charges, 0.7, box=box, images=images, exponent=exponent)
+            assert rel_rms(force, numpy_forces(positions, charges, 0.7, separation, exponent=exponent)) < 1e-13
+            expected = -(0.7 * charges[:, None] * charges[None] / r**exponent).sum(axis=1)
+            assert rel_rms(potential, expected) < 1e-13
+        single = forces.pair_sum(positions.astype(np.float32), charges.astype(np.float32), np.float32(0.7), box=box,
+                                 images=images)
+        assert np.all(np.isfinite(single[0])) and np.all(np.isfinite(single[1]))
+        assert rel_rms(single[0], numpy_forces(positions, charges, 0.7, separation)) < 1e-5
+
+
 def test_float32_direct_and_hlc_add_less_than_the_smallest_tolerance():
     """precision = "float32" (scene ``long_range.precision``) for the direct sum and HLC: in the
     hard-sphere gas with mixed charges the force error it adds stays below 1e-5, the smallest
