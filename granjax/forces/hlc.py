@@ -277,9 +277,8 @@ class HLC:
                     edge = np.zeros((3, 1, 1, 1))
                     edge[axis] = self.box[axis]
                     head = self._translated(jax.lax.slice_in_dim(g, 0, 2 * b, axis=axis + 1), jnp.asarray(edge, g.dtype))
-                    g, pad = jnp.concatenate([g, head], axis=axis + 1), 0
-                else:
-                    pad = 2 * b
+                    g = jnp.concatenate([g, head], axis=axis + 1)
+                pad = 0 if self.periodic else 2 * b  # walls: the window reads empty cells past the fringe
                 window, padding, dilation = [1] * 4, [(0, 0)] * 4, [1] * 4
                 window[axis + 1], padding[axis + 1], dilation[axis + 1] = 3, (0, pad), b
                 g = jax.lax.reduce_window(g, 0.0, jax.lax.add, window, (1,) * 4, padding, window_dilation=dilation)
