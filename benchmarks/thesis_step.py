@@ -4,30 +4,31 @@ Thesis (Xeon 3.06 GHz, 2007): direct 2.26 s, HLC H = 2 1.59 s, HLC H = 3 0.25 s 
 (235, 166 and 26 days for 9e6 steps). Here: the homogeneous periodic gas, nu = 0.076, the
 thesis's methods, PME (the true periodic sum) and the periodic P3M at three tolerances (with
 their short-range pair lists, and without them as a baseline), c_b = 2e8, r = 0.85,
-dt = t_c/50; medians over repeats of a jitted block of steps, each also as a ratio to the
-contact-only step timed in the same process.
+dt = t_c/50. Every variant is compiled first, then all are timed in ``--rounds`` rounds that
+visit each in turn (a median of ``--repeats`` jitted blocks of ``--steps`` steps each): this host
+flips between two speeds ~1.5-2x apart, and rows timed one after another had compared different
+speeds. Each row gives the median over rounds, and its ratios to the contact-only step and to
+the direct step as medians of the ratios taken within each round.
 
-    python -m benchmarks.thesis_step [--steps 20] [--repeats 3]
+    python -m benchmarks.thesis_step [--steps 20] [--repeats 3] [--rounds 3]
 """
 
 import argparse
 import json
 import pathlib
+import statistics
 
 import granjax
-from benchmarks.timing import machine, scene_step_time
+from benchmarks.timing import interleaved_times, machine, prepared_block
 
 THESIS_SECONDS = {"direct": 2.26, "hlc H=2": 1.59, "hlc H=3": 0.25}
-
-
-def step_time(scene, steps, repeats):
-    return scene_step_time(scene, steps, repeats)[0]
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--out", default="benchmarks/out")
     args = parser.parse_args(argv)
     base = granjax.demo_scene().replace(particles={"number": 5832}, contact={"restitution": 0.85})
@@ -57,18 +58,27 @@ def main(argv=None):
         "p3m tol=1e-4 float32": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-4,
                                                          "precision": "float32"}),
     }
-    rows = {}
+    calls = {}
     for name, scene in variants.items():
-        rows[name] = {"seconds_per_step": step_time(scene, args.steps, args.repeats), "thesis_seconds": THESIS_SECONDS.get(name)}
+        calls[name] = prepared_block(scene, args.steps)[0]
+        print("compiled", name, flush=True)
+    times = interleaved_times(calls, args.repeats, args.rounds)
+    per_step = {name: [t / args.steps for t in samples] for name, samples in times.items()}
+
+    def ratio(name, baseline):
+        return statistics.median(a / b for a, b in zip(per_step[name], per_step[baseline]))
+
+    rows = {}
+    for name, samples in per_step.items():
+        rows[name] = {"seconds_per_step": statistics.median(samples), "seconds_per_step_rounds": samples,
+                      "ratio_to_contacts_only": ratio(name, "contacts only"),
+                      "direct_over_this": ratio("direct", name), "thesis_seconds": THESIS_SECONDS.get(name)}
+        if rows[name]["thesis_seconds"]:
+            rows[name]["days_for_9e6_steps"] = rows[name]["seconds_per_step"] * 9e6 / 86400
         print(name, json.dumps(rows[name]), flush=True)
-    contact = rows["contacts only"]["seconds_per_step"]
-    for row in rows.values():
-        row["ratio_to_contacts_only"] = row["seconds_per_step"] / contact
-        if row["thesis_seconds"]:
-            row["days_for_9e6_steps"] = row["seconds_per_step"] * 9e6 / 86400
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    report = {"machine": machine(), "rows": rows}
+    report = {"machine": machine(), "steps": args.steps, "repeats": args.repeats, "rounds": args.rounds, "rows": rows}
     (out / "thesis_step.json").write_text(json.dumps(report, indent=2))
 
 

@@ -52,12 +52,14 @@ def median_time(fn, repeats):
     return statistics.median(samples), result
 
 
-def scene_step_run(scene, steps, repeats, spread=True):
-    """Median seconds per step of a scene's jitted block of ``steps`` steps, with the states it
-    started from and ended at and the integrator (their physics can then be compared).
+def prepared_block(scene, steps, spread=True):
+    """A scene's jitted block of ``steps`` steps, compiled and ready to time: ``(call, states,
+    integrator)``, where ``call()`` runs the block from the scene's initial ``states`` and returns
+    (final states, neighbours).
 
-    A list that overflows while timing is grown (as a run would) and the timing redone, so the
-    figure is always that of a correct run. ``spread=False`` keeps every member on one device.
+    A list that overflows in the warm-up call is grown (as a run would) and the block rebuilt,
+    so every timed call is that of a correct run. ``spread=False`` keeps every member on one
+    device.
     """
     from granjax import runner, simulation
     from granjax.sharding import member_mesh_of, spread_members
@@ -72,11 +74,35 @@ def scene_step_run(scene, steps, repeats, spread=True):
         states, neighbors, params = spread_members((states, neighbors, params), scene.ensemble.members)
     while True:
         block = simulation._block_fn(integrator, steps, 1, member_mesh_of(states))
-        seconds, out = median_time(lambda: block(states, neighbors, params), repeats)
+        out = jax.block_until_ready(block(states, neighbors, params))
         redo = simulation.regrown(integrator, states, neighbors, out[0], out[1])  # more room, as a run gets
         if redo is None:
-            return seconds / steps, states, out[0], integrator
+            return (lambda: block(states, neighbors, params)), states, integrator
         integrator, neighbors = redo
+
+
+def scene_step_run(scene, steps, repeats, spread=True):
+    """Median seconds per step of a scene's jitted block of ``steps`` steps (:func:`prepared_block`),
+    with the states it started from and ended at and the integrator (their physics can then be
+    compared)."""
+    call, states, integrator = prepared_block(scene, steps, spread)
+    seconds, out = median_time(call, repeats)
+    return seconds / steps, states, out[0], integrator
+
+
+def interleaved_times(calls, repeats, rounds):
+    """Seconds of each of ``calls`` (name -> function), timed in ``rounds`` rounds that visit
+    every call in turn, a median of ``repeats`` calls each: {name: [seconds per round]}.
+
+    This host's speed flips between two levels ~1.5-2x apart with unchanged code, for seconds to
+    minutes; rows timed one after another then compare different speeds. Within a round the rows
+    are seconds apart, so ratios taken per round compare like with like.
+    """
+    times = {name: [] for name in calls}
+    for _ in range(rounds):
+        for name, call in calls.items():
+            times[name].append(median_time(call, repeats)[0])
+    return times
 
 
 def scene_step_time(scene, steps, repeats, spread=True):
