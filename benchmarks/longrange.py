@@ -126,8 +126,9 @@ def plot(rows, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import LogLocator, NullFormatter, StrMethodFormatter
 
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.5))
     for ax, kind in zip(axes, ("periodic", "open", "ring")):
         for row in rows:
             if row["config"] != kind or row["method"] != "hlc":
@@ -137,7 +138,12 @@ def plot(rows, path):
                       label=f"N={row['N']} H={row['levels']} {row['order']} {row['near_field']}"
                             + (" bg" if row.get("background") else ""))
         ax.set(xlabel="time / direct-sum time (same N)", ylabel="relative RMS force error vs exact cover", title=kind)
-        ax.legend(fontsize=6)
+        # within one decade matplotlib labels every minor tick in full and the labels overlap
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(StrMethodFormatter("{x:g}"))
+            axis.set_minor_formatter(NullFormatter())
+        ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
