@@ -9,22 +9,25 @@ force from P3M at tolerance 1e-3 applied as an impulse every K steps (r-RESPA, t
   beside the same run with the direct (minimum-image) sum at K = 1, whose deviation is velocity
   Verlet's own;
 * cost: seconds per step at the thesis's N = 5832 for each K (medians of ``--repeats`` blocks of
-  ``lcm(K) `` steps after warm-up), as a ratio to the contact-only step timed in the same process,
-  and the days a 9e6-step thesis run would take.
+  ``lcm(K)`` steps after warm-up), as a ratio to the contact-only step, and the days a 9e6-step
+  thesis run would take. Every variant is compiled first and all are timed in ``--rounds``
+  rounds that visit each in turn (the host flips between two speeds ~1.5-2x apart); a row gives
+  the median over rounds, and its ratio is the median of the ratios taken within each round.
 
 Both for P3M in float64 (rows ``p3m K=...``) and in float32 (``p3m float32 K=...``, the same
 tolerance checked in float32).
 
-    python -m benchmarks.multiple_time_step [--duration 0.1] [--repeats 3]
+    python -m benchmarks.multiple_time_step [--duration 0.1] [--repeats 3] [--rounds 3]
 """
 
 import json
 import math
+import statistics
 
 import numpy as np
 
 import granjax
-from benchmarks.timing import arguments, machine, scene_step_time
+from benchmarks.timing import arguments, interleaved_step_times, machine, median_ratio
 
 EVERY = (1, 5, 10, 25, 50, 125, 250)
 PRECISIONS = {"p3m": "float64", "p3m float32": "float32"}  # row prefix -> long_range.precision
@@ -37,8 +40,11 @@ def energy_error(scene):
 
 
 def main(argv=None):
-    args, out = arguments(__doc__, None, argv, extra=lambda parser: parser.add_argument("--duration", type=float,
-                                                                                        default=0.1))
+    def extra(parser):
+        parser.add_argument("--duration", type=float, default=0.1)
+        parser.add_argument("--rounds", type=int, default=3)
+
+    args, out = arguments(__doc__, None, argv, extra=extra)
     base = granjax.demo_scene()
     long_range = {"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-3, "during_equilibration": True}
     elastic = base.replace(contact={"restitution": 1.0},
@@ -54,16 +60,21 @@ def main(argv=None):
             print(every, rows[f"{prefix} K={every}"], flush=True)
     thesis = base.replace(particles={"number": 5832}, contact={"restitution": 0.85})
     steps = math.lcm(*EVERY)  # every K sees the same number of outer steps per block
-    contact = scene_step_time(thesis, steps, args.repeats)[0]
-    rows["contacts only"] = {"seconds_per_step": contact}
+    scenes = {"contacts only": thesis}
     for prefix, precision in PRECISIONS.items():
         for every in EVERY:
-            scene = thesis.replace(long_range={**long_range, "every": every, "precision": precision})
-            seconds = scene_step_time(scene, steps, args.repeats)[0]
-            rows[f"{prefix} K={every}"].update(seconds_per_step=seconds, ratio_to_contacts_only=seconds / contact,
-                                               days_for_9e6_steps=seconds * 9e6 / 86400)
-            print(every, rows[f"{prefix} K={every}"], flush=True)
-    report = {"machine": machine(), "duration": args.duration, "rows": rows}
+            scenes[f"{prefix} K={every}"] = thesis.replace(long_range={**long_range, "every": every,
+                                                                      "precision": precision})
+    per_step = interleaved_step_times(scenes, steps, args.repeats, args.rounds)
+    rows["contacts only"] = {"seconds_per_step": statistics.median(per_step["contacts only"])}
+    for name, samples in per_step.items():
+        seconds = statistics.median(samples)
+        rows[name].update(seconds_per_step=seconds, seconds_per_step_rounds=samples,
+                          ratio_to_contacts_only=median_ratio(samples, per_step["contacts only"]),
+                          days_for_9e6_steps=seconds * 9e6 / 86400)
+        print(name, rows[name], flush=True)
+    report = {"machine": machine(), "duration": args.duration, "repeats": args.repeats, "rounds": args.rounds,
+              "rows": rows}
     (out / "multiple_time_step.json").write_text(json.dumps(report, indent=2))
     plot(rows, out / "multiple_time_step.png")
 

@@ -19,7 +19,7 @@ import pathlib
 import statistics
 
 import granjax
-from benchmarks.timing import interleaved_times, machine, prepared_block
+from benchmarks.timing import interleaved_step_times, machine, median_ratio
 
 THESIS_SECONDS = {"direct": 2.26, "hlc H=2": 1.59, "hlc H=3": 0.25}
 
@@ -58,21 +58,13 @@ def main(argv=None):
         "p3m tol=1e-4 float32": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-4,
                                                          "precision": "float32"}),
     }
-    calls = {}
-    for name, scene in variants.items():
-        calls[name] = prepared_block(scene, args.steps)[0]
-        print("compiled", name, flush=True)
-    times = interleaved_times(calls, args.repeats, args.rounds)
-    per_step = {name: [t / args.steps for t in samples] for name, samples in times.items()}
-
-    def ratio(name, baseline):
-        return statistics.median(a / b for a, b in zip(per_step[name], per_step[baseline]))
-
+    per_step = interleaved_step_times(variants, args.steps, args.repeats, args.rounds)
     rows = {}
     for name, samples in per_step.items():
         rows[name] = {"seconds_per_step": statistics.median(samples), "seconds_per_step_rounds": samples,
-                      "ratio_to_contacts_only": ratio(name, "contacts only"),
-                      "direct_over_this": ratio("direct", name), "thesis_seconds": THESIS_SECONDS.get(name)}
+                      "ratio_to_contacts_only": median_ratio(samples, per_step["contacts only"]),
+                      "direct_over_this": median_ratio(per_step["direct"], samples),
+                      "thesis_seconds": THESIS_SECONDS.get(name)}
         if rows[name]["thesis_seconds"]:
             rows[name]["days_for_9e6_steps"] = rows[name]["seconds_per_step"] * 9e6 / 86400
         print(name, json.dumps(rows[name]), flush=True)

@@ -105,6 +105,22 @@ def interleaved_times(calls, repeats, rounds):
     return times
 
 
+def interleaved_step_times(scenes, steps, repeats, rounds):
+    """Seconds per step, one figure a round, of each scene's jitted block of ``steps`` steps
+    (name -> scene): every block compiled first (:func:`prepared_block`), then all timed by
+    :func:`interleaved_times`."""
+    calls = {}
+    for name, scene in scenes.items():
+        calls[name] = prepared_block(scene, steps)[0]
+        print("compiled", name, flush=True)
+    return {name: [t / steps for t in samples] for name, samples in interleaved_times(calls, repeats, rounds).items()}
+
+
+def median_ratio(samples, baseline):
+    """The median over rounds of the ratio of two rows' per-round times."""
+    return statistics.median(a / b for a, b in zip(samples, baseline))
+
+
 def scene_step_time(scene, steps, repeats, spread=True):
     """Median seconds per step of a scene's jitted block (:func:`scene_step_run`) and its
     initial positions of member 0."""
