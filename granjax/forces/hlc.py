@@ -385,8 +385,8 @@ class HLC:
             else:
                 pairs, remaining = self._near(at, target, coupling, *self._neighbourhood(at, padded), self._window)
                 parts = [pairs]
-                if remaining is not None:
-                    start = at[:, None, :] + jnp.asarray(self._level_offsets[0], jnp.int32)
+                if remaining is not None:  # the sphere's level 1: the 27 window cells, the own one empty
+                    start = at[:, None, :] + jnp.asarray(self._window, jnp.int32)
                     parts.append(self._far(target, coupling, list(_pseudo_particles(jnp.stack(remaining))),
                                            self._origin(start, dtype)))
                 for offsets, grid in zip(self._level_offsets[1:], rest or ()):
@@ -454,9 +454,10 @@ class HLC:
     def _near(self, cell, target, coupling, source, member_charges, relative):
         """Exact pair sums [tile] x 4 (force components, potential) of the tile's targets with the
         members of the cells at ``relative`` offsets, and, for the "sphere", the moments [14] x
-        [tile, K - 1] of the members each target leaves to the multipoles in the cells other than
-        its own, in the order of ``relative`` (those outside the inner cut-off), about those
-        cells' :meth:`_origin` (None otherwise).
+        [tile, K] of the members each target leaves to the multipoles (those outside the inner
+        cut-off) in the cells at ``relative``, about those cells' :meth:`_origin` (None
+        otherwise). The own cell's are zero (its members all act exactly), so it forms an empty
+        pseudo particle.
 
         ``target`` (3 x [tile, 1]), ``coupling`` k c_i [tile, 1]; ``source`` (3 x [tile, K,
         capacity]) and ``member_charges`` the members of those cells (:meth:`_neighbourhood`,
@@ -483,8 +484,7 @@ class HLC:
             moments = self._moments(local, jnp.where(left, member_charges, 0.0))
             # one variadic reduction over the slots: 14 sums re-derived the pair geometry each
             shape = moments[0].shape
-            remaining = [m.reshape(shape[:-1])[:, np.flatnonzero(~own)]
-                         for m in _sum_rows(tuple(m.reshape(-1, shape[-1]) for m in moments))]
+            remaining = [m.reshape(shape[:-1]) for m in _sum_rows(tuple(m.reshape(-1, shape[-1]) for m in moments))]
             use = exact
         pair = self._pair(d, r2, coupling[..., None] * member_charges, use)
         return _sum_rows(tuple(x.reshape(x.shape[0], -1) for x in pair)), remaining
