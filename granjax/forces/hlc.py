@@ -286,10 +286,11 @@ class HLC:
         return [g[(slice(None),) + tuple(slice(0, n) for n in self.grid_shape)] for g in grids]
 
     def _pseudo_grid(self, moments):
-        """Pseudo particles (:func:`_pseudo_particles`) [cells, 14] of a block-moment grid, their
-        centres relative to :meth:`_origin` of each block."""
+        """Pseudo particles (:func:`_pseudo_particles`) [cells, 14] of a block-moment grid
+        [14, *grid_shape], their centres relative to :meth:`_origin` of each block: the rows the
+        far levels gather."""
         origin = self._grid_origins(self.grid_shape, moments.dtype) if self.periodic else None
-        return _pseudo_particles(moments, origin).reshape(_PSEUDO, -1).T
+        return jnp.stack(_pseudo_particles(moments, origin), axis=-1).reshape(-1, _PSEUDO)
 
     def _grid_origins(self, shape, dtype):
         """:meth:`_origin` [3, *shape] of the blocks starting at every cell of a grid of ``shape``."""
@@ -387,7 +388,7 @@ class HLC:
                 parts = [pairs]
                 if remaining is not None:  # the sphere's level 1: the 27 window cells, the own one empty
                     start = at[:, None, :] + jnp.asarray(self._window, jnp.int32)
-                    parts.append(self._far(target, coupling, list(_pseudo_particles(jnp.stack(remaining))),
+                    parts.append(self._far(target, coupling, _pseudo_particles(remaining),
                                            self._origin(start, dtype)))
                 for offsets, grid in zip(self._level_offsets[1:], rest or ()):
                     start = at[:, None, :] + jnp.asarray(offsets, jnp.int32)
@@ -551,21 +552,28 @@ def _wrap(index, size):
 
 
 def _pseudo_particles(moments, origin=None):
-    """Pseudo particles [14, ...] from block moments [14, ...] (:meth:`HLC._moments`, any
-    frame): occupied (1 or 0), charge q, the centre of |c| (3; eq 2.13, relative to ``origin``
-    [3, ...] when given), and the dipole (3) and second moment (xx, yy, zz, xy, xz, yz) about
-    that centre (eq 2.14). Blocks without |c| (empty, or only neutral members) get zeros and
-    occupied = 0. Stacked, so that XLA forms all columns in a few loops."""
-    q, a = moments[0:1], moments[1:2]
+    """Pseudo particles, 14 columns [...], from block moments, 14 columns [...]
+    (:meth:`HLC._moments`, any frame): occupied (1 or 0), charge q, the centre of |c| (3; eq
+    2.13, relative to ``origin``, 3 columns, when given), and the dipole (3) and second moment
+    (xx, yy, zz, xy, xz, yz) about that centre (eq 2.14). Blocks without |c| (empty, or only
+    neutral members) get zeros and occupied = 0.
+
+    Column by column: the sphere's level 1, formed per target, then fuses into its multipole
+    loop, where the stacked [14, tile, 27] array had been written out first, and the tables
+    (:meth:`HLC._pseudo_grid`) stack the columns as rows without a transpose. At H = 3,
+    N = 5832, periodic, in one process (medians of 7, four rounds): "sphere" 12.0-14.1 against
+    13.9-17.5 ms, float32 11.4-13.3 against 14.0-14.7 ms; "cells", its float32 and H = 2 level."""
+    q, a = moments[0], moments[1]
     occupied = a > 0.0
-    centre = moments[2:5] / jnp.where(occupied, a, 1.0)
+    safe = jnp.where(occupied, a, 1.0)
+    centre = [m / safe for m in moments[2:5]]
     first = moments[5:8]
-    i, j = _PAIR_ROWS, _PAIR_COLUMNS
-    dipole = first - q * centre
-    quadrupole = moments[8:] - first[i] * centre[j] - first[j] * centre[i] + q * centre[i] * centre[j]
+    dipole = [f - q * c for f, c in zip(first, centre)]
+    quadrupole = [moments[8 + k] - first[i] * centre[j] - first[j] * centre[i] + q * centre[i] * centre[j]
+                  for k, (i, j) in enumerate(_PAIRS)]
     if origin is not None:
-        centre = centre - origin
-    return jnp.where(occupied, jnp.concatenate([jnp.ones_like(q), q, centre, dipole, quadrupole]), 0.0)
+        centre = [c - o for c, o in zip(centre, origin)]
+    return [jnp.where(occupied, column, 0.0) for column in [jnp.ones_like(q), q, *centre, *dipole, *quadrupole]]
 
 
 def choose_levels(number, flat=False, particles_per_cell=10.0):
