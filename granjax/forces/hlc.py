@@ -562,7 +562,9 @@ def _pseudo_particles(moments, origin=None):
     loop, where the stacked [14, tile, 27] array had been written out first, and the tables
     (:meth:`HLC._pseudo_grid`) stack the columns as rows without a transpose. At H = 3,
     N = 5832, periodic, in one process (medians of 7, four rounds): "sphere" 12.0-14.1 against
-    13.9-17.5 ms, float32 11.4-13.3 against 14.0-14.7 ms; "cells", its float32 and H = 2 level."""
+    13.9-17.5 ms, float32 11.4-13.3 against 14.0-14.7 ms; "cells", its float32 and H = 2 level.
+    Between walls (full cover: 107^3 cells with the fringe at H = 3) the rows take longer to
+    stack than the old transpose: the open cube at N = 1e4 1.07-1.12x slower."""
     q, a = moments[0], moments[1]
     occupied = a > 0.0
     safe = jnp.where(occupied, a, 1.0)
