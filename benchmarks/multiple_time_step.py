@@ -66,7 +66,7 @@ def main(argv=None):
             scenes[f"{prefix} K={every}"] = thesis.replace(long_range={**long_range, "every": every,
                                                                       "precision": precision})
     per_step = interleaved_step_times(scenes, steps, args.repeats, args.rounds)
-    rows["contacts only"] = {"seconds_per_step": statistics.median(per_step["contacts only"])}
+    rows["contacts only"] = {}
     for name, samples in per_step.items():
         seconds = statistics.median(samples)
         rows[name].update(seconds_per_step=seconds, seconds_per_step_rounds=samples,

@@ -341,9 +341,10 @@ class HLC:
         return in_precision(partial(self._evaluate, tile=tile), self.precision, positions, charges, strength)
 
     @cached_property
-    def _level_offsets(self):
-        """[levels, blocks, 3] start of each block relative to the target's cell."""
-        return np.stack([[self.block_start(h, o) for o in self.offsets] for h in range(self.far_levels)])
+    def _table_offsets(self):
+        """For each level above the first (those read from the pseudo-particle tables; level 1
+        is the window), [blocks, 3] start of each block relative to the target's cell."""
+        return [np.stack([self.block_start(h, o) for o in self.offsets]) for h in range(1, self.far_levels)]
 
     def _evaluate(self, positions, charges, strength, tile):
         """Per tile of targets: the near field, the level-1 blocks of the "sphere" (their
@@ -390,7 +391,7 @@ class HLC:
                     start = at[:, None, :] + jnp.asarray(self._window, jnp.int32)
                     parts.append(self._far(target, coupling, _pseudo_particles(remaining),
                                            self._origin(start, dtype)))
-                for offsets, grid in zip(self._level_offsets[1:], rest or ()):
+                for offsets, grid in zip(self._table_offsets, rest or ()):
                     start = at[:, None, :] + jnp.asarray(offsets, jnp.int32)
                     flat = self._grid_index(start)
                     rows = grid[flat]  # [tile, blocks, 14]: one gather of pseudo-particle rows
