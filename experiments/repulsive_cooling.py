@@ -10,12 +10,23 @@ rate I(t) from the mechanical energy lost per window, ln(I/I0) against x and its
 thesis's eq 4.25/4.26 fit and with the Debye-Hueckel screened barrier (no fitted parameter).
 
     python -m experiments.repulsive_cooling [--quick] [--out experiments/out/repulsive_cooling]
+    python -m experiments.repulsive_cooling --thesis-size [--haff-times 10 30 100] [--numbers 1000 5832]
 
 Quick mode: N = 216, f0_E(0) t_c = 0.03 (a hotter start than the thesis's 0.012 so that three Haff
-times fit in ~1e5 steps). Full mode: N = 1000 at the thesis's m T_g(0) = 1e-10 J.
+times fit in ~1e5 steps). Full mode: N = 1000 at the thesis's m T_g(0) = 1e-10 J, minimum-image
+direct sum, one vmapped ensemble.
+
+Thesis-size mode (:func:`run_thesis_size`): N = 1000 and 5832 at m T_g(0) = 1e-10 J, each c_b its
+own checkpointed ``granjax.run`` (the elastic equilibration of the runner, then dissipation and
+repulsion), long range by the periodic P3M at tolerance 1e-3 kicked every 25 steps (the measured
+choice for these scenes: energy error 4.9e-6, ~1 ms a step at N = 5832 on one core). The run is
+deepened in stages (``--haff-times``): every member reaches one stage before any goes on, and a
+killed or unfinished run continues from its checkpoints when started again; each stage's
+analysis is written as it completes.
 """
 
 import json
+import os
 import pathlib
 import time
 
@@ -29,6 +40,7 @@ from experiments.common import main_for, save_figure
 from granjax import fitting, sweep, theory
 from granjax.contact import SpringDashpot
 from granjax.forces.model import Parameters
+from granjax.io.h5md import read_records
 from granjax.simulation import Progress, simulate
 
 THESIS_STRENGTHS = (0.0, 2e7, 2e8, 2e9)  # c_b of Figs 4.7-4.9
@@ -150,15 +162,93 @@ def run(out, quick=False, *, number=None, strengths=THESIS_STRENGTHS, haff_times
     start = time.perf_counter()
     records, f0, tau = simulate_cooling(scene, strength, haff_times or (3.0 if quick else 10.0))
     wall = time.perf_counter() - start
+    return report(out, scene, records, x0, strength, f0, wall, "quick" if quick else "full",
+                  "minimum-image direct sum")
+
+
+def report(out, scene, records, x0, strength, f0, wall, mode, method):
+    """Analyse ``records`` (members = ``strength``) and write the h5, png, json and md into ``out``."""
     measured, predictions = analyse(scene, records, x0, strength, f0)
-    numbers = summarise(scene, records, x0, measured, predictions, wall, quick, out)
+    numbers = summarise(scene, records, x0, measured, predictions, wall, mode, method, out)
     write_h5(out / "repulsive_cooling.h5", scene, records, x0, strength, measured, predictions)
     plot(out / "repulsive_cooling.png", scene, records, x0, measured, predictions)
     (out / "repulsive_cooling.json").write_text(json.dumps(numbers, indent=2))
     return numbers
 
 
-def summarise(scene, records, x0, measured, predictions, wall, quick, out):
+# the measured choice for the ch. 4 scenes (benchmarks/results/multiple_time_step.json)
+THESIS_SIZE_LONG_RANGE = {"method": "p3m", "tolerance": 1e-3, "every": 25}
+
+
+def member_scene(scene, strength, f0, duration):
+    """The runner's scene of one member: ~3 collisions per particle elastic and without long-range
+    forces, then ``duration`` seconds of dissipation with the repulsion ``strength`` (k of eq 2.1)."""
+    long_range = ({**THESIS_SIZE_LONG_RANGE, "strength": float(strength)} if strength != 0.0
+                  else {"method": "none", "strength": 0.0})
+    return scene.replace(long_range=long_range,
+                         integration={"equilibration": 3.0 / f0, "duration": duration})
+
+
+def run_thesis_size(out, *, numbers=(1000, 5832), haff_times=(10.0, 30.0, 100.0), strengths=THESIS_STRENGTHS):
+    """Figs 4.7-4.9 and 4.11 at the thesis's N and temperature, deepened stage by stage.
+
+    ``out/N{number}/member{k}.h5`` are the members' H5MD files (their ``.ckpt`` checkpoints let a
+    killed run go on); after every stage each N's analysis is rewritten in ``out/N{number}/`` and
+    Fig 4.9 left (both N on one panel) in ``out/repulsive_cooling_sizes.png``. ``out/walls.json``
+    holds each member's accumulated wall time and simulated duration.
+    """
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    walls_path = out / "walls.json"
+    walls = json.loads(walls_path.read_text()) if walls_path.exists() else {}
+    numbers_out = {}
+    for stage in haff_times:
+        for number in numbers:
+            scene, x0, strength = setup(False, strengths=strengths, number=number)
+            p = scene.particles
+            f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, p.temperature, p.volume_fraction))
+            duration = stage * float(theory.haff_time_scale(f0, scene.contact.restitution))
+            folder = out / f"N{number}"
+            folder.mkdir(exist_ok=True)
+            members = []
+            for k, s in enumerate(strength):
+                path = folder / f"member{k}.h5"
+                key = f"N{number}/member{k}"
+                done = walls.get(key, {"wall_s": 0.0, "duration_s": 0.0})
+                if done["duration_s"] < duration * (1 - 1e-9):
+                    resume = os.path.exists(granjax.runner.checkpoint_path(path))
+                    print(f"{key}: c_b = {strengths[k]:g} to t = {duration:.4g} s"
+                          f" ({'resumed' if resume else 'new'})", flush=True)
+                    start = time.perf_counter()
+                    granjax.run(member_scene(scene, s, f0, duration), path, resume=resume, progress=True)
+                    walls[key] = {"wall_s": done["wall_s"] + time.perf_counter() - start, "duration_s": duration}
+                    atomic_write(walls_path, json.dumps(walls, indent=2))
+                members.append(read_records(path, number))
+            records = stack_members(members)
+            wall = sum(walls[f"N{number}/member{k}"]["wall_s"] for k in range(strength.size))
+            method = (f"periodic P3M (tolerance {THESIS_SIZE_LONG_RANGE['tolerance']:g}, kicked every "
+                      f"{THESIS_SIZE_LONG_RANGE['every']} steps)")
+            numbers_out[number] = report(folder, scene, records, x0, strength, f0, wall,
+                                         f"thesis size, {stage:g} Haff times", method)
+        plot_sizes(out / "repulsive_cooling_sizes.png", [out / f"N{n}" for n in numbers])
+    return numbers_out
+
+
+def stack_members(members):
+    """One :class:`granjax.Records` of several single-member runs, cut to their common length."""
+    length = min(len(m.time) for m in members)
+    values = {k: np.concatenate([m.values[k][:, :length] for m in members]) for k in members[0].values}
+    return granjax.Records(members[0].time[:length], members[0].step[:length], values, members[0].number)
+
+
+def atomic_write(path, text):
+    """Write ``text`` to ``path`` through a temporary file, so a kill leaves the old or the new file."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def summarise(scene, records, x0, measured, predictions, wall, mode, method, out):
     p = scene.particles
     rows, numbers = [], {"members": []}
     names = ["Haff", "two-particle exp(-x)", "thesis eq 4.25/4.26", "Debye-Hueckel screened"]
@@ -179,13 +269,15 @@ def summarise(scene, records, x0, measured, predictions, wall, quick, out):
         rows.append(f"| {x0[member]:.4g} | {m['x'][-1]:.3g} | {m['collisions'].sum():.0f} | "
                     + " | ".join(f"{v:.3f}" for v in ratios.values()) + " |")
     alpha, alpha_error = fitting.arrhenius_slope(xs, ys, es) if xs else (np.nan, np.nan)
-    numbers.update({"alpha": alpha, "alpha_error": alpha_error, "wall_seconds": wall, "quick": quick,
-                    "steps": int(records.step[-1]), "number": p.number})
+    numbers.update({"alpha": alpha, "alpha_error": alpha_error, "wall_seconds": wall, "mode": mode,
+                    "method": method, "steps": int(records.step[-1]), "duration_s": float(records.time[-1]),
+                    "number": p.number})
     thesis = theory.THESIS_TABLE_4_2[0.076]
     lines = [
         "# Repulsive cooling (thesis Figs 4.7-4.9, 4.11)", "",
-        f"Mode: {'quick' if quick else 'full'}; N = {p.number}, nu = {p.volume_fraction}, r = {scene.contact.restitution}, "
-        f"periodic, minimum-image direct sum, dt = t_c/50, {int(records.step[-1])} steps, {wall:.0f} s wall on this machine. "
+        f"Mode: {mode}; N = {p.number}, nu = {p.volume_fraction}, r = {scene.contact.restitution}, "
+        f"periodic, {method}, dt = t_c/50, {int(records.step[-1])} steps (t = {records.time[-1]:.4g} s), "
+        f"{wall:.0f} s wall on this machine. "
         "Strengths chosen so that x(0) = E_b/(m T_g(0)) equals the thesis's for its c_b at m T_g(0) = 1e-10 J (the thesis's c_b = 0, 2e7, 2e8, 2e9 give 0, 0.0146, 0.146, 1.46).",
         "", "Final kinetic energy over each prediction of the energy ODE (eq 4.18):", "",
         "| x(0) | x(end) | collisions | / Haff | / exp(-x) | / eq 4.25+4.26 (thesis fit) | / Debye-Hueckel |"
@@ -200,9 +292,9 @@ def summarise(scene, records, x0, measured, predictions, wall, quick, out):
         f"Arrhenius), {thesis['alpha_3']} (Fit 3), Table 4.1 fit B {float(theory.arrhenius_alpha(0.076, 'B')):.3f}, "
         f"fit A {float(theory.arrhenius_alpha(0.076, 'A')):.3f}.", "",
         "Reading: a ratio below 1 means the gas lost more energy than that prediction; the two-particle barrier "
-        "exp(-x) overestimates the repulsion because many-body screening lowers the effective barrier (eq 4.19). "
-        f"The quick mode is hot (f0 t_c = 0.03), here with N = {p.number}; its alpha has the statistical error quoted and "
-        "a finite-size bias we have not measured.",
+        "exp(-x) overestimates the repulsion because many-body screening lowers the effective barrier (eq 4.19)."
+        + (" The quick mode is hot (f0 t_c = 0.03); its alpha has the statistical error quoted and a finite-size "
+           "bias we have not measured." if mode == "quick" else ""),
     ]
     (out / "repulsive_cooling.md").write_text("\n".join(lines) + "\n")
     return numbers
@@ -299,7 +391,18 @@ def plot_sizes(path, directories):
 
 
 def main(argv=None):
-    main_for(__doc__, "repulsive_cooling", run, argv)
+    import argparse
+
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--thesis-size", action="store_true")
+    parser.add_argument("--numbers", type=int, nargs="+", default=[1000, 5832])
+    parser.add_argument("--haff-times", type=float, nargs="+", default=[10.0, 30.0, 100.0])
+    parser.add_argument("--out", default="experiments/results/repulsive_cooling_thesis")
+    known, rest = parser.parse_known_args(argv)
+    if not known.thesis_size:
+        return main_for(__doc__, "repulsive_cooling", run, argv)
+    numbers = run_thesis_size(known.out, numbers=known.numbers, haff_times=known.haff_times)
+    print(json.dumps(numbers, indent=2, default=float))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,68 @@
+"""The thesis-size experiments' pipelines in CI (their quick forms) and the validation table."""
+
+import json
+import pathlib
+
+import numpy as np
+
+from experiments import cost_scaling, repulsive_cooling, validation
+from granjax import theory
+from granjax.io.h5md import read_records
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def test_validation_page_renders_its_file():
+    """docs/validation.md's table is exactly the render of the committed validation.json, every
+    entry has every field, and each agreement_sigma is (granjax - thesis)/uncertainty."""
+    rows = json.loads((ROOT / "experiments/results/validation.json").read_text())
+    assert rows and all(set(r) == set(validation.FIELDS) for r in rows)
+    page = (ROOT / "docs/validation.md").read_text()
+    table = page.partition(validation.BEGIN)[2].partition(validation.END)[0].strip()
+    assert table == validation.render(rows)
+    for r in rows:
+        if r["agreement_sigma"] is not None:
+            assert abs(r["agreement_sigma"] - (r["granjax"] - r["thesis"]) / r["uncertainty"]) < 0.006
+
+
+def test_validation_file_is_what_the_results_give():
+    """Regenerating validation.json from the committed results changes nothing (no stale rows)."""
+    committed = json.loads((ROOT / "experiments/results/validation.json").read_text())
+    assert validation.collect(ROOT / "experiments/results") == committed
+
+
+def test_cost_scaling_quick(tmp_path):
+    """Fig 3.9's pipeline at N = 216 and 1000: every method timed or refused with its reason, and
+    the direct sum's cost grows faster than N (the O(N^2) pair sum: 21x the pairs for 4.6x N)."""
+    numbers = cost_scaling.run(tmp_path, quick=True)
+    rows = json.loads((tmp_path / "cost_scaling.json").read_text())["rows"]
+    assert set(rows) == {"contacts only", "direct", "hlc H=2", "hlc H=3", "p3m tol=1e-3"}
+    assert all("cells" in r["skipped"] and "levels <= 2" in r["skipped"] for r in rows["hlc H=3"].values())
+    assert all("seconds_per_step" in r for name in ("direct", "hlc H=2", "p3m tol=1e-3") for r in rows[name].values())
+    assert numbers["exponents"]["direct"]["vs_N"] > 1.0
+    assert "hlc H=3, N = 216" in (tmp_path / "cost_scaling.md").read_text()
+
+
+def test_thesis_size_cooling_deepens_and_resumes(tmp_path):
+    """Two stages of the checkpointed thesis-size cooling at N = 216: the second continues each
+    member's file (one unbroken time axis), and the barrier x(0) = 1.46 (c_b = 2e9) thins the
+    collisions against the member without long-range forces as the thesis's effective barrier
+    (eq 4.25 with eq 4.26 at nu = 0.076: a factor 0.64) says, within three Poisson standard
+    errors of the two counts (~90 and ~60 here); the two-particle exp(-x) = 0.23 is excluded."""
+    numbers = repulsive_cooling.run_thesis_size(tmp_path, numbers=(216,), haff_times=(0.02, 0.04),
+                                                strengths=(0.0, 2e9))
+    walls = json.loads((tmp_path / "walls.json").read_text())
+    assert set(walls) == {"N216/member0", "N216/member1"}
+    records = [read_records(tmp_path / "N216" / f"member{k}.h5", 216) for k in range(2)]
+    for r in records:
+        assert np.all(np.diff(r.time) > 0) and r.time[-1] >= 0.04 * 1.76 * 0.95
+    without, barrier = (r["collisions"][0, -1] for r in records)
+    ratio = barrier / without
+    error = ratio * np.sqrt(1.0 / barrier + 1.0 / without)
+    delta, epsilon = theory.barrier_fit_parameters(0.076)
+    x = repulsive_cooling.setup(False, strengths=(2e9,), number=216)[1][0]
+    expected = float(theory.quadratic_barrier_correction(x, delta, epsilon))
+    assert abs(ratio - expected) < 3.0 * error
+    assert ratio - 3.0 * error > float(theory.repulsive_correction(x))
+    assert numbers[216]["duration_s"] == records[0].time[-1]
+    assert (tmp_path / "repulsive_cooling_sizes.png").exists()
