@@ -44,7 +44,7 @@ def run(out, quick=False):
     for r in restitutions:
         scene, _ = scene_for(r, members, horizon, quick)
         start = time.perf_counter()
-        records = granjax.run(scene, str(out / f"haff_r{r:.2f}.h5"), progress=not quick)
+        records = granjax.run(scene, str(out / f"haff_r{r:.2f}.h5"), progress=not quick, overwrite=True)
         a = haff_comparison(scene, records)
         a["wall_seconds"] = time.perf_counter() - start
         a["members"] = members

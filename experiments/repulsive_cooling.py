@@ -41,6 +41,7 @@ from granjax import fitting, sweep, theory
 from granjax.contact import SpringDashpot
 from granjax.forces.model import Parameters
 from granjax.io.h5md import read_records
+from granjax.io.outputs import OutputError
 from granjax.simulation import Progress, simulate
 
 THESIS_STRENGTHS = (0.0, 2e7, 2e8, 2e9)  # c_b of Figs 4.7-4.9
@@ -195,12 +196,12 @@ def run_thesis_size(out, *, numbers=(1000, 5832), haff_times=(10.0, 30.0, 100.0)
     ``out/N{number}/member{k}.h5`` are the members' H5MD files (their ``.ckpt`` checkpoints let a
     killed run go on); after every stage each N's analysis is rewritten in ``out/N{number}/`` and
     Fig 4.9 left (both N on one panel) in ``out/repulsive_cooling_sizes.png``. ``out/walls.json``
-    holds each member's accumulated wall time and simulated duration.
+    holds each member's accumulated wall time and simulated duration. Drivers started on the same
+    ``out`` (one a core, say) share the members: each runs those no other holds.
     """
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     walls_path = out / "walls.json"
-    walls = json.loads(walls_path.read_text()) if walls_path.exists() else {}
     numbers_out = {}
     for stage in haff_times:
         for number in numbers:
@@ -210,28 +211,60 @@ def run_thesis_size(out, *, numbers=(1000, 5832), haff_times=(10.0, 30.0, 100.0)
             duration = stage * float(theory.haff_time_scale(f0, scene.contact.restitution))
             folder = out / f"N{number}"
             folder.mkdir(exist_ok=True)
-            members = []
-            for k, s in enumerate(strength):
-                path = folder / f"member{k}.h5"
-                key = f"N{number}/member{k}"
-                done = walls.get(key, {"wall_s": 0.0, "duration_s": 0.0})
-                if done["duration_s"] < duration * (1 - 1e-9):
-                    resume = os.path.exists(granjax.runner.checkpoint_path(path))
-                    print(f"{key}: c_b = {strengths[k]:g} to t = {duration:.4g} s"
-                          f" ({'resumed' if resume else 'new'})", flush=True)
-                    start = time.perf_counter()
-                    granjax.run(member_scene(scene, s, f0, duration), path, resume=resume, progress=True)
-                    walls[key] = {"wall_s": done["wall_s"] + time.perf_counter() - start, "duration_s": duration}
-                    atomic_write(walls_path, json.dumps(walls, indent=2))
-                members.append(read_records(path, number))
-            records = stack_members(members)
-            wall = sum(walls[f"N{number}/member{k}"]["wall_s"] for k in range(strength.size))
+            keys = [f"N{number}/member{k}" for k in range(strength.size)]
+            walls = run_members(walls_path, [(keys[k], folder / f"member{k}.h5", member_scene(scene, s, f0, duration),
+                                              f"c_b = {strengths[k]:g}") for k, s in enumerate(strength)])
+            records = stack_members([read_records(folder / f"member{k}.h5", number) for k in range(strength.size)])
+            wall = sum(walls[key]["wall_s"] for key in keys)
             method = (f"periodic P3M (tolerance {THESIS_SIZE_LONG_RANGE['tolerance']:g}, kicked every "
                       f"{THESIS_SIZE_LONG_RANGE['every']} steps)")
             numbers_out[number] = report(folder, scene, records, x0, strength, f0, wall,
                                          f"thesis size, {stage:g} Haff times", method)
         plot_sizes(out / "repulsive_cooling_sizes.png", [out / f"N{n}" for n in numbers])
     return numbers_out
+
+
+def _walls(walls_path):
+    return json.loads(walls_path.read_text()) if walls_path.exists() else {}
+
+
+def _reached(walls, key, duration):
+    return walls.get(key, {"duration_s": 0.0})["duration_s"] >= duration * (1 - 1e-9)
+
+
+def run_member(walls_path, key, path, scene, label):
+    """Run one member to ``scene``'s duration (continuing its checkpoint), unless it is there
+    already or another driver holds it (several drivers may share a folder: each takes the
+    members no other is running)."""
+    if _reached(_walls(walls_path), key, scene.integration.duration):
+        return
+    resume = os.path.exists(granjax.runner.checkpoint_path(path))
+    print(f"{key}: {label} to t = {scene.integration.duration:.4g} s ({'resumed' if resume else 'new'})", flush=True)
+    start = time.perf_counter()
+    try:
+        granjax.run(scene, path, resume=resume, progress=True)
+    except OutputError as refused:
+        if "in use" not in str(refused):
+            raise
+        print(f"{key}: run by another driver", flush=True)
+        return
+    walls = _walls(walls_path)  # read again: another driver may have written its members
+    wall = walls.get(key, {"wall_s": 0.0})["wall_s"] + time.perf_counter() - start
+    walls[key] = {"wall_s": wall, "duration_s": scene.integration.duration}
+    atomic_write(walls_path, json.dumps(walls, indent=2))
+
+
+def run_members(walls_path, members, poll=30.0):
+    """Run every member (``(key, path, scene, label)``, see :func:`run_member`) to its scene's
+    duration, waiting for those another driver holds (and taking them over if it stops);
+    returns the wall-time record."""
+    while True:
+        for member in members:
+            run_member(walls_path, *member)
+        walls = _walls(walls_path)
+        if all(_reached(walls, key, scene.integration.duration) for key, _, scene, _ in members):
+            return walls
+        time.sleep(poll)
 
 
 def stack_members(members):

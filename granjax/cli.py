@@ -1,13 +1,16 @@
 """Command line.
 
-    granjax run SCENE.toml [-o OUT.h5] [--resume] [--no-progress]
-    granjax demo [-o OUT.h5] [--resume] [--no-progress]
-    granjax ring RING.toml [-o OUT.h5] [--resume] [--no-progress]     (an alias of run)
+    granjax run SCENE.toml [-o OUT.h5] [--resume | --overwrite] [--no-progress]
+    granjax demo [-o OUT.h5] [--resume | --overwrite] [--no-progress]
+    granjax ring RING.toml [-o OUT.h5] [--resume | --overwrite] [--no-progress]     (an alias of run)
     granjax export RUN.h5 --format xyz|vtu|lammps-dump -o OUT [--member K] [--frames SPEC]
     granjax plot RUN.h5 [-o OUT.png] [--frame K]
 
 A scene is read and validated before JAX is imported (JAX and jax-md take seconds to load), so
 ``--help`` and a refused scene answer at once; the run's machinery loads only when it is needed.
+An existing output is never replaced unless ``--overwrite`` says so, and a run's output, folder,
+free space and checkpoint are checked before anything is written (:mod:`granjax.io.outputs`);
+every refusal or fault ends with exit code 2 and one line naming the file, the cause and the fix.
 """
 
 import argparse
@@ -15,6 +18,7 @@ import os
 import sys
 import time
 
+from granjax.io.outputs import check_folder, check_paths
 from granjax.timestep import EnergyRunaway
 
 
@@ -30,7 +34,9 @@ def _parser():
     ring_parser.add_argument("scene", help="path of the TOML ring scene")
     ring_parser.add_argument("-o", "--output", help="H5MD output file (default: SCENE.h5)")
     for sub in (run_parser, demo_parser, ring_parser):
-        sub.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
+        choice = sub.add_mutually_exclusive_group()
+        choice.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
+        choice.add_argument("--overwrite", action="store_true", help="replace an existing OUTPUT (and its checkpoint)")
         sub.add_argument("--no-progress", action="store_true", help="no progress bar")
     export_parser = commands.add_parser("export", help="write the snapshots of a run for OVITO, ParaView, ASE, LAMMPS tools")
     export_parser.add_argument("run", help="H5MD file written by granjax")
@@ -72,28 +78,21 @@ def main(argv=None):
 
             scene = demo_scene()
             output = args.output
-        _check_output(output, args.resume)
+        check_folder(output)
+        check_paths(output, resume=args.resume, overwrite=args.overwrite)
         from granjax import compilation_cache
         from granjax.runner import run_scene, summary
 
         compilation_cache.enable()
         start = time.perf_counter()
-        result = run_scene(scene, output, resume=args.resume, progress=not args.no_progress)
-    except (ValueError, FileNotFoundError, FloatingPointError, EnergyRunaway) as error:  # MemoryLimitError: a ValueError
+        result = run_scene(scene, output, resume=args.resume, progress=not args.no_progress, overwrite=args.overwrite)
+    # MemoryLimitError, OutputError and CheckpointError are ValueErrors; an OSError left is a file fault
+    except (ValueError, OSError, FloatingPointError, EnergyRunaway) as error:
         print(f"granjax: error: {error}", file=sys.stderr)
         return 2
     print(summary(scene, result.records, result.snapshots))
     print(f"wall time {time.perf_counter() - start:.1f} s; output {output}")
     return 0
-
-
-def _check_output(output, resume):
-    """Refuse an output path whose folder is missing before any work is done."""
-    folder = os.path.dirname(os.path.abspath(output))
-    if not os.path.isdir(folder):
-        raise ValueError(f"output {output!r}: folder {folder!r} does not exist; create it or choose another path")
-    if resume and not os.path.exists(output):
-        raise FileNotFoundError(f"resume: no output file {output!r} to continue")
 
 
 if __name__ == "__main__":

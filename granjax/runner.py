@@ -30,8 +30,9 @@ from granjax.constants import GRAVITATIONAL_CONSTANT
 from granjax.contact import SpringDashpot
 from granjax.forces.model import ForceModel, Parameters
 from granjax.integrator import VelocityVerlet
-from granjax.io.checkpoint import restore_run, save_run
-from granjax.io.h5md import H5MDWriter, read_records, read_snapshots
+from granjax.io.checkpoint import CheckpointError, restore_run, save_run
+from granjax.io.h5md import H5MDWriter, read_observable, read_records, read_snapshots
+from granjax.io.outputs import OutputError, claim_output, expected_output_bytes, writing
 from granjax.neighbors import ContactSearch
 from granjax.records import Records
 from granjax.registry import long_range_class
@@ -203,11 +204,41 @@ def resume_from(scene, output):
     one that wrote it, up to ``integration.duration``), with the records done so far."""
     checkpoint = None if output is None else checkpoint_path(output)
     if checkpoint is None or not os.path.exists(checkpoint):
-        raise FileNotFoundError(f"resume: no checkpoint {checkpoint!r} to resume from")
-    states, neighbors, meta = restore_run(checkpoint, contact_search(scene), identity(scene))
+        raise OutputError(f"resume: no checkpoint {checkpoint!r} to resume from ({output!r} is left as it is); "
+                          "start again with --overwrite (overwrite=True), or choose another output")
+    try:
+        states, neighbors, meta = restore_run(checkpoint, contact_search(scene), identity(scene))
+    except CheckpointError as damaged:
+        raise CheckpointError(f"{damaged}: {last_records(output)}; rerun without --resume (with --overwrite), or "
+                              "restore the checkpoint from a copy") from None
+    written = last_step(output)
+    if written is None or written < int(states.step[0]):
+        raise OutputError(f"resume: {output!r} ends at step {written}, before its checkpoint {checkpoint!r} (step "
+                          f"{int(states.step[0])}): the two files do not belong together; rerun without --resume "
+                          "(with --overwrite)")
     integrator = build(scene, states.position, np.asarray(states.mass[0]), checkpoint_state=meta)
     states, neighbors, params = spread_members((states, neighbors, parameters(scene)), scene.ensemble.members)
     return Prepared(scene, integrator, states, neighbors, params), int(meta["records_done"])
+
+
+def last_step(output):
+    """The last step recorded in an H5MD output, or None when it holds none or cannot be read."""
+    try:
+        step, _, _ = read_observable(output, "kinetic_energy")
+    except (OSError, KeyError):
+        return None
+    return int(step[-1]) if len(step) else None
+
+
+def last_records(output):
+    """Where the records of ``output`` end, in words (for fault messages)."""
+    try:
+        step, time, _ = read_observable(output, "kinetic_energy")
+    except (OSError, KeyError) as error:
+        return f"its records file {output!r} cannot be read either ({error})"
+    if not len(step):
+        return f"its records file {output!r} holds no record"
+    return f"the last good records are in {output!r}, to step {int(step[-1])} (t = {time[-1]:.6g} s)"
 
 
 def produce(prepared, output=None, *, done=None, progress=None):
@@ -232,15 +263,22 @@ def produce(prepared, output=None, *, done=None, progress=None):
     kept = [(float(states.time[0]), np.asarray(states.position), np.asarray(states.velocity))]
     first = Records.from_states(states)
     writer = None
-    if resumed:
-        writer = H5MDWriter.reopen(output, members=members, number=number)
-        writer.truncate(int(states.step[0]))
-    elif output is not None:
-        writer = H5MDWriter(output, scene=scene, boundary=prepared.integrator.boundary, members=members,
-                            number=number, version=__version__, radius=states.radius)
-        writer.append_records(first)
-        writer.append_snapshot(int(states.step[0]), *kept[0])
-        save_run(checkpoint, states, prepared.neighbors, 0, identity(scene), prepared.integrator)
+    saved = {"step": int(states.step[0]), "time": float(states.time[0])}
+
+    def saved_whole():
+        return (f"The records and checkpoint {checkpoint!r} up to step {saved['step']} (t = {saved['time']:.6g} s) "
+                "are intact")
+
+    with writing(output, saved_whole):
+        if resumed:
+            writer = H5MDWriter.reopen(output, members=members, number=number)
+            writer.truncate(int(states.step[0]))
+        elif output is not None:
+            writer = H5MDWriter(output, scene=scene, boundary=prepared.integrator.boundary, members=members,
+                                number=number, version=__version__, radius=states.radius)
+            writer.append_records(first)
+            writer.append_snapshot(int(states.step[0]), *kept[0])
+            save_run(checkpoint, states, prepared.neighbors, 0, identity(scene), prepared.integrator)
     since_snapshot = 0
 
     def on_block(states, neighbors, block, integrator):
@@ -255,10 +293,12 @@ def produce(prepared, output=None, *, done=None, progress=None):
         if writer is None:
             kept.extend([frame] if snapshot else [])
             return
-        writer.append_records(block)
-        if snapshot:
-            writer.append_snapshot(int(states.step[0]), *frame)
-        save_run(checkpoint, states, neighbors, done, identity(scene), integrator)
+        with writing(output, saved_whole):
+            writer.append_records(block)
+            if snapshot:
+                writer.append_snapshot(int(states.step[0]), *frame)
+            save_run(checkpoint, states, neighbors, done, identity(scene), integrator)
+        saved.update(step=int(states.step[0]), time=float(states.time[0]))
 
     states, neighbors, recorded = simulate(
         prepared.integrator, states, prepared.neighbors, prepared.params, records=total - done,
@@ -270,25 +310,50 @@ def produce(prepared, output=None, *, done=None, progress=None):
     return RunResult(first if recorded is None else first.concatenate(recorded), kept, final)
 
 
-def run_scene(scene, output=None, *, resume=False, progress=False):
-    """Run ``scene`` (both phases); returns a :class:`RunResult` (records, snapshots, final run)."""
+def run_scene(scene, output=None, *, resume=False, progress=False, overwrite=False):
+    """Run ``scene`` (both phases); returns a :class:`RunResult` (records, snapshots, final run).
+
+    With an ``output`` the run first claims it (:func:`granjax.io.outputs.claim_output`: a
+    writable folder, room on the disk, no other run on it, an existing file only with ``resume``
+    or ``overwrite``) and holds it to the end."""
+    if output is None:
+        return _run_scene(scene, None, resume, progress)
+    output = os.fspath(output)
+    with claim_output(output, resume=resume, overwrite=overwrite, expected_bytes=output_bytes(scene)):
+        return _run_scene(scene, output, resume, progress)
+
+
+def _run_scene(scene, output, resume, progress):
     prepared, done = resume_from(scene, output) if resume else (prepare(scene), None)
     steps = round(scene.integration.duration / scene.time_step)
     with tqdm(total=steps, unit="step", disable=not progress, dynamic_ncols=True) as bar:
         return produce(prepared, output, done=done, progress=bar)
 
 
-def run(scene, output=None, *, resume=False, progress=False):
+def output_bytes(scene):
+    """Bytes a run of ``scene`` writes (:func:`granjax.io.outputs.expected_output_bytes`); the
+    checkpoint is taken at ~512 B a particle (state, contact and long-range lists)."""
+    members, number = scene.ensemble.members, scene.particles.number
+    records = round(scene.integration.duration / scene.time_step / scene.integration.record_every) + 1
+    every = scene.output.snapshot_every
+    snapshots = 1 + (records // every if every else 0)
+    return expected_output_bytes(members, number, records, snapshots, 512 * members * number)
+
+
+def run(scene, output=None, *, resume=False, progress=False, overwrite=False):
     """Run ``scene``; returns the production :class:`~granjax.records.Records` from t = 0.
 
     Args:
       scene: a validated :class:`Scene`.
-      output: H5MD path, or None to keep records in memory only.
+      output: H5MD path, or None to keep records in memory only. An existing file is never
+        replaced silently: it needs ``resume`` or ``overwrite``, and a second run on an output
+        in use is refused (:class:`granjax.io.outputs.OutputError`).
       resume: continue from ``output + ".ckpt"``; the scene must be the same except for
         ``integration.duration``, so a finished run can also be extended.
       progress: show a progress bar with ETA and the current temperature.
+      overwrite: replace an existing ``output`` (and its checkpoint) by a new run.
     """
-    return run_scene(scene, output, resume=resume, progress=progress).records
+    return run_scene(scene, output, resume=resume, progress=progress, overwrite=overwrite).records
 
 
 def identity(scene):

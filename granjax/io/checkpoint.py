@@ -5,10 +5,17 @@ A checkpoint is an ``.npz`` file written to a temporary name and renamed over th
 or the new checkpoint, never a torn one. The neighbour lists (the contacts' and a long-range
 term's pair lists) are stored with their capacities, so a resumed run continues bit for bit
 like an uninterrupted one.
+
+Integrity: the ``.npz`` is a zip archive holding one ``.npy`` member per array, each with its
+CRC-32. :func:`load_checkpoint` reads every member, so a checkpoint cut short (no zip directory)
+or with any byte of an array changed (a CRC mismatch) is refused as damaged
+(:class:`CheckpointError`), naming the member; a resumed run also checks that its H5MD file
+reaches the checkpoint's step (:func:`granjax.runner.resume_from`).
 """
 
 import dataclasses
 import os
+import zipfile
 
 import numpy as np
 
@@ -28,20 +35,40 @@ def save_checkpoint(path, *, states, neighbors, meta):
     for key, value in meta.items():
         arrays[f"meta/{key}"] = np.asarray(value)
     temporary = f"{path}.tmp"
-    with open(temporary, "wb") as handle:
-        np.savez(handle, **arrays)
-        handle.flush()
-        os.fsync(handle.fileno())
+    try:
+        with open(temporary, "wb") as handle:
+            np.savez(handle, **arrays)
+            handle.flush()
+            os.fsync(handle.fileno())
+    except OSError:  # a full disk: the previous checkpoint stays, the torn temporary goes
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
     os.replace(temporary, path)
 
 
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be read back whole: cut short, or with a CRC mismatch."""
+
+
 def load_checkpoint(path):
-    """Return (state fields dict, neighbour arrays dict, meta dict) from :func:`save_checkpoint`."""
-    with np.load(path) as data:
-        groups = {"state": {}, "neighbors": {}, "meta": {}}
-        for key in data.files:
-            group, name = key.split("/", 1)
-            groups[group][name] = data[key]
+    """Return (state fields dict, neighbour arrays dict, meta dict) from :func:`save_checkpoint`;
+    :class:`CheckpointError` when the file is damaged (every array's CRC-32 is checked)."""
+    groups = {"state": {}, "neighbors": {}, "meta": {}}
+    try:
+        with np.load(path) as data:
+            for key in data.files:
+                group, name = key.split("/", 1)
+                groups[group][name] = data[key]
+    except FileNotFoundError:
+        raise
+    except (zipfile.BadZipFile, ValueError, EOFError, KeyError, OSError) as error:
+        cause = str(error)
+        if "CRC" in cause:
+            cause = f"CRC mismatch in {cause.rsplit(' ', 1)[-1]}"
+        elif "not a zip file" in cause:
+            cause = "cut short: no zip directory"
+        raise CheckpointError(f"checkpoint {str(path)!r} is damaged ({cause})") from None
     meta = {k: v.item() if v.ndim == 0 else v for k, v in groups["meta"].items()}
     return groups["state"], groups["neighbors"], meta
 
