@@ -1,7 +1,15 @@
-"""What every experiment script shares: its command line and how it saves a figure."""
+"""What every experiment script shares: its command line, how it saves a figure, and the
+staged, checkpointed member runs of the thesis-size modes."""
 
 import argparse
 import json
+import os
+import time
+
+import numpy as np
+
+import granjax
+from granjax.io.outputs import OutputError
 
 
 def main_for(doc, name, run, argv=None):
@@ -20,3 +28,65 @@ def save_figure(fig, path):
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+# Thesis-size runs last hours: each member of an experiment is its own granjax.run with an H5MD
+# file and a checkpoint, deepened stage by stage (a longer integration.duration resumes the
+# checkpoint), and its wall time accumulated in a shared walls.json.
+
+
+def _walls(walls_path):
+    return json.loads(walls_path.read_text()) if walls_path.exists() else {}
+
+
+def _reached(walls, key, duration):
+    return walls.get(key, {"duration_s": 0.0})["duration_s"] >= duration * (1 - 1e-9)
+
+
+def run_member(walls_path, key, path, scene, label):
+    """Run one member to ``scene``'s duration (continuing its checkpoint), unless it is there
+    already or another driver holds it (several drivers may share a folder: each takes the
+    members no other is running)."""
+    if _reached(_walls(walls_path), key, scene.integration.duration):
+        return
+    resume = os.path.exists(granjax.runner.checkpoint_path(path))
+    print(f"{key}: {label} to t = {scene.integration.duration:.4g} s ({'resumed' if resume else 'new'})", flush=True)
+    start = time.perf_counter()
+    try:
+        granjax.run(scene, path, resume=resume, progress=True)
+    except OutputError as refused:
+        if "in use" not in str(refused):
+            raise
+        print(f"{key}: run by another driver", flush=True)
+        return
+    walls = _walls(walls_path)  # read again: another driver may have written its members
+    wall = walls.get(key, {"wall_s": 0.0})["wall_s"] + time.perf_counter() - start
+    walls[key] = {"wall_s": wall, "duration_s": scene.integration.duration}
+    atomic_write(walls_path, json.dumps(walls, indent=2))
+
+
+def run_members(walls_path, members, poll=30.0):
+    """Run every member (``(key, path, scene, label)``, see :func:`run_member`) to its scene's
+    duration, waiting for those another driver holds (and taking them over if it stops);
+    returns the wall-time record."""
+    while True:
+        for member in members:
+            run_member(walls_path, *member)
+        walls = _walls(walls_path)
+        if all(_reached(walls, key, scene.integration.duration) for key, _, scene, _ in members):
+            return walls
+        time.sleep(poll)
+
+
+def stack_members(members):
+    """One :class:`granjax.Records` of several single-member runs, cut to their common length."""
+    length = min(len(m.time) for m in members)
+    values = {k: np.concatenate([m.values[k][:, :length] for m in members]) for k in members[0].values}
+    return granjax.Records(members[0].time[:length], members[0].step[:length], values, members[0].number)
+
+
+def atomic_write(path, text):
+    """Write ``text`` to ``path`` through a temporary file, so a kill leaves the old or the new file."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)

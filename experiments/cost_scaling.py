@@ -187,7 +187,9 @@ def summary(numbers, table):
         "# Cost of a step against N (thesis Fig 3.9, sec 3.8)", "",
         f"Mode: {'quick' if numbers['quick'] else 'full'}; homogeneous periodic gas, nu = 0.076, c_b = 2e8, r = 0.85, "
         f"dt = t_c/50; full step (contacts + long range), jitted blocks timed after their warm-up. Machine: "
-        f"{m['cpu']} ({m['simd']}), {numbers['cores_used']} core(s) used, JAX {m['jax']}; {numbers['wall_s']:.0f} s wall.",
+        f"{m['cpu']} ({m['simd']}), {numbers['cores_used']} core(s) used, JAX {m['jax']}; {numbers['wall_s']:.0f} s wall. "
+        "Nothing else on the machine is controlled (a run on the other core shares its caches and memory "
+        "bandwidth): the contact-only row, which should grow about linearly in N, shows the noise.",
         "", "Wall seconds per 100 steps (numbers in brackets: particles per linked cell):", "",
         "| method | " + " | ".join(f"N = {n}" for n in sizes) + " |",
         "|---|" + "---|" * len(sizes),

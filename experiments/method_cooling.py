@@ -11,11 +11,21 @@ method, and where each method parts from the N^2 run (T_g ratio beyond three sta
 the temperature of N particles, sqrt(2/(3N)) relative, for two consecutive records).
 
     python -m experiments.method_cooling [--quick] [--out experiments/out/method_cooling]
+    python -m experiments.method_cooling --thesis-size [--haff-times 1 3 8]
 
 Quick mode: N = 216, HLC H = 1 with the 27-cell near field, 0.2 Haff times; this shows the
 pipeline, not the thesis's parting, which sets in once m T_g < E_b (x > 1), reached only at
 c_b = 2e8 after several Haff times. Full mode: N = 4913, H = 2 and the inner cut-off sphere (the
 thesis's choices), 8 Haff times (days on this machine).
+
+Thesis-size mode (:func:`run_thesis_size`): N = 4913 (Fig 3.10's), every method kicked every 25
+steps (K dt = t_c/2, the same splitting for all, so their differences are their force errors):
+the N^2 reference, HLC m and m+q at H = 2 and 3 (inner cut-off sphere), and the periodic P3M at
+tolerance 1e-3 as the true periodic sum the thesis did not have. Each (density, method,
+strength) is its own checkpointed ``granjax.run`` (``experiments.common.run_members``),
+deepened in stages (``--haff-times``); every stage's comparison is written as it completes, and a
+killed driver continues where it stopped. N^2 against P3M is the minimum-image error; HLC
+against N^2 HLC's own error as the thesis measured it; HLC against P3M both together.
 """
 
 import json
@@ -25,9 +35,10 @@ import time
 import h5py
 import numpy as np
 
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, run_members, save_figure, stack_members
 from experiments.repulsive_cooling import setup, simulate_cooling
 from granjax import theory
+from granjax.io.h5md import read_records
 
 THESIS_STRENGTHS = (2e7, 2e8, -2e7)  # c_b, c_b, c_e of Figs 3.11 and 3.12
 DENSITIES = (0.010, 0.152)
@@ -40,6 +51,63 @@ def methods(levels, near_field):
         "HLC m+q": {"method": "hlc", "levels": levels, "order": "m+q", "near_field": near_field},
         "PME": {"method": "pme"},
     }
+
+
+def thesis_size_methods(levels=(2, 3)):
+    """The thesis-size comparison's methods, each kicked every 25 steps."""
+    every = {"every": 25}
+    hlc = {f"HLC {order} H={h}": {"method": "hlc", "levels": h, "order": order, "near_field": "sphere", **every}
+           for h in levels for order in ("m", "m+q")}
+    return {"N^2 shifted": {"method": "direct", "images": "shifted", **every}, **hlc,
+            "P3M 1e-3": {"method": "p3m", "tolerance": 1e-3, **every}}
+
+
+def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=DENSITIES, strengths=THESIS_STRENGTHS,
+                    levels=(2, 3)):
+    """Figs 3.11 and 3.12 at the thesis's N, deepened stage by stage (see the module docstring):
+    ``out/nu{nu}/{method}/c{k}.h5`` per run, ``out/walls.json`` their wall times, and after every
+    stage method_cooling.{h5,png,md,json} in ``out``."""
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    walls_path = out / "walls.json"
+    methods_ = thesis_size_methods(levels)
+    for stage in haff_times:
+        curves, numbers = {}, {"quick": False, "mode": f"thesis size, {stage:g} Haff times", "number": number,
+                               "levels": " and ".join(map(str, levels)), "near_field": "sphere", "haff_times": stage, "every": 25,
+                               "strengths": list(strengths),
+                               "runs": []}
+        for nu in densities:
+            scene, x0, strength = setup(False, volume_fraction=nu, strengths=strengths, number=number)
+            p = scene.particles
+            f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, p.temperature, p.volume_fraction))
+            duration = stage * float(theory.haff_time_scale(f0, scene.contact.restitution))
+            energy = np.abs(np.asarray(theory.contact_energy(strength, p.mass, p.radius)))
+            members = []
+            for name, long_range in methods_.items():
+                folder = out / f"nu{nu}" / name.replace(" ", "_").replace("^", "").replace("=", "")
+                folder.mkdir(parents=True, exist_ok=True)
+                for k, s in enumerate(strength):
+                    run_scene = scene.replace(long_range={**long_range, "strength": float(s)},
+                                              integration={"equilibration": 3.0 / f0, "duration": duration})
+                    members.append((f"nu{nu}/{name}/c{k}", folder / f"c{k}.h5", run_scene,
+                                    f"{name}, c = {strengths[k]:g}"))
+            walls = run_members(walls_path, members)
+            for name in methods_:
+                paths = [m[1] for m in members if m[0].startswith(f"nu{nu}/{name}/")]
+                records = stack_members([read_records(path, number) for path in paths])
+                curves[(nu, name)] = (records.time, p.mass * records["temperature"] / energy[:, None])
+                numbers["runs"].append({"volume_fraction": nu, "method": name, "steps": int(records.step[-1]),
+                                        "seconds": sum(walls[m[0]]["wall_s"] for m in members
+                                                       if m[0].startswith(f"nu{nu}/{name}/"))})
+            numbers[f"x0 nu={nu}"] = [float(x) for x in x0]
+        numbers["wall_seconds"] = sum(r["seconds"] for r in numbers["runs"])
+        numbers["comparison"] = compare(curves, number, "N^2 shifted", strengths)
+        numbers["comparison_to_periodic"] = compare(curves, number, "P3M 1e-3", strengths)
+        write_h5(out / "method_cooling.h5", curves, numbers)
+        plot(out / "method_cooling.png", curves, strengths)
+        summarise(out / "method_cooling.md", numbers)
+        (out / "method_cooling.json").write_text(json.dumps(numbers, indent=2, default=float))
+    return numbers
 
 
 def parting(reference, other, number):
@@ -80,20 +148,23 @@ def run(out, quick=False):
     return numbers
 
 
-def compare(curves, number):
-    """Per density, member and method: final T_g over the N^2 run's, and where it parts from it."""
+def compare(curves, number, reference="N^2 shifted", strengths=THESIS_STRENGTHS):
+    """Per density, member and method: final T_g over the ``reference`` run's, and where it parts from it."""
     rows = []
-    for nu in DENSITIES:
-        time_axis, reference = curves[(nu, "N^2 shifted")]
-        for name in ("HLC m", "HLC m+q", "PME"):
+    densities = sorted({nu for nu, _ in curves})
+    for nu in densities:
+        time_axis, baseline = curves[(nu, reference)]
+        for name in [n for d, n in curves if d == nu and n != reference]:
             _, other = curves[(nu, name)]
-            for member, c in enumerate(THESIS_STRENGTHS):
-                index = parting(reference[member], other[member], number)
-                rows.append({"volume_fraction": nu, "c": c, "method": name,
-                             "final_ratio": float(other[member, -1] / reference[member, -1]),
-                             "final_mT_over_E_reference": float(reference[member, -1]),
+            length = min(other.shape[1], baseline.shape[1])
+            other, base = other[:, :length], baseline[:, :length]
+            for member, c in enumerate(strengths):
+                index = parting(base[member], other[member], number)
+                rows.append({"volume_fraction": nu, "c": c, "method": name, "reference": reference,
+                             "final_ratio": float(other[member, -1] / base[member, -1]),
+                             "final_mT_over_E_reference": float(base[member, -1]),
                              "parts_at_time": None if index is None else float(time_axis[index]),
-                             "parts_at_mT_over_E": None if index is None else float(reference[member, index])})
+                             "parts_at_mT_over_E": None if index is None else float(base[member, index])})
     return rows
 
 
@@ -104,24 +175,28 @@ def write_h5(path, curves, numbers):
         for (nu, name), (t, ratio) in curves.items():
             group = f.create_group(f"nu={nu}/{name.replace('^', '')}")
             group["time"], group["mT_over_E"] = t, ratio
-            group.attrs["members_c"] = THESIS_STRENGTHS
+            group.attrs["members_c"] = numbers.get("strengths", THESIS_STRENGTHS)
     tmp.replace(path)
 
 
-def plot(path, curves):
+def plot(path, curves, strengths=THESIS_STRENGTHS):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(DENSITIES), len(THESIS_STRENGTHS), figsize=(15, 8), squeeze=False)
-    styles = {"N^2 shifted": "k-", "HLC m": "s", "HLC m+q": "o", "PME": "r--"}
-    for row, nu in enumerate(DENSITIES):
-        for member, c in enumerate(THESIS_STRENGTHS):
+    densities = sorted({nu for nu, _ in curves})
+    names = list(dict.fromkeys(name for _, name in curves))
+    fig, axes = plt.subplots(len(densities), len(strengths), figsize=(5 * len(strengths), 4 * len(densities)),
+                             squeeze=False)
+    styles = {"N^2 shifted": "k-", "HLC m": "s", "HLC m+q": "o", "PME": "r--", "P3M 1e-3": "r--",
+              "HLC m H=2": "s", "HLC m+q H=2": "o", "HLC m H=3": "v", "HLC m+q H=3": "^"}
+    for row, nu in enumerate(densities):
+        for member, c in enumerate(strengths):
             ax = axes[row, member]
-            for name, style in styles.items():
+            for name in names:
                 t, ratio = curves[(nu, name)]
-                ax.loglog(t[1:], ratio[member, 1:], style, ms=3, mfc="none", label=name)
+                ax.loglog(t[1:], ratio[member, 1:], styles.get(name, "x"), ms=3, mfc="none", label=name)
             ax.axhline(1.0, color="grey", lw=0.5)
             kind = "c_b" if c > 0 else "c_e"
             ax.set(xlabel="t [s]", ylabel="m T_g / |E|", title=f"nu = {nu}, {kind} = {c:g}")
@@ -129,18 +204,37 @@ def plot(path, curves):
     save_figure(fig, path)
 
 
+QUICK_NOTE = ("The quick mode stays at m T_g > E for c = 2e7 and c_b = 2e8 alike (x(0) = 0.015 and 0.15, growing "
+              "~1.4x in 0.2 Haff times), so it cannot show that parting; its ratios measure how far the methods "
+              "differ in the hot regime. PME is the true periodic sum; N^2 with the shifted cut-off and HLC both "
+              "leave out or alter the images beyond r_oco. With H = 1 and the 27-cell near field a periodic HLC "
+              "has no far field left, so 'HLC m' and 'HLC m+q' are the same sum there and agree to the last digit.")
+
+
 def summarise(path, numbers):
     runs = "\n".join(f"| {r['volume_fraction']} | {r['method']} | {r['steps']} | {r['seconds']:.0f} |"
                      for r in numbers["runs"])
-    rows = "\n".join(
-        f"| {r['volume_fraction']} | {r['c']:g} | {r['method']} | {r['final_ratio']:.3f} | "
-        f"{r['final_mT_over_E_reference']:.3g} | "
-        + ("-" if r["parts_at_time"] is None else f"t = {r['parts_at_time']:.3g} s, m T_g/|E| = {r['parts_at_mT_over_E']:.3g}")
-        + " |" for r in numbers["comparison"])
+    def table(comparison):
+        return "\n".join(
+            f"| {r['volume_fraction']} | {r['c']:g} | {r['method']} | {r['final_ratio']:.3f} | "
+            f"{r['final_mT_over_E_reference']:.3g} | "
+            + ("-" if r["parts_at_time"] is None else
+               f"t = {r['parts_at_time']:.3g} s, m T_g/|E| = {r['parts_at_mT_over_E']:.3g}")
+            + " |" for r in comparison)
+
+    rows = table(numbers["comparison"])
+    periodic = ""
+    if "comparison_to_periodic" in numbers:
+        periodic = ("\nThe same against the true periodic sum (P3M at tolerance 1e-3): N^2's row is the "
+                    "minimum-image error, each HLC row HLC's own error and the minimum image's together.\n\n"
+                    "| nu | c | method | T_g / T_g(P3M) at end | m T_g/|E| (P3M) at end | parts |\n"
+                    "|---|---|---|---|---|---|\n" + table(numbers["comparison_to_periodic"]) + "\n")
+    mode = numbers.get("mode", "quick" if numbers["quick"] else "full")
+    kicks = f", long range kicked every {numbers['every']} steps" if "every" in numbers else ""
     text = f"""# Long-range methods in a cooling gas (thesis Figs 3.11, 3.12)
 
-Mode: {'quick' if numbers['quick'] else 'full'}; N = {numbers['number']}, HLC H = {numbers['levels']} (near field
-"{numbers['near_field']}"), r = 0.85,
+Mode: {mode}; N = {numbers['number']}, HLC H = {numbers['levels']} (near field
+"{numbers['near_field']}"), r = 0.85{kicks},
 {numbers['haff_times']} Haff times, {numbers['wall_seconds']:.0f} s wall on this machine.
 
 | nu | method | steps | seconds |
@@ -153,23 +247,28 @@ of T_g, two records in a row):
 | nu | c | method | T_g / T_g(N^2) at end | m T_g/|E| (N^2) at end | parts |
 |---|---|---|---|---|---|
 {rows}
-
+{periodic}
 Thesis: HLC follows N^2 while m T_g >~ E_b and then cools more slowly for repulsion (a weaker
 effective potential) and clusters earlier for attraction (a stronger one); m+q is slightly
-closer to N^2 than m. The quick mode stays at m T_g > E for c = 2e7 and c_b = 2e8 alike (x(0) =
-0.015 and 0.15, growing ~1.4x in 0.2 Haff times), so it cannot show that parting; its ratios measure how far the methods differ in
-the hot regime (statistically: different force errors decorrelate the trajectories, so ratios
-within ~sqrt(2/(3N)) = {np.sqrt(2 / (3 * numbers['number'])):.3f} are agreement). PME is the true
-periodic sum; N^2 with the shifted cut-off and HLC both leave out or alter the images beyond
-r_oco, and their difference from PME is that of the periodic sums (README: 4-8 % RMS force).
-With H = 1 and the 27-cell near field (the quick mode) a periodic HLC has no far field left,
-so "HLC m" and "HLC m+q" are the same sum there and agree to the last digit.
+closer to N^2 than m. Ratios within ~sqrt(2/(3N)) = {np.sqrt(2 / (3 * numbers['number'])):.3f} are
+agreement (different force errors decorrelate the trajectories). {QUICK_NOTE if numbers['quick'] else ''}
 """
     path.write_text(text)
 
 
 def main(argv=None):
-    main_for(__doc__, "method_cooling", run, argv)
+    import argparse
+
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--thesis-size", action="store_true")
+    parser.add_argument("--haff-times", type=float, nargs="+", default=[1.0, 3.0, 8.0])
+    parser.add_argument("--number", type=int, default=4913)
+    parser.add_argument("--out", default="experiments/results/method_cooling_thesis")
+    known, _ = parser.parse_known_args(argv)
+    if not known.thesis_size:
+        return main_for(__doc__, "method_cooling", run, argv)
+    numbers = run_thesis_size(known.out, number=known.number, haff_times=known.haff_times)
+    print(json.dumps({k: v for k, v in numbers.items() if k != "runs"}, indent=2, default=float))
 
 
 if __name__ == "__main__":

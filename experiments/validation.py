@@ -169,14 +169,22 @@ def cost_rows(results):
                         N=5832, thesis_N=5832, duration_s=None, thesis_duration_s=None,
                         script="taskset -c 1 python -m experiments.cost_scaling", wall_s=d["wall_s"],
                         note=f"{d['cores_used']} core(s) of {d['machine']['cpu']}; the thesis: one 3 GHz processor"))
-    thesis_exponent = {"direct": 2.0}
-    for name, e in d["exponents"].items():
-        if e["vs_N"] is not None and name != "contacts only":
-            rows.append(row("Fig 3.9", f"slope of ln t against ln N, {name}", thesis_exponent.get(name), e["vs_N"], None,
-                            N=max(int(n) for n, r in d["rows"][name].items() if "seconds_per_step" in r),
-                            thesis_N=None, duration_s=None, thesis_duration_s=None,
-                            script="taskset -c 1 python -m experiments.cost_scaling", wall_s=d["wall_s"],
-                            note=f"against N log_3 N: {e['vs_N_log3_N']:.2f} (the thesis: 1 for HLC while cells are sparse)"))
+    script = "taskset -c 1 python -m experiments.cost_scaling"
+    claims = {  # name: (exponent field, thesis value, what the thesis says)
+        "direct": ("vs_N", 2.0, "slope of ln t against ln N"),
+        "hlc H=2": ("vs_N_log3_N", None, "slope against ln(N log_3 N); the thesis: 1 until the cells fill (69.5 a "
+                                         "cell at its largest N), then N^2"),
+        "hlc H=3": ("vs_N_log3_N", 1.0, "slope against ln(N log_3 N) (the thesis's O(N log_3 N))"),
+        "p3m tol=1e-3": ("vs_N_log3_N", None, "slope against ln(N log_3 N) (P3M is O(N log N) by design)"),
+    }
+    for name, (field, thesis, what) in claims.items():
+        e = d["exponents"].get(name, {})
+        if e.get(field) is None:
+            continue
+        timed = [int(n) for n, r in d["rows"][name].items() if "seconds_per_step" in r]
+        rows.append(row("Fig 3.9", f"cost exponent, {name}", thesis, e[field], None, N=max(timed), thesis_N=None,
+                        duration_s=None, thesis_duration_s=None, script=script, wall_s=d["wall_s"],
+                        note=f"{what}; fitted over N = {min(timed)}-{max(timed)}"))
     return rows
 
 
