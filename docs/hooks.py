@@ -81,7 +81,9 @@ def on_files(files, config):
 
 
 def experiment_results():
-    """(folder, summary .md, figures .png) of every committed experiment result."""
-    for folder in sorted((ROOT / "experiments" / "results").iterdir()):
-        for summary in sorted(folder.glob("*.md")):
-            yield folder.name, summary, sorted(folder.glob("*.png"))
+    """(folder, summary .md, figures .png) of every committed experiment result, nested result
+    folders (one per N of a thesis-size run, say) included, ``folder`` relative to the results."""
+    results = ROOT / "experiments" / "results"
+    for summary in sorted(results.rglob("*.md")):
+        folder = summary.parent
+        yield folder.relative_to(results).as_posix(), summary, sorted(folder.glob("*.png"))
