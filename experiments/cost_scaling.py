@@ -5,7 +5,8 @@ for the direct sum and its HLC at H = 2 and 3, and found O(N^2) and O(N log_3 N)
 fill up (Fig 3.9); at N = 5832 a 9e6-step run took 235 days (direct), 166 (HLC H = 2) and 26
 (H = 3). Here: the same gas (nu = 0.076, c_b = 2e8, r = 0.85, dt = t_c/50), the full step
 (contacts and long range) of the direct sum, HLC m+q at H = 2 and 3 (the thesis's inner cut-off
-sphere), the periodic P3M at tolerance 1e-3 and the contact step alone, each a jitted block of
+sphere), the periodic P3M at tolerance 1e-3 (every step, and kicked every 25 steps as the ch. 4 runs use it)
+and the contact step alone, each a jitted block of
 steps timed after its warm-up call (median of ``repeats``), on the cores the process may use
 (run it under ``taskset -c 1`` for the thesis's single processor). A size whose state does not
 fit, or whose fixed H makes cells narrower than a particle, is recorded with the reason. Rows are
@@ -34,6 +35,7 @@ THESIS_DAYS = {"direct": 235.0, "hlc H=2": 166.0, "hlc H=3": 26.0}  # sec 3.8, N
 THESIS_STEPS = 9e6
 FULL_SIZES = (1000, 2000, 5832, 10000, 20000, 50000, 100000)
 QUICK_SIZES = (216, 1000)
+KICKS = 25
 
 
 def variants(number):
@@ -47,18 +49,25 @@ def variants(number):
         "hlc H=2": {"method": "hlc", "levels": 2},
         "hlc H=3": {"method": "hlc", "levels": 3},
         "p3m tol=1e-3": {"method": "p3m", "tolerance": 1e-3},
+        # what a user runs: the same P3M kicked every 25 steps (energy error 4.9e-6, multiple_time_step.json)
+        "p3m tol=1e-3 every 25": {"method": "p3m", "tolerance": 1e-3, "every": KICKS},
     }
     scenes = {}
     for name, lr in settings.items():
         try:
-            scenes[name] = base if lr is None else base.replace(long_range={**long_range, **lr})
+            scene = base if lr is None else base.replace(integration={"record_every": lr.get("every", 1)},
+                                                           long_range={**long_range, **lr})
+            scenes[name] = scene
         except ValueError as refused:  # e.g. a fixed H whose cells are narrower than a particle
             scenes[name] = refused
     return scenes
 
 
 def steps_for(name, number):
-    """Steps per timed block: ~0.2-2 s a call on one core, at least one step."""
+    """Steps per timed block: ~0.2-2 s a call on one core, at least one step (two long-range
+    periods where the long range is kicked every ``KICKS`` steps)."""
+    if name.endswith(f"every {KICKS}"):
+        return 2 * KICKS
     pairs = number * number if name == "direct" else 200.0 * number
     return int(min(20, max(1, 2e8 / pairs)))
 
@@ -159,7 +168,8 @@ def plot(path, table):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 4.8))
-    markers = {"contacts only": "x", "direct": "s", "hlc H=2": "^", "hlc H=3": "v", "p3m tol=1e-3": "o"}
+    markers = {"contacts only": "x", "direct": "s", "hlc H=2": "^", "hlc H=3": "v", "p3m tol=1e-3": "o",
+               "p3m tol=1e-3 every 25": "D"}
     for name, rows in table.items():
         timed = sorted(n for n, r in rows.items() if "seconds_per_step" in r)
         if not timed:

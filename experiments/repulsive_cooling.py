@@ -243,7 +243,13 @@ def summarise(scene, records, x0, measured, predictions, wall, mode, method, out
         rows.append(f"| {x0[member]:.4g} | {m['x'][-1]:.3g} | {m['collisions'].sum():.0f} | "
                     + " | ".join(f"{v:.3f}" for v in ratios.values()) + " |")
     alpha, alpha_error = fitting.arrhenius_slope(xs, ys, es) if xs else (np.nan, np.nan)
-    numbers.update({"alpha": alpha, "alpha_error": alpha_error, "wall_seconds": wall, "mode": mode,
+    # the slope the thesis's own eq 4.25 + 4.26 gives over the same windows and weights: alpha
+    # falls with the x range fitted (epsilon > 0), so this is the like-for-like thesis value
+    delta, epsilon = theory.barrier_fit_parameters(p.volume_fraction)
+    curve = np.log(np.asarray(theory.quadratic_barrier_correction(np.asarray(xs), delta, epsilon))) if xs else []
+    alpha_thesis_here = fitting.arrhenius_slope(xs, curve, es)[0] if xs else np.nan
+    numbers.update({"alpha": alpha, "alpha_error": alpha_error, "alpha_thesis_eq_4_25_same_windows": alpha_thesis_here,
+                    "x_max_fitted": float(max(xs)) if xs else np.nan, "wall_seconds": wall, "mode": mode,
                     "method": method, "steps": int(records.step[-1]), "duration_s": float(records.time[-1]),
                     "number": p.number})
     thesis = theory.THESIS_TABLE_4_2[0.076]
@@ -264,7 +270,9 @@ def summarise(scene, records, x0, measured, predictions, wall, mode, method, out
         f"Arrhenius slope (Fig 4.11, eq 4.21; windows with x <= 10, weights from sigma(ln I) = sqrt(2/C)): "
         f"alpha = {alpha:.3f} +- {alpha_error:.3f}. Thesis at nu = 0.076: alpha = {thesis['alpha_1']} (Fit 1, "
         f"Arrhenius), {thesis['alpha_3']} (Fit 3), Table 4.1 fit B {float(theory.arrhenius_alpha(0.076, 'B')):.3f}, "
-        f"fit A {float(theory.arrhenius_alpha(0.076, 'A')):.3f}.", "",
+        f"fit A {float(theory.arrhenius_alpha(0.076, 'A')):.3f}. Over the same windows (x up to "
+        f"{numbers['x_max_fitted']:.3g}) and weights, the thesis's eq 4.25 with eq 4.26 has the slope "
+        f"{alpha_thesis_here:.3f}: alpha falls with the range of x fitted, so this is the like-for-like number.", "",
         "Reading: a ratio below 1 means the gas lost more energy than that prediction; the two-particle barrier "
         "exp(-x) overestimates the repulsion because many-body screening lowers the effective barrier (eq 4.19)."
         + (" The quick mode is hot (f0 t_c = 0.03); its alpha has the statistical error quoted and a finite-size "

@@ -132,8 +132,15 @@ def repulsive_rows(results):
         duration = d.get("duration_s", d["steps"] * 2e-5)  # dt = t_c/50 = 2e-5 s in these scenes
         rows.append(row("Fig 4.11", "Arrhenius slope alpha (x <= 10), nu = 0.076, r = 0.85",
                         theory.THESIS_TABLE_4_2[0.076]["alpha_1"], d["alpha"], d["alpha_error"], N=d["number"],
-                        thesis_N=1000, duration_s=duration, thesis_duration_s=None, script=script,
+                        thesis_N=max(1000, d["number"]), duration_s=duration, thesis_duration_s=None, script=script,
                         wall_s=d["wall_seconds"], note=f"{mode}; {d.get('method', 'minimum-image direct sum')}"))
+        if "alpha_thesis_eq_4_25_same_windows" in d:
+            rows.append(row("Fig 4.11 / eq 4.25", f"Arrhenius slope over x <= {d['x_max_fitted']:.3g} against the "
+                            "thesis's eq 4.25-4.26 over the same windows", d["alpha_thesis_eq_4_25_same_windows"],
+                            d["alpha"], d["alpha_error"], N=d["number"], thesis_N=max(1000, d["number"]),
+                            duration_s=duration,
+                            thesis_duration_s=None, script=script, wall_s=d["wall_seconds"],
+                            note="alpha falls with the x range fitted (epsilon > 0): the like-for-like comparison"))
         for member in d["members"]:
             if member["x0"] > 1.0:  # c_b = 2e9: the member where the barrier models differ most
                 ratios = member["final_energy_over_prediction"]
@@ -143,6 +150,23 @@ def repulsive_rows(results):
                                 wall_s=d["wall_seconds"],
                                 note=f"{mode}; two-particle exp(-x): {ratios['two-particle exp(-x)']:.3f}"))
     return rows
+
+
+def size_rows(results):
+    """Fig 4.9 left: the dissipation rate does not depend on N at fixed nu (thesis: N = 1000 and
+    5832 'agree nearly perfectly'); compared through the Arrhenius slope of the same windows."""
+    small = _load(results, "repulsive_cooling_thesis/N1000/repulsive_cooling.json")
+    large = _load(results, "repulsive_cooling_thesis/N5832/repulsive_cooling.json")
+    if small is None or large is None or small.get("duration_s") != large.get("duration_s"):
+        return []
+    difference = large["alpha"] - small["alpha"]
+    error = math.hypot(large["alpha_error"], small["alpha_error"])
+    return [row("Fig 4.9", "alpha(N = 5832) - alpha(N = 1000), nu = 0.076, r = 0.85", 0.0, difference, error,
+                N=5832, thesis_N=5832, duration_s=large["duration_s"], thesis_duration_s=None,
+                script="python -m experiments.repulsive_cooling --thesis-size",
+                wall_s=small["wall_seconds"] + large["wall_seconds"],
+                note="I* of both sizes on one panel: repulsive_cooling_thesis/repulsive_cooling_sizes.png; the errors "
+                     "are Poisson only (windows treated as independent)")]
 
 
 def attractive_rows(results):
@@ -176,6 +200,7 @@ def cost_rows(results):
                                          "cell at its largest N), then N^2"),
         "hlc H=3": ("vs_N_log3_N", 1.0, "slope against ln(N log_3 N) (the thesis's O(N log_3 N))"),
         "p3m tol=1e-3": ("vs_N_log3_N", None, "slope against ln(N log_3 N) (P3M is O(N log N) by design)"),
+        "p3m tol=1e-3 every 25": ("vs_N_log3_N", None, "slope against ln(N log_3 N), the long range kicked every 25 steps"),
     }
     for name, (field, thesis, what) in claims.items():
         e = d["exponents"].get(name, {})
@@ -188,7 +213,7 @@ def cost_rows(results):
     return rows
 
 
-BUILDERS = (cost_rows, haff_rows, repulsive_rows, arrhenius_rows, barrier_rows, attractive_rows)
+BUILDERS = (cost_rows, haff_rows, repulsive_rows, size_rows, arrhenius_rows, barrier_rows, attractive_rows)
 
 
 def collect(results):

@@ -69,3 +69,20 @@ def clustered_gas(seed=3):
     positions[clump] = np.mod(0.3 * side + rng.normal(scale=0.06 * side, size=(330, 3)), side)
     charges = rng.uniform(0.5, 1.5, 1000) * np.where(rng.uniform(size=1000) < 0.4, -1.0, 1.0)
     return positions, charges, side
+
+
+# a small cooling run as a TOML scene (200 grains, 3000 steps): what the command-line tests run
+SMALL_SCENE_TOML = """
+[particles]
+number = 200
+volume_fraction = 0.076
+[contact]
+restitution = 0.9
+[integration]
+duration = 0.06
+equilibration = 0.01
+record_every = 50
+records_per_block = 10
+[output]
+snapshot_every = 10
+"""

@@ -36,9 +36,10 @@ def test_cost_scaling_quick(tmp_path):
     the direct sum's cost grows faster than N (the O(N^2) pair sum: 21x the pairs for 4.6x N)."""
     numbers = cost_scaling.run(tmp_path, quick=True)
     rows = json.loads((tmp_path / "cost_scaling.json").read_text())["rows"]
-    assert set(rows) == {"contacts only", "direct", "hlc H=2", "hlc H=3", "p3m tol=1e-3"}
+    assert set(rows) == {"contacts only", "direct", "hlc H=2", "hlc H=3", "p3m tol=1e-3", "p3m tol=1e-3 every 25"}
     assert all("cells" in r["skipped"] and "levels <= 2" in r["skipped"] for r in rows["hlc H=3"].values())
-    assert all("seconds_per_step" in r for name in ("direct", "hlc H=2", "p3m tol=1e-3") for r in rows[name].values())
+    assert all("seconds_per_step" in r for name in ("direct", "hlc H=2", "p3m tol=1e-3", "p3m tol=1e-3 every 25")
+               for r in rows[name].values())
     assert numbers["exponents"]["direct"]["vs_N"] > 1.0
     assert "hlc H=3, N = 216" in (tmp_path / "cost_scaling.md").read_text()
 

@@ -18,21 +18,7 @@ from granjax.io import checkpoint as checkpoint_module
 from granjax.io import outputs
 from granjax.io.h5md import H5MDWriter
 from granjax.runner import read_records
-
-SCENE_TOML = """
-[particles]
-number = 200
-volume_fraction = 0.076
-[contact]
-restitution = 0.9
-[integration]
-duration = 0.06
-equilibration = 0.01
-record_every = 50
-records_per_block = 10
-[output]
-snapshot_every = 10
-"""
+from tests.reference import SMALL_SCENE_TOML as SCENE_TOML
 
 
 def _scene(tmp_path, toml=SCENE_TOML):

@@ -13,27 +13,13 @@ import pytest
 import granjax
 from granjax.cli import main as cli_main
 from granjax.runner import read_records
+from tests.reference import SMALL_SCENE_TOML as SCENE_TOML
 
 SMALL = granjax.demo_scene().replace(
     particles={"number": 200},
     integration={"duration": 0.06, "equilibration": 0.01, "record_every": 50, "records_per_block": 10},
     output={"snapshot_every": 10},
 )
-
-SCENE_TOML = """
-[particles]
-number = 200
-volume_fraction = 0.076
-[contact]
-restitution = 0.9
-[integration]
-duration = 0.06
-equilibration = 0.01
-record_every = 50
-records_per_block = 10
-[output]
-snapshot_every = 10
-"""
 
 
 def test_h5md_layout(tmp_path):
