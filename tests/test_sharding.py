@@ -1,32 +1,57 @@
 """The member axis sharded over two forced CPU devices gives the same numbers as one device."""
 
-import jax
+import json
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
+from granjax import sharding
+
+
+SHARDED_SWEEP = """
+import json, sys
+import jax
+jax.config.update("jax_num_cpu_devices", 2)
 import granjax
-from granjax import sharding, sweep
+import numpy as np
+from granjax import sweep
+scene = granjax.Scene().replace(
+    particles={"number": 64, "volume_fraction": 0.05, "temperature": 0.05, "seed": 1},
+    long_range={"method": "direct", "strength": -1e-30},
+    integration={"record_every": 50, "records_per_block": 4})
+args = dict(replicas=1, production_blocks=2, min_equilibration_blocks=1, drift_tolerance=1.0)
+out = {"devices": len(jax.devices())}
+for shard in (False, True):
+    result = sweep.equilibrium_sweep(scene, [-1e-9, -4e-9], shard=shard, **args)
+    out[str(shard)] = {"devices_used": len(result.final_states.position.sharding.device_set),
+                       "position": np.asarray(result.final_states.position).tolist(),
+                       **{k: np.asarray(result.records[k]).tolist()
+                          for k in ("kinetic_energy", "potential_energy", "collisions")}}
+print(json.dumps(out))
+"""
 
 
 def test_sharded_sweep_equals_unsharded():
-    assert len(jax.devices()) == 2  # conftest forces two host devices
-    scene = granjax.Scene().replace(
-        particles={"number": 64, "volume_fraction": 0.05, "temperature": 0.05, "seed": 1},
-        long_range={"method": "direct", "strength": -1e-30},
-        integration={"record_every": 50, "records_per_block": 4})
-    strengths = [-1e-9, -4e-9]
-    args = dict(replicas=1, production_blocks=2, min_equilibration_blocks=1, drift_tolerance=1.0)
-    plain = sweep.equilibrium_sweep(scene, strengths, shard=False, **args)
-    sharded = sweep.equilibrium_sweep(scene, strengths, shard=True, **args)
-    assert len(plain.final_states.position.sharding.device_set) == 1
-    assert len(sharded.final_states.position.sharding.device_set) == 2
+    """Run in its own interpreter without the persistent compilation cache: twice in the full
+    suite a worker died inside XLA while caching or loading the sharded program (a segfault in
+    JAX's cache write after the worker had compiled a few hundred other programs), which this
+    test is not about."""
+    env = {**os.environ, "GRANJAX_COMPILATION_CACHE": "off", "JAX_ENABLE_X64": "True"}
+    done = subprocess.run([sys.executable, "-c", SHARDED_SWEEP], capture_output=True, text=True, timeout=600, env=env)
+    assert done.returncode == 0, done.stderr[-3000:]
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert out["devices"] == 2
+    plain, sharded = out["False"], out["True"]
+    assert plain["devices_used"] == 1 and sharded["devices_used"] == 2
     # XLA may reassociate a member's sums differently in the one- and two-member programs (fast
     # math, docs/methods/long_range_performance.md): last-bit differences, grown through the collisions to 7e-13 in
     # the positions (measured); a sharding error would show at the size of the forces
-    for name in ("kinetic_energy", "potential_energy", "collisions"):
-        np.testing.assert_allclose(sharded.records[name], plain.records[name], rtol=1e-10, atol=0)
-    np.testing.assert_allclose(sharded.final_states.position, plain.final_states.position, rtol=1e-10)
-    assert np.any(plain.records["collisions"][:, -1] > 0)  # the comparison covers contacts too
+    for name in ("kinetic_energy", "potential_energy", "collisions", "position"):
+        np.testing.assert_allclose(sharded[name], plain[name], rtol=1e-10, atol=0)
+    assert np.any(np.asarray(plain["collisions"])[:, -1] > 0)  # the comparison covers contacts too
 
 
 def test_uneven_member_count_is_refused():
