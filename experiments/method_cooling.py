@@ -36,7 +36,7 @@ import h5py
 import numpy as np
 
 from experiments.common import main_for, run_members, save_figure, stack_members
-from experiments.repulsive_cooling import setup, simulate_cooling
+from experiments.repulsive_cooling import setup, simulate_cooling, stage_duration
 from granjax import theory
 from granjax.io.h5md import read_records
 
@@ -79,8 +79,7 @@ def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=D
         for nu in densities:
             scene, x0, strength = setup(False, volume_fraction=nu, strengths=strengths, number=number)
             p = scene.particles
-            f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, p.temperature, p.volume_fraction))
-            duration = stage * float(theory.haff_time_scale(f0, scene.contact.restitution))
+            f0, duration = stage_duration(scene, stage)
             energy = np.abs(np.asarray(theory.contact_energy(strength, p.mass, p.radius)))
             members = []
             for name, long_range in methods_.items():

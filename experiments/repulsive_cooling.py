@@ -179,6 +179,13 @@ def report(out, scene, records, x0, strength, f0, wall, mode, method):
 THESIS_SIZE_LONG_RANGE = {"method": "p3m", "tolerance": 1e-3, "every": 25}
 
 
+def stage_duration(scene, haff_times):
+    """(f0_E(0) [1/s] at the scene's initial temperature, ``haff_times`` Haff times [s])."""
+    p = scene.particles
+    f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, p.temperature, p.volume_fraction))
+    return f0, haff_times * float(theory.haff_time_scale(f0, scene.contact.restitution))
+
+
 def member_scene(scene, strength, f0, duration):
     """The runner's scene of one member: ~3 collisions per particle elastic and without long-range
     forces, then ``duration`` seconds of dissipation with the repulsion ``strength`` (k of eq 2.1)."""
@@ -204,9 +211,7 @@ def run_thesis_size(out, *, numbers=(1000, 5832), haff_times=(10.0, 30.0, 100.0)
     for stage in haff_times:
         for number in numbers:
             scene, x0, strength = setup(False, strengths=strengths, number=number)
-            p = scene.particles
-            f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, p.temperature, p.volume_fraction))
-            duration = stage * float(theory.haff_time_scale(f0, scene.contact.restitution))
+            f0, duration = stage_duration(scene, stage)
             folder = out / f"N{number}"
             folder.mkdir(exist_ok=True)
             keys = [f"N{number}/member{k}" for k in range(strength.size)]

@@ -221,24 +221,30 @@ def resume_from(scene, output):
     return Prepared(scene, integrator, states, neighbors, params), int(meta["records_done"])
 
 
+def _records_end(output):
+    """(step, time [s]) of the last record of an H5MD output; None when it holds none; the
+    exception when it cannot be read."""
+    try:
+        step, time, _ = read_observable(output, "kinetic_energy")
+    except (OSError, KeyError) as error:
+        return error
+    return (int(step[-1]), float(time[-1])) if len(step) else None
+
+
 def last_step(output):
     """The last step recorded in an H5MD output, or None when it holds none or cannot be read."""
-    try:
-        step, _, _ = read_observable(output, "kinetic_energy")
-    except (OSError, KeyError):
-        return None
-    return int(step[-1]) if len(step) else None
+    end = _records_end(output)
+    return end[0] if isinstance(end, tuple) else None
 
 
 def last_records(output):
     """Where the records of ``output`` end, in words (for fault messages)."""
-    try:
-        step, time, _ = read_observable(output, "kinetic_energy")
-    except (OSError, KeyError) as error:
-        return f"its records file {output!r} cannot be read either ({error})"
-    if not len(step):
+    end = _records_end(output)
+    if isinstance(end, Exception):
+        return f"its records file {output!r} cannot be read either ({end})"
+    if end is None:
         return f"its records file {output!r} holds no record"
-    return f"the last good records are in {output!r}, to step {int(step[-1])} (t = {time[-1]:.6g} s)"
+    return f"the last good records are in {output!r}, to step {end[0]} (t = {end[1]:.6g} s)"
 
 
 def produce(prepared, output=None, *, done=None, progress=None):
