@@ -25,6 +25,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
+from granjax import compiler
+from granjax.host import configure_cpu
 from benchmarks.timing import median_time, scene_step_run
 
 
@@ -97,7 +99,7 @@ def jax_md_step_time(position, scene, steps, repeats):
         f = jnp.where(overlap > 0, jnp.maximum(k * overlap + gamma * rate, 0.0), 0.0)
         return jax.ops.segment_sum(f[:, None] * n, i, R.shape[0])
 
-    @jax.jit
+    @compiler.jit
     def run(R, V, nbrs):
         def body(_, c):
             R, V, F, nbrs = c
@@ -159,4 +161,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -23,7 +23,9 @@ import jax.numpy as jnp
 
 from benchmarks.longrange import configuration
 from benchmarks.timing import arguments, machine, median_time
+from granjax import compiler
 from granjax.forces.direct import pair_sum
+from granjax.host import configure_cpu
 
 kernel = importlib.import_module("granjax.forces.kernel")
 
@@ -53,13 +55,13 @@ def main(argv=None):
                 def evaluate(x, c):
                     return pair_sum(x, c, jnp.asarray(1.0, x.dtype), box=side, images=images)
 
-                ours = jax.jit(evaluate)
+                ours = compiler.jit(evaluate)
                 seconds, (force, _) = median_time(lambda: ours(x, c), args.repeats)
                 row = {"N": number, "images": images, "precision": precision, "seconds": seconds,
                        "ns_per_pair": seconds / number**2 * 1e9}
                 if precision == "float64":
                     with xla_rsqrt():
-                        baseline = jax.jit(lambda x, c: evaluate(x, c))  # a new function: traced anew
+                        baseline = compiler.jit(lambda x, c: evaluate(x, c))  # a new function: traced anew
                         jax.block_until_ready(baseline(x, c))  # traced with XLA's rsqrt
                     base_seconds, (base_force, _) = median_time(lambda: baseline(x, c), args.repeats)
                     scale = float(jnp.sqrt(jnp.mean(jnp.sum(base_force**2, axis=1))))
@@ -72,4 +74,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

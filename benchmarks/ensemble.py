@@ -21,6 +21,7 @@ import platform
 import jax
 
 import granjax
+from granjax.host import configure_cpu
 from benchmarks.timing import scene_step_time
 
 
@@ -74,4 +75,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -19,8 +19,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from benchmarks.timing import arguments, machine, median_time
+from granjax import compiler
 from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels, compiled
+from granjax.host import configure_cpu
 
 RADIUS = 5e-4  # the scenes' grains: a = 0.5 mm
 VOLUME_FRACTION = 0.076
@@ -78,7 +80,7 @@ def main(argv=None):
             positions = jnp.asarray(positions)
             charges = jnp.ones(number)
             images = "minimum_image" if periodic else "open"
-            direct_fn = jax.jit(lambda p: pair_sum(p, charges, 1.0, box=tuple(box), images=images))
+            direct_fn = compiler.jit(lambda p: pair_sum(p, charges, 1.0, box=tuple(box), images=images))
             direct_time = timed(lambda: direct_fn(positions), args.repeats)
             direct_force = np.asarray(direct_fn(positions)[0])
             rows.append({"config": kind, "N": number, "method": "direct", "seconds": direct_time, "ratio_to_direct": 1.0})
@@ -150,4 +152,5 @@ def plot(rows, path):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -27,6 +27,7 @@ import statistics
 import numpy as np
 
 import granjax
+from granjax.host import configure_cpu
 from benchmarks.timing import arguments, interleaved_step_times, machine, median_ratio
 
 EVERY = (1, 5, 10, 25, 50, 125, 250)
@@ -102,4 +103,5 @@ def plot(rows, path):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

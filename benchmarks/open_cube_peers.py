@@ -24,6 +24,7 @@ from benchmarks.longrange import configuration
 from benchmarks.timing import arguments, machine
 from granjax.forces.direct import direct_on
 from granjax.forces.p3m import compiled, for_tolerance
+from granjax.host import configure_cpu
 
 SAMPLES = 2048
 
@@ -86,4 +87,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

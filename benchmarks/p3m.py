@@ -22,8 +22,10 @@ import numpy as np
 
 from benchmarks.longrange import configuration
 from benchmarks.timing import arguments, median_time
+from granjax import compiler
 from granjax.forces.direct import direct_on, pair_sum
 from granjax.forces.p3m import compiled, for_tolerance
+from granjax.host import configure_cpu
 
 TOLERANCES = (1e-2, 1e-3)
 
@@ -54,7 +56,7 @@ def main(argv=None):
             positions, box, _, _ = configuration(kind, number)
             positions = jnp.asarray(positions)
             charges = jnp.ones(number)
-            direct_fn = jax.jit(lambda p: pair_sum(p, charges, 1.0, box=tuple(box), images="open")[0])
+            direct_fn = compiler.jit(lambda p: pair_sum(p, charges, 1.0, box=tuple(box), images="open")[0])
             repeats = args.repeats if number <= args.full_up_to else 1
             direct_time, direct_force = median_time(lambda: direct_fn(positions), repeats)
             if number <= args.full_up_to:
@@ -132,4 +134,5 @@ def plot(rows, path):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

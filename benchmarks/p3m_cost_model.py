@@ -22,6 +22,7 @@ from scipy.optimize import nnls
 
 from benchmarks.longrange import configuration
 from benchmarks.timing import arguments, machine, median_time
+from granjax.host import configure_cpu
 
 # the module, not the function of the same name that granjax.forces exports
 p3m = importlib.import_module("granjax.forces.p3m")
@@ -108,4 +109,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -26,12 +26,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from benchmarks.timing import arguments, machine, median_time
+from granjax import compiler
 from granjax.boundary import Boundary
 from granjax.forces.direct import pair_sum
 from granjax.forces.ewald import ewald_on
 from granjax.forces.p3m import P3M, PERIODIC_SETTINGS, compiled, for_tolerance
 from granjax.forces.pme import PME
 from granjax.forces.pme import compiled as pme_compiled
+from granjax.host import configure_cpu
 from granjax.initial import box_side, random_gas
 
 TOLERANCES = (1e-2, 1e-3, 1e-4)
@@ -105,7 +107,7 @@ def speed(sizes, repeats, lammps=False):
         x, c = jnp.asarray(positions), jnp.asarray(charges)
         targets = np.sort(np.random.default_rng(1).choice(number, 1024, replace=False))
         exact = np.asarray(ewald_on(jnp.asarray(targets), positions, charges, 1.0, box=side))
-        direct = jax.jit(lambda x: pair_sum(x, c, 1.0, box=(side,) * 3, images="minimum_image")[0])
+        direct = compiler.jit(lambda x: pair_sum(x, c, 1.0, box=(side,) * 3, images="minimum_image")[0])
         baseline, force = median_time(lambda: direct(x), repeats)
         row = {"N": number, "direct": {"seconds": baseline, "error": relative_error(force, targets, exact)}}
         pme = PME.for_positions(positions, side)
@@ -169,4 +171,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -33,6 +33,8 @@ import jax
 import jax.numpy as jnp
 
 import granjax
+from granjax import compiler
+from granjax.host import configure_cpu
 from benchmarks.timing import median_time, scene_step_run
 
 PHASES = ("rebuild_check", "rebuild", "drift", "candidates", "compaction", "law", "scatter", "kick")
@@ -44,7 +46,7 @@ BYTES_PER_PAIR = 2 * 4 + 2 * 8 * 4 + 1
 def bandwidth(repeats=5):
     """Sustained memory bandwidth [B/s] of a large a*x + y (2 reads, 1 write per element)."""
     x, y = jnp.ones(2**25), jnp.ones(2**25)
-    fn = jax.jit(lambda x, y: 1.0000001 * x + y)
+    fn = compiler.jit(lambda x, y: 1.0000001 * x + y)
     seconds, _ = median_time(lambda: fn(x, y), repeats)
     return 3 * x.nbytes / seconds
 
@@ -131,4 +133,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -23,6 +23,7 @@ import numpy as np
 from benchmarks.timing import median_time
 from granjax import rings, simulation
 from granjax.forces import direct, hlc
+from granjax.host import configure_cpu
 
 
 def variants(number):
@@ -85,4 +86,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -29,6 +29,7 @@ import numpy as np
 
 from granjax import records, rings, simulation
 from granjax.forces import GRAVITATIONAL_CONSTANT
+from granjax.host import configure_cpu
 
 
 def granjax_run(scene, steps, repeats):
@@ -133,4 +134,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

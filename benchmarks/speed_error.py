@@ -36,12 +36,14 @@ import numpy as np
 from benchmarks.longrange import configuration
 from benchmarks.p3m import chosen
 from benchmarks.timing import arguments, machine, median_time
+from granjax import compiler
 from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels
 from granjax.forces.hlc import compiled as hlc_compiled
 from granjax.forces.p3m import compiled as p3m_compiled
 from granjax.forces.pme import PME, pme_sum
 from granjax.forces.pme import compiled as pme_compiled
+from granjax.host import configure_cpu
 
 TOLERANCES = (1e-2, 1e-3)
 PRECISIONS = ("float64", "float32")  # P3M's, each checked against the float64 exact sum
@@ -126,7 +128,7 @@ def main(argv=None):
                 record(row)
 
             images = "minimum_image" if periodic else "open"
-            direct_fn = jax.jit(lambda p, images=images: pair_sum(p, charges, 1.0, box=tuple(box), images=images)[0])
+            direct_fn = compiler.jit(lambda p, images=images: pair_sum(p, charges, 1.0, box=tuple(box), images=images)[0])
             if number < 100_000:
                 direct_time, direct_force = _measure(lambda: direct_fn(positions), repeats)
             else:  # one O(N^2) call is minutes here: compile ahead of time and time that one call
@@ -139,7 +141,7 @@ def main(argv=None):
             if periodic and number <= PME_REFERENCE_UP_TO:
                 for images_kind, label in (("sphere", "direct cut-off sphere (eq 3.17)"),
                                            ("shifted", "direct shifted cut-off (eq 3.18)")):
-                    fn = jax.jit(lambda p, i=images_kind: pair_sum(p, charges, 1.0, box=tuple(box), images=i)[0])
+                    fn = compiler.jit(lambda p, i=images_kind: pair_sum(p, charges, 1.0, box=tuple(box), images=i)[0])
                     add(label, *_measure(lambda: fn(positions), repeats), reference)
                 pme_fn = pme_compiled(PME.for_positions(positions, box))
                 add("pme", *_measure(lambda: pme_fn(positions, charges, 1.0)[0], repeats), reference)
@@ -235,4 +237,5 @@ def plot(rows, path):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

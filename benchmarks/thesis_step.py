@@ -19,6 +19,7 @@ import pathlib
 import statistics
 
 import granjax
+from granjax.host import configure_cpu
 from benchmarks.timing import interleaved_step_times, machine, median_ratio
 
 THESIS_SECONDS = {"direct": 2.26, "hlc H=2": 1.59, "hlc H=3": 0.25}
@@ -75,4 +76,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

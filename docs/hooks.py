@@ -31,20 +31,23 @@ def scene_reference():
         "`granjax/scene.py`, so it lists exactly what the code accepts.",
         "",
     ]
+    from granjax.registry import long_range_method, long_range_methods
+
     for section in dataclasses.fields(scene_module.Scene):
         if section.name == "name":
             continue
         cls = section.type if isinstance(section.type, type) else getattr(scene_module, section.type)
-        lines += [f"## `[{section.name}]`", "", "| key | default | meaning |", "|---|---|---|"]
-        defaults = cls()
-        for source_line in inspect.getsource(cls).splitlines():
-            match = FIELD.match(source_line)
-            if match:
-                key, _, meaning = match.groups()
-                default = toml_value(getattr(defaults, key))
-                lines.append(f"| `{key}` | `{default}` | {meaning.replace('|', '&#124;')} |")
-        lines.append("")
-    lines += [
+        lines += [f"## `[{section.name}]`", ""]
+        if section.name == "long_range":
+            lines += ["The keys every method shares:", ""]
+        lines += key_table(cls)
+        if section.name == "long_range":
+            lines += ["Each method's own keys sit in the same table (a key of another method is refused):", ""]
+            for method in long_range_methods()[1:]:
+                settings = long_range_method(method).settings
+                if dataclasses.fields(settings):
+                    lines += [f"### `method = \"{method}\"`", ""] + key_table(settings)
+        lines += [
         "## Rings",
         "",
         "A planetary ring (thesis ch. 5) is an ordinary scene: `boundary.kind = \"walls\"` with a",
@@ -57,6 +60,18 @@ def scene_reference():
         "",
     ]
     return "\n".join(lines)
+
+
+def key_table(cls):
+    """Markdown table rows (key, default, meaning) of a section or settings dataclass, read from
+    the comment on each field's line."""
+    rows, defaults = ["| key | default | meaning |", "|---|---|---|"], cls()
+    for source_line in inspect.getsource(cls).splitlines():
+        match = FIELD.match(source_line)
+        if match and match.group(1) != "settings":
+            key, _, meaning = match.groups()
+            rows.append(f"| `{key}` | `{toml_value(getattr(defaults, key))}` | {meaning.replace('|', '&#124;')} |")
+    return rows + [""]
 
 
 def toml_value(value):

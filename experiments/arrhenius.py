@@ -22,6 +22,7 @@ import numpy as np
 from experiments.common import main_for, save_figure
 from experiments.repulsive_cooling import analyse, setup, simulate_cooling
 from granjax import fitting, theory
+from granjax.host import configure_cpu
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
 
@@ -106,4 +107,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -35,6 +35,7 @@ import h5py
 import numpy as np
 
 import granjax
+from granjax.host import configure_cpu
 from experiments.barrier_sweep import recorded_fit
 from experiments.common import main_for, save_figure
 from experiments.repulsive_cooling import THESIS_MT0, simulate_cooling
@@ -452,4 +453,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -40,6 +40,7 @@ import numpy as np
 import scipy.stats
 
 import granjax
+from granjax.host import configure_cpu
 from experiments.common import main_for, save_figure
 from granjax import fitting, observables, sweep, theory
 
@@ -413,4 +414,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

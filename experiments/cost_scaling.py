@@ -28,6 +28,7 @@ import h5py
 import numpy as np
 
 import granjax
+from granjax.host import configure_cpu
 from benchmarks.timing import machine, median_time, prepared_block
 from experiments.common import main_for, save_figure
 
@@ -103,7 +104,7 @@ def measure(sizes, repeats, partial):
                     row.update(seconds_per_step=per_step, seconds_per_100_steps=100 * per_step, steps_timed=steps,
                                wall_s=wall)
                     if name.startswith("hlc"):
-                        cells = 3 ** (3 * scene.long_range.levels)
+                        cells = 3 ** (3 * scene.long_range.settings.levels)
                         row["particles_per_cell"] = number / cells
                 except (MemoryError, ValueError, RuntimeError) as failed:  # XLA's out-of-memory is a RuntimeError
                     row["skipped"] = f"{type(failed).__name__}: {str(failed).splitlines()[0][:300]}"
@@ -243,4 +244,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

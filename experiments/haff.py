@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 import granjax
+from granjax.host import configure_cpu
 from granjax import theory
 from granjax.observables import haff_comparison
 
@@ -133,4 +134,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

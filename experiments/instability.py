@@ -35,6 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
+from granjax.host import configure_cpu
 from experiments.common import main_for, save_figure
 from granjax import runner, structure, sweep, theory
 from granjax.contact import SpringDashpot
@@ -243,4 +244,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -38,6 +38,7 @@ import numpy as np
 from experiments.common import main_for, run_members, save_figure, stack_members
 from experiments.repulsive_cooling import setup, simulate_cooling, stage_duration
 from granjax import theory
+from granjax.host import configure_cpu
 from granjax.io.h5md import read_records
 
 THESIS_STRENGTHS = (2e7, 2e8, -2e7)  # c_b, c_b, c_e of Figs 3.11 and 3.12
@@ -271,4 +272,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

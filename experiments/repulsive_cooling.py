@@ -34,6 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
+from granjax.host import configure_cpu
 from experiments.barrier_sweep import recorded_fit
 from experiments.common import main_for, run_members, save_figure, stack_members
 from granjax import fitting, sweep, theory
@@ -393,4 +394,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

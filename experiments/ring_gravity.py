@@ -28,6 +28,7 @@ import numpy as np
 
 from experiments.common import main_for, save_figure
 from granjax import rings
+from granjax.host import configure_cpu
 from granjax.io.h5md import read_records, read_snapshots
 
 SOFT_CONTACT, SOFT_STEP, KICK_EVERY = 40.0, 0.8, 10
@@ -265,4 +266,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

@@ -22,6 +22,7 @@ import numpy as np
 from experiments.common import main_for, save_figure
 from granjax import rings
 from granjax.boundary import Boundary
+from granjax.host import configure_cpu
 from granjax.initial import keplerian_ring
 from granjax.theory import spreading
 
@@ -136,4 +137,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

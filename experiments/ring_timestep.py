@@ -23,6 +23,7 @@ import numpy as np
 
 from experiments.common import main_for, save_figure
 from granjax import rings
+from granjax.host import configure_cpu
 from granjax.simulation import EnergyRunaway, EnergyWatchdog
 from granjax.timestep import central_closest_approach, encounter_time
 
@@ -146,4 +147,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    configure_cpu()
     main()

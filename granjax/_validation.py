@@ -1,5 +1,6 @@
 """Input checks at the public boundary: every error names the parameter, the value and the range."""
 
+import dataclasses
 import math
 import sys
 import tomllib
@@ -70,3 +71,33 @@ def _interval(low, high, low_open, high_open):
     left = "(" if low_open else "["
     right = ")" if high_open else "]"
     return f"{left}{low:g}, {high:g}{right}"
+
+
+def require_table(section, table_type, values, what="keys"):
+    """``table_type(**values)`` (a dataclass whose fields are the allowed keys) once every key
+    of ``values`` is a field and every value has its default's type; otherwise ValueError
+    naming ``section.key``, the value and the allowed keys or type."""
+    allowed = {f.name: f for f in dataclasses.fields(table_type)}
+    for key, value in values.items():
+        if key not in allowed:
+            raise ValueError(f"unknown key {section}.{key} = {value!r}; allowed {what} in [{section}]: {sorted(allowed)}")
+        require_type(f"{section}.{key}", value, type(allowed[key].default))
+    return table_type(**values)
+
+
+def require_type(key, value, expected):
+    """ValueError unless ``value`` has the type ``expected`` (ints pass for floats, lists of
+    numbers for tuples, bools only for bools)."""
+    if expected is bool:
+        ok = isinstance(value, bool)
+    elif expected is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif expected is float:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    elif expected is tuple:
+        ok = isinstance(value, (list, tuple)) and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)
+    else:
+        ok = isinstance(value, expected)
+    if not ok:
+        raise ValueError(f"{key} = {value!r} has the wrong type; expected {expected.__name__}")

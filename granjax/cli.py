@@ -14,7 +14,6 @@ every refusal or fault ends with exit code 2 and one line naming the file, the c
 """
 
 import argparse
-import os
 import sys
 import time
 
@@ -81,9 +80,13 @@ def main(argv=None):
         check_folder(output)
         check_paths(output, resume=args.resume, overwrite=args.overwrite)
         from granjax import compilation_cache
+        from granjax.host import configure_cpu
+
+        if "jax" not in sys.modules:  # a command's own process; main() called from Python keeps the caller's set-up
+            configure_cpu()  # before the runner's imports: one JAX device per core, freed memory kept
+        compilation_cache.enable()
         from granjax.runner import run_scene, summary
 
-        compilation_cache.enable()
         start = time.perf_counter()
         result = run_scene(scene, output, resume=args.resume, progress=not args.no_progress, overwrite=args.overwrite)
     # MemoryLimitError, OutputError and CheckpointError are ValueErrors; an OSError left is a file fault

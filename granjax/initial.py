@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from granjax import compiler
 from granjax._validation import require_in_range
 from granjax.neighbors import ContactSearch
 from granjax.observables import granular_temperature, momentum
@@ -64,7 +65,7 @@ def without_overlaps(key, draw, radius, boundary, *, max_sweeps=2000, partner=No
     search = ContactSearch(boundary, cutoff=diameter, skin=0.25 * diameter, brute_force=n < ALL_PAIRS_BELOW)
     displacement = jax.vmap(boundary.displacement_fn())
 
-    @jax.jit
+    @compiler.jit
     def sweep(key, position, neighbors):
         neighbors = search.rebuild(position, neighbors)
         i, j = search.pairs(neighbors)

@@ -78,9 +78,9 @@ class VelocityVerlet:
     def allocate(self, states):
         """What the integrator carries for an ensemble at its positions (outside jit): the
         contact lists (:meth:`ContactSearch.allocate_ensemble`) and, for a long-range term that
-        keeps one, its pair lists (:meth:`ForceModel.pair_lists`)."""
+        keeps one, its pair lists (:meth:`ForceModel.long_range_states`)."""
         contacts = self.search.allocate_ensemble(states.position, states.radius)
-        return contacts.set(long_range=self.force_fn.pair_lists(states.position))
+        return contacts.set(long_range=self.force_fn.long_range_states(states.position))
 
     def initialize(self, states, contacts, params):
         """Fill ``force`` of an ensemble of states (leading axis = member) at their positions."""

@@ -35,7 +35,7 @@ from granjax.io.h5md import H5MDWriter, read_observable, read_records, read_snap
 from granjax.io.outputs import OutputError, claim_output, expected_output_bytes, writing
 from granjax.neighbors import ContactSearch
 from granjax.records import Records
-from granjax.registry import long_range_class
+from granjax.registry import long_range_method
 from granjax.sharding import spread_members
 from granjax.simulation import EnergyWatchdog, Progress, simulate
 from granjax.state import ParticleState
@@ -92,15 +92,17 @@ def contact_search(scene):
 
 def long_range_term(scene, positions, masses, checkpoint_state=None):
     """The :class:`~granjax.forces.term.LongRangeTerm` a scene asks for (or None), from the
-    registry :data:`granjax.registry.LONG_RANGE_METHODS`: built for the run, or as a
+    registry (:mod:`granjax.registry`) and the method's own settings: built for the run, or as a
     checkpoint's ``checkpoint_state`` describes it."""
-    settings = scene.long_range
-    if settings.method == "none":
+    section = scene.long_range
+    if section.method == "none":
         return None
-    term = long_range_class(settings.method)
+    term = long_range_method(section.method).term_class()
     run = dict(box=scene.box, periodic=scene.boundary.kind == "periodic", positions=np.asarray(positions),
                charges=masses, radius=scene.particles.radius)
-    return term.for_run(settings, **run) if checkpoint_state is None else term.resumed(settings, checkpoint_state, **run)
+    if checkpoint_state is None:
+        return term.for_run(section.settings, **run)
+    return term.resumed(section.settings, checkpoint_state, **run)
 
 
 def initial_states(scene, extra=None):

@@ -10,14 +10,10 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 
-from granjax._validation import require_choice, require_in_range, require_toml
-from granjax.constants import (
-    P3M_REACHABLE_TOLERANCE,
-    PRECISIONS,
-    strength_from_thesis,
-)
+from granjax._validation import require_choice, require_in_range, require_table, require_toml, require_type
+from granjax.constants import strength_from_thesis
 from granjax.memory import contact_pairs_per_particle, require_memory, run_bytes
-from granjax.registry import LONG_RANGE_METHODS
+from granjax.registry import NoSettings, long_range_method, long_range_methods
 
 # contact candidates per particle in a settled ring (tau ~ 0.3, skin one diameter) are ~2-4;
 # the memory estimate allows for a ring that clumps
@@ -106,38 +102,46 @@ class ContactSection:
 
 @dataclass(frozen=True)
 class LongRangeSection:
-    method: str = "none"               # "none" | "direct" | "pme" (periodic) | "hlc" | "p3m" (granjax.registry)
+    """The ``[long_range]`` table: five keys every method shares, and the named method's own
+    keys in ``settings`` (its settings class from :mod:`granjax.registry`; in TOML they sit in
+    the same table, e.g. ``method = "hlc"`` with ``levels = 3``)."""
+
+    method: str = "none"               # "none" | "direct" | "pme" (periodic) | "hlc" | "p3m" | a registered one
     strength: float = 0.0              # k of eq 2.1 [m^3 kg^-1 s^-2]; k > 0 attracts (c_i = m_i)
     thesis_c: float = 0.0              # alternative: k = -c G (c_b > 0 repulsive, c_e < 0 attractive)
-    images: str = "minimum_image"      # direct, periodic: "minimum_image" | "sphere" | "shifted"
-    levels: int = 0                    # HLC: H (3^H cells per axis); 0 chooses <= 10 per cell
-    order: str = "m+q"                 # HLC: "m" | "m+q" | "exact"
-    near_field: str = "sphere"         # HLC: "sphere" (inner cut-off) | "cells"
-    background: bool = True            # HLC, periodic: neutralising background correction
-    cover: str = "full"                # HLC, walls/open: "full" | "thesis"
-    flat: bool = False                 # HLC: 3^H x 3^H x 1 cells, for thin boxes (rings)
-    tolerance: float = 1e-3            # P3M: relative RMS force error to meet (periodic: vs Ewald)
-    precision: str = "float64"         # direct, HLC, P3M: "float64" | "float32" (P3M checks its tolerance as such)
     every: int = 1                     # steps between long-range kicks (impulse multiple time stepping)
-    skin: float = 0.1                  # P3M, PME: short-range pair-list skin in cut-offs r_c; 0: the cells each step
     during_equilibration: bool = False # thesis ch 4: long-range forces start with dissipation
+    settings: object = None            # the method's own keys (built by from_values)
+
+    @classmethod
+    def from_values(cls, values):
+        """The section from a flat table: the shared keys, the rest the method's own."""
+        shared = {f.name for f in dataclasses.fields(cls)} - {"settings"}
+        common = {k: v for k, v in values.items() if k in shared}
+        method = common.get("method", cls.method)
+        require_type("long_range.method", method, str)
+        own = {k: v for k, v in values.items() if k not in shared}
+        if method == "none":
+            require_table("long_range", NoSettings, own, what="keys of method = 'none'")
+            return cls(**common, settings=NoSettings())
+        return cls(**common, settings=long_range_method(method).settings_from(own, method))
+
+    def to_values(self):
+        """The flat table (shared keys and the method's own) that :meth:`from_values` reads."""
+        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "settings"}
+        return {**values, **dataclasses.asdict(self.settings or NoSettings())}
 
     def validate(self):
-        require_choice("long_range.method", self.method, {"none", *LONG_RANGE_METHODS})
-        require_in_range("long_range.tolerance", self.tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
-        require_choice("long_range.precision", self.precision, set(PRECISIONS))
+        require_choice("long_range.method", self.method, set(long_range_methods()))
+        if self.settings is None:  # LongRangeSection(method=...) built directly: the method's defaults
+            object.__setattr__(self, "settings", long_range_method(self.method).settings()
+                               if self.method != "none" else NoSettings())
         require_in_range("long_range.strength", self.strength)
         require_in_range("long_range.thesis_c", self.thesis_c)
         if self.strength != 0.0 and self.thesis_c != 0.0:
             raise ValueError("long_range: give strength or thesis_c, not both "
                              f"(strength = {self.strength!r}, thesis_c = {self.thesis_c!r})")
-        require_choice("long_range.images", self.images, {"minimum_image", "sphere", "shifted"})
-        require_in_range("long_range.levels", self.levels, 0, 8)
-        require_choice("long_range.order", self.order, {"m", "m+q", "exact"})
-        require_choice("long_range.near_field", self.near_field, {"sphere", "cells"})
-        require_choice("long_range.cover", self.cover, {"full", "thesis"})
         require_in_range("long_range.every", self.every, 1)
-        require_in_range("long_range.skin", self.skin, 0.0, 1.0)
 
     @property
     def coupling(self):
@@ -204,19 +208,7 @@ class Scene:
         for section in _sections(self):
             getattr(self, section).validate()
         p, lr = self.particles, self.long_range
-        if lr.method == "pme" and self.boundary.kind != "periodic":
-            raise ValueError(f"long_range.method = 'pme' needs boundary.kind = 'periodic', got {self.boundary.kind!r}")
-        if lr.method == "pme" and lr.precision != "float64":
-            raise ValueError(f"long_range.precision = {lr.precision!r} is not allowed with method = 'pme' (the "
-                             "reference sum runs in float64 only); allowed: 'float64', or method = 'p3m' for float32")
-        if lr.method == "hlc" and lr.levels:
-            width = min(self.box[:2] if lr.flat else self.box) / 3**lr.levels
-            if width < 2.0 * p.radius:
-                raise ValueError(
-                    f"long_range.levels = {lr.levels} makes linked cells {width:.3g} m wide, smaller than a particle "
-                    f"diameter {2 * p.radius:.3g} m; allowed: levels <= "
-                    f"{int(math.log(width * 3**lr.levels / (2 * p.radius), 3))}"
-                )
+        getattr(lr.settings, "check", lambda scene: None)(self)
         if self.integration.record_every % lr.every:
             raise ValueError(f"integration.record_every = {self.integration.record_every} must be a multiple of "
                              f"long_range.every = {lr.every} (records fall on outer steps)")
@@ -330,17 +322,14 @@ class Scene:
             values = data.get(section, {})
             if not isinstance(values, dict):
                 raise ValueError(f"scene section {section!r} must be a table, got {values!r}")
-            allowed = {f.name: f for f in dataclasses.fields(section_type)}
-            for key, value in values.items():
-                if key not in allowed:
-                    raise ValueError(f"unknown key {section}.{key} = {value!r}; allowed keys in [{section}]: {sorted(allowed)}")
-                _check_type(f"{section}.{key}", value, type(allowed[key].default))
-            built[section] = section_type(**values)
+            built[section] = (section_type.from_values(values) if hasattr(section_type, "from_values")
+                              else require_table(section, section_type, values))
         return cls(name=name, **built)
 
     def to_dict(self):
         """The scene as TOML-like sections of plain values (what the H5MD file stores)."""
-        data = {s: dataclasses.asdict(getattr(self, s)) for s in _sections(self)}
+        data = {s: dataclasses.asdict(getattr(self, s)) for s in _sections(self) if s != "long_range"}
+        data["long_range"] = self.long_range.to_values()
         data["boundary"]["box"] = list(data["boundary"]["box"])
         return data
 
@@ -350,6 +339,9 @@ class Scene:
         for section, values in sections.items():
             if section not in data:
                 raise ValueError(f"unknown scene section {section!r}; allowed sections: {sorted(data)}")
+            if section == "long_range" and values.get("method", self.long_range.method) != self.long_range.method:
+                # another method: the old one's keys go, the shared ones stay
+                data[section] = {k: v for k, v in data[section].items() if k in _SHARED_LONG_RANGE_KEYS}
             data[section] = {**data[section], **values}
         return Scene.from_dict(data, name=self.name)
 
@@ -359,24 +351,11 @@ class Scene:
         return self.integration.time_step or self.contact.contact_time / self.integration.steps_per_contact
 
 
+_SHARED_LONG_RANGE_KEYS = {f.name for f in dataclasses.fields(LongRangeSection)} - {"settings"}
+
+
 def _sections(scene):
     return {f.name: f.type for f in dataclasses.fields(scene) if f.name != "name"}
-
-
-def _check_type(key, value, expected):
-    if expected is bool:
-        ok = isinstance(value, bool)
-    elif expected is int:
-        ok = isinstance(value, int) and not isinstance(value, bool)
-    elif expected is float:
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-    elif expected is tuple:
-        ok = isinstance(value, (list, tuple)) and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)
-    else:
-        ok = isinstance(value, expected)
-    if not ok:
-        raise ValueError(f"{key} = {value!r} has the wrong type; expected {expected.__name__}")
 
 
 def load_scene(path):

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import PartitionSpec
 
+from granjax import compiler
 from granjax.records import Records, observe
 from granjax.sharding import member_mesh_of
 from granjax.timestep import EnergyRunaway
@@ -50,9 +51,9 @@ def _block_fn(integrator, record_every, records, mesh=None):
         return states, neighbors, recorded
 
     if mesh is None:
-        return jax.jit(block)
+        return compiler.jit(block)
     members, shared = PartitionSpec("members"), PartitionSpec()
-    return jax.jit(jax.shard_map(block, mesh=mesh, in_specs=(members, members, members),
+    return compiler.jit(jax.shard_map(block, mesh=mesh, in_specs=(members, members, members),
                                  out_specs=(members, members, (PartitionSpec(None, "members"), shared, shared)),
                                  check_vma=False))
 
@@ -121,7 +122,7 @@ def simulate(integrator, states, neighbors, params, *, records, record_every, re
         neighbors = neighbors.set(long_range=None)
         states = integrator.initialize(states.set(overflow=jnp.zeros_like(states.overflow)), neighbors, params)
     if neighbors.long_range is None:
-        neighbors = neighbors.set(long_range=integrator.force_fn.pair_lists(states.position))
+        neighbors = neighbors.set(long_range=integrator.force_fn.long_range_states(states.position))
     if watchdog is not None:
         start = Records.from_states(states).values
         floor, scale = watchdog.total(start)[:, 0], start["kinetic_energy"][:, 0]
@@ -163,7 +164,7 @@ def regrown(integrator, states, neighbors, new_states, new_neighbors):
     if bool(jnp.any(new_states.overflow)):
         # a cell or a long-range pair list ran out of room: more of both, from the block's start
         integrator = dataclasses_std.replace(integrator, force_fn=integrator.force_fn.grown())
-        return integrator, neighbors.set(long_range=integrator.force_fn.pair_lists(states.position,
+        return integrator, neighbors.set(long_range=integrator.force_fn.long_range_states(states.position,
                                                                                    new_neighbors.long_range))
     return None
 

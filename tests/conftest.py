@@ -1,4 +1,6 @@
 import os
+import pathlib
+import tempfile
 
 import jax
 
@@ -9,7 +11,9 @@ jax.config.update("jax_enable_x64", True)
 import granjax  # noqa: E402,F401  (enables x64 the same way users get it)
 from granjax import compilation_cache  # noqa: E402
 
-# No persistent compilation cache in the suite: in three fresh-clone runs a worker died inside
-# JAX's cache write (_compile_and_write_cache: an abort, then segfaults) in different tests;
-# the CLI subprocesses inherit the setting through the environment.
-os.environ[compilation_cache.ENVIRONMENT] = "off"
+# Tests build the same jitted blocks many times over; one cache per xdist worker (JAX writes
+# entries non-atomically, so two processes must not share a directory); the CLI subprocesses a
+# worker starts (and waits for) inherit its directory through the environment.
+os.environ[compilation_cache.ENVIRONMENT] = str(
+    pathlib.Path(tempfile.gettempdir()) / f"granjax-test-xla-{os.getuid()}" / os.environ.get("PYTEST_XDIST_WORKER", "main"))
+compilation_cache.enable()

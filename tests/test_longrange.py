@@ -114,7 +114,7 @@ def test_float32_direct_and_hlc_add_less_than_the_smallest_tolerance():
     charges = np.random.default_rng(3).choice([-1.0, 2.0], 1000)
     d = positions[:, None] - positions[None]
     reference = numpy_forces(positions, charges, -2.0, d - side * np.round(d / side))
-    force, energy, _ = DirectTerm("minimum_image", (side,) * 3, "float32")(positions, charges, -2.0)
+    force, energy, _, _ = DirectTerm("minimum_image", (side,) * 3, "float32")(positions, charges, -2.0)
     assert force.dtype == jnp.float64
     assert rel_rms(force, reference) < 1e-5
     exact_energy = DirectTerm("minimum_image", (side,) * 3)(positions, charges, -2.0)[1]

@@ -39,7 +39,7 @@ def test_p3m_meets_the_tolerance_against_the_full_direct_sum(geometry, tolerance
     """
     positions, charges, box = open_cube(1000, mixed=True) if geometry == "open" else thin_ring(1000)
     strength = 2.0
-    force = forces.hlc(positions, charges, strength, box=box, periodic=False, tolerance=tolerance)
+    force = p3m(positions, charges, strength, box=box, tolerance=tolerance)
     reference = numpy_forces(positions, charges, strength, positions[:, None] - positions[None])
     assert rel_rms(force, reference) <= tolerance
 
@@ -74,8 +74,6 @@ def test_p3m_rejects_what_it_cannot_do():
         P3M(tuple(box), 0.002, 0.003, 0.012, capacity=4, periodic=True)
     with pytest.raises(ValueError, match=r"order = 4 is not allowed; allowed: \[3, 5, 7\]"):
         P3M(tuple(box), 0.002, 0.003, 0.009, capacity=4, order=4)
-    with pytest.raises(ValueError, match="exponent = 2.0 is not allowed"):
-        forces.hlc(positions, charges, 1.0, box=box, periodic=False, tolerance=1e-3, exponent=2.0)
     with pytest.raises(ValueError, match="lies outside the box"):
         p3m(positions + 0.03, charges, 1.0, box=box, tolerance=1e-3)
 

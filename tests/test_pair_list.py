@@ -122,9 +122,9 @@ def test_short_range_through_the_pair_list_gives_the_cell_sum(method, periodic, 
     term = term.with_capacity(term.structure.pairs.occupancy(positions))
     assert term.structure.skin > 0
     x, c = jnp.asarray(positions), jnp.asarray(charges)
-    force, energy, overflow = jax.jit(term)(x, c, -2.0)
-    pair_list = term.pair_list(x)
-    listed_force, listed_energy, listed_overflow = jax.jit(term)(x, c, -2.0, pair_list)
+    force, energy, overflow, _ = jax.jit(term)(x, c, -2.0)
+    pair_list = jax.tree_util.tree_map(lambda leaf: leaf[0], term.initial_state(x[None]))
+    listed_force, listed_energy, listed_overflow, _ = jax.jit(term)(x, c, -2.0, pair_list)
     assert not bool(overflow) and not bool(listed_overflow)
     # the same pairs summed in another order: rounding only (float32: ~1e-7 a pair, grown by
     # the cancellation of the clump's opposite charges)
@@ -151,8 +151,9 @@ def test_p3m_run_with_a_pair_list_follows_the_run_without():
     params = runner.parameters(scene)
     contacts = integrator.search.allocate_ensemble(states.position, states.radius)
     # no headroom: the first rebuild that finds a fuller row overflows, and the block is redone
-    rows = max(int(term.pair_list(x).fullest) for x in states.position)
-    tight = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[term.pair_list(x, rows) for x in states.position])
+    pairs = term.structure.pairs
+    rows = max(int(pairs.pair_list(x).fullest) for x in states.position)
+    tight = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[pairs.pair_list(x, rows) for x in states.position])
     run = dict(records=4, record_every=200, records_per_block=2)
     with_list = contacts.set(long_range=tight)
     end, neighbors, records = simulate(integrator, integrator.initialize(states, with_list, params), with_list,

@@ -35,10 +35,7 @@ print(json.dumps(out))
 
 
 def test_sharded_sweep_equals_unsharded():
-    """Run in its own interpreter without the persistent compilation cache: twice in the full
-    suite a worker died inside XLA while caching or loading the sharded program (a segfault in
-    JAX's cache write after the worker had compiled a few hundred other programs), which this
-    test is not about."""
+    """In its own interpreter, as a user's script that asked for two CPU devices."""
     env = {**os.environ, "GRANJAX_COMPILATION_CACHE": "off", "JAX_ENABLE_X64": "True"}
     done = subprocess.run([sys.executable, "-c", SHARDED_SWEEP], capture_output=True, text=True, timeout=600, env=env)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -46,11 +43,12 @@ def test_sharded_sweep_equals_unsharded():
     assert out["devices"] == 2
     plain, sharded = out["False"], out["True"]
     assert plain["devices_used"] == 1 and sharded["devices_used"] == 2
-    # XLA may reassociate a member's sums differently in the one- and two-member programs (fast
-    # math, docs/methods/long_range_performance.md): last-bit differences, grown through the collisions to 7e-13 in
-    # the positions (measured); a sharding error would show at the size of the forces
+    # the one- and two-member programs may add a member's sums in different orders (granjax's
+    # fast math, granjax.compiler): last-bit differences, grown through the collisions to 7e-15
+    # in the positions (6e-16 with the options off; measured); a sharding error would show at
+    # the size of the forces
     for name in ("kinetic_energy", "potential_energy", "collisions", "position"):
-        np.testing.assert_allclose(sharded[name], plain[name], rtol=1e-10, atol=0)
+        np.testing.assert_allclose(sharded[name], plain[name], rtol=1e-13, atol=0)
     assert np.any(np.asarray(plain["collisions"])[:, -1] > 0)  # the comparison covers contacts too
 
 

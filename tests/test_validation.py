@@ -18,8 +18,6 @@ from granjax.scene import Scene
         ("integration", "steps_per_contact", 20.0, r"integration.steps_per_contact = 20"),
         ("particles", "number", 1, r"particles.number"),
         ("boundary", "kind", "spherical", r"boundary.kind = 'spherical'.*periodic"),
-        ("long_range", "precision", "float16", r"long_range.precision = 'float16'.*float32"),
-        ("long_range", "skin", -0.1, r"long_range.skin = -0\.1 is out of range; allowed: \[0, 1\]"),
     ],
 )
 def test_bad_scene_values(section, key, value, match):
@@ -27,9 +25,30 @@ def test_bad_scene_values(section, key, value, match):
         Scene.from_dict({section: {key: value}})
 
 
-def test_float32_is_refused_for_pme():
-    with pytest.raises(ValueError, match=r"long_range.precision = 'float32' is not allowed with method = 'pme'"):
-        Scene.from_dict({"boundary": {"kind": "periodic"}, "long_range": {"method": "pme", "precision": "float32"}})
+@pytest.mark.parametrize("method, key, value, match", [
+    ("p3m", "precision", "float16", r"long_range.precision = 'float16'.*float32"),
+    ("hlc", "precision", "float16", r"long_range.precision = 'float16'.*float32"),
+    ("p3m", "skin", -0.1, r"long_range.skin = -0\.1 is out of range; allowed: \[0, 1\]"),
+    ("hlc", "order", "m+q+o", r"long_range.order = 'm\+q\+o' is not allowed; choose one of \['exact', 'm', 'm\+q'\]"),
+    # a key of another method, or of none: named with the keys the method has
+    ("pme", "precision", "float32", r"unknown key long_range.precision = 'float32'; allowed keys of method = 'pme' "
+                                    r"in \[long_range\]: \['skin'\]"),
+    ("p3m", "levels", 2, r"unknown key long_range.levels = 2; allowed keys of method = 'p3m'"),
+    ("none", "tolerance", 1e-3, r"unknown key long_range.tolerance = 0.001; allowed keys of method = 'none'"),
+    ("p3m", "tolerance", "tight", r"long_range.tolerance = 'tight' has the wrong type; expected float"),
+])
+def test_a_methods_own_keys_are_validated_by_the_method(method, key, value, match):
+    with pytest.raises(ValueError, match=match):
+        Scene.from_dict({"long_range": {"method": method, key: value}})
+
+
+def test_a_change_of_method_drops_the_old_methods_keys_and_keeps_the_shared_ones():
+    hlc = granjax.demo_scene().replace(long_range={"method": "hlc", "levels": 2, "thesis_c": 2e8, "every": 2})
+    assert hlc.long_range.settings.levels == 2
+    p3m = hlc.replace(long_range={"method": "p3m", "tolerance": 1e-2})
+    assert (p3m.long_range.thesis_c, p3m.long_range.every, p3m.long_range.settings.tolerance) == (2e8, 2, 1e-2)
+    assert "levels" not in p3m.to_dict()["long_range"]
+    assert Scene.from_dict(p3m.to_dict(), name=p3m.name) == p3m
 
 
 def test_unknown_keys_and_sections():

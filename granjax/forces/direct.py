@@ -28,6 +28,7 @@ from granjax._validation import (
 )
 from granjax.forces.kernel import floating, in_precision, inverse_power, inverse_square
 from granjax.forces.term import LongRangeTerm
+from granjax.registry import DirectSettings
 
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
 NEAREST_IMAGE = ("minimum_image", "sphere", "shifted")  # each pair through its nearest image
@@ -241,14 +242,16 @@ class DirectTerm(LongRangeTerm):
       precision: "float64", or "float32" for the pair sum (forces returned in the caller's).
     """
 
+    Settings = DirectSettings
+
     images: str = "open"
     box: tuple | None = None
     precision: str = "float64"
 
-    def __call__(self, positions, charges, strength):
+    def __call__(self, positions, charges, strength, state=None):
         force, potentials = in_precision(partial(pair_sum, box=self.box, images=self.images), self.precision,
                                          positions, charges, strength)
-        return force, 0.5 * jnp.sum(potentials), jnp.zeros((), bool)
+        return force, 0.5 * jnp.sum(potentials), jnp.zeros((), bool), state
 
     @classmethod
     def for_run(cls, settings, *, box, periodic, positions, charges, radius):

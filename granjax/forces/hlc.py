@@ -51,6 +51,7 @@ from granjax.forces.kernel import (
 )
 from granjax.forces.term import CellTerm, headroom_capacity
 from granjax.memory import FLOAT, INDEX, require_memory
+from granjax.registry import HLCSettings
 
 ORDERS = ("m", "m+q", "exact")
 NEAR_FIELDS = ("sphere", "cells")
@@ -588,23 +589,14 @@ def choose_levels(number, flat=False, particles_per_cell=10.0):
     return 8
 
 
-def hlc(positions, charges, strength, *, box, periodic, levels=None, order="m+q", tolerance=None,
+def hlc(positions, charges, strength, *, box, periodic, levels=None, order="m+q",
         near_field="sphere", cover="full", background=None, flat=False, exponent=1.0):
     """Long-range forces [N, 3] by the HLC method (see the module doc for every option).
 
     ``levels`` defaults to the smallest H with <= 10 particles per cell (the thesis keeps ~10).
-    Positions must lie in [0, box). With ``tolerance`` (on the relative RMS force error) the
-    accuracy-controlled method is used instead: P3M (:func:`granjax.forces.p3m.p3m`, s = 1;
-    periodic boxes get its neutralised periodic sum), which chooses its own parameters and
-    checks them against the direct or Ewald sum; ``levels`` and ``order`` are then ignored.
+    Positions must lie in [0, box). For forces to a given accuracy use
+    :func:`granjax.forces.p3m.p3m`, which chooses its parameters for a tolerance.
     """
-    if tolerance is not None:
-        if exponent != 1.0:
-            raise ValueError(f"hlc(tolerance=...): exponent = {exponent!r} is not allowed; the accuracy-controlled "
-                             "method is for s = 1")
-        from granjax.forces.p3m import p3m
-
-        return p3m(positions, charges, strength, box=box, tolerance=tolerance, periodic=periodic)
     require_finite("positions", positions)
     require_finite("charges", charges)
     positions = np.asarray(positions, dtype=float)
@@ -627,6 +619,8 @@ def hlc(positions, charges, strength, *, box, periodic, levels=None, order="m+q"
 class HLCTerm(CellTerm):
     """The HLC method as a run's long-range term (scene ``method = "hlc"``); ``structure`` is an
     :class:`HLC` whose cell capacity grows when a cell overflows."""
+
+    Settings = HLCSettings
 
     structure_type = HLC
 

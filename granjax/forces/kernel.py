@@ -6,6 +6,8 @@ from functools import lru_cache
 import jax
 import jax.numpy as jnp
 
+from granjax import compiler
+
 
 def compiled_cache(maxsize):
     """A method's ``compiled(structure)``: the jitted ``structure.__call__``
@@ -15,7 +17,7 @@ def compiled_cache(maxsize):
     @lru_cache(maxsize=maxsize)
     def compiled(structure):
         """The jitted evaluation ``(positions, charges, strength) -> (forces, potentials, overflow)``."""
-        return jax.jit(structure.__call__)
+        return compiler.jit(structure.__call__)
 
     return compiled
 

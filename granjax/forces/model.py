@@ -13,7 +13,6 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from granjax._jax_md import dataclasses
 from granjax.contact import SpringDashpot, contact_forces
@@ -76,31 +75,15 @@ class ForceModel:
         """K: steps per outer (long-range) step; 1 when the long-range force acts every step."""
         return 1 if self.long_range is None else self.long_range_every
 
-    def long_range_term(self, state, params, pair_list=None):
-        """(long-range forces [N, 3], potential energy [J], overflow flag, pair list) of one
-        member; a term that keeps a pair list reads ``pair_list`` refreshed at the member's
-        positions (and returns it so), one without gets and returns None."""
-        if pair_list is None:
-            return (*self.long_range(state.position, state.charge, params.strength), None)
-        pair_list = self.long_range.refreshed(pair_list, state.position)
-        return (*self.long_range(state.position, state.charge, params.strength, pair_list), pair_list)
+    def long_range_term(self, state, params, carried=None):
+        """(long-range forces [N, 3], potential energy [J], overflow flag, carried state) of one
+        member: the term's call (:class:`~granjax.forces.term.LongRangeTerm`)."""
+        return self.long_range(state.position, state.charge, params.strength, carried)
 
-    def pair_lists(self, positions, previous=None):
-        """The long-range term's pair lists of an ensemble at host ``positions`` [M, N, 3],
-        stacked over members with one room for all, or None for a term that keeps none.
-        ``previous`` (lists that overflowed) sets a floor: room for 1.25x the most partners
-        they ever held, plus one, so that a regrown list does not overflow again at once."""
-        if self.long_range is None:
-            return None
-        lists = [self.long_range.pair_list(x) for x in positions]
-        if lists[0] is None:
-            return None
-        rows = max(int(x.neighbours.shape[-1]) for x in lists)
-        if previous is not None:
-            rows = max(rows, int(1.25 * int(np.max(np.asarray(previous.fullest)))) + 1)
-        lists = [x if x.neighbours.shape[-1] == rows else self.long_range.pair_list(p, rows)
-                 for x, p in zip(lists, positions)]
-        return jax.tree_util.tree_map(lambda *leaves: jnp.stack(leaves), *lists)
+    def long_range_states(self, positions, previous=None):
+        """The long-range term's states of an ensemble at host ``positions`` [M, N, 3] (with
+        more room than ``previous``, states that overflowed), or None."""
+        return None if self.long_range is None else self.long_range.initial_state(positions, previous)
 
     def __call__(self, states, contacts, params, time_step):
         contact = contact_forces(

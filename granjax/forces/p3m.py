@@ -42,6 +42,7 @@ from granjax.forces.kernel import compiled_cache, in_precision
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import ScreenedTerm
 from granjax.memory import FLOAT, MemoryLimitError, require_memory
+from granjax.registry import P3MSettings
 
 ORDERS = (3, 5, 7)
 
@@ -554,6 +555,8 @@ class P3MTerm(ScreenedTerm):
     """P3M as a run's long-range term (scene ``method = "p3m"``); ``structure`` is a :class:`P3M`
     whose short-range cell capacity grows when a cell overflows, with a skin of ``settings.skin``
     r_c (less where a periodic box has no room), so that a run keeps its short-range pair list."""
+
+    Settings = P3MSettings
 
     structure_type = P3M
 

@@ -36,6 +36,7 @@ from granjax.forces.kernel import compiled_cache
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import ScreenedTerm
 from granjax.memory import FLOAT, MemoryLimitError, require_memory
+from granjax.registry import PMESettings
 
 # alpha r_c: the real-space pair terms beyond r_c are below erfc(3.5) ~ 7e-7 of a pair's 1/r
 REACH = 3.5
@@ -246,6 +247,8 @@ class PMETerm(ScreenedTerm):
     ``structure`` is a :class:`PME` whose short-range cell capacity grows when a cell overflows,
     with a skin of ``settings.skin`` r_c (less where the box has no room), so that a run keeps
     its real-space pair list."""
+
+    Settings = PMESettings
 
     structure_type = PME
 

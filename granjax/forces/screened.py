@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from granjax import compiler
 from granjax._jax_md import dataclasses
 from granjax._validation import require_in_range
 from granjax.boundary import minimum_image
@@ -335,4 +336,4 @@ class ScreenedPairs:
         return jax.lax.cond(jnp.max(moved) > (0.5 * self.skin) ** 2, rebuild, lambda old: old, pair_list)
 
 
-_partners = jax.jit(ScreenedPairs._partners, static_argnums=(0, 2))
+_partners = compiler.jit(ScreenedPairs._partners, static_argnums=(0, 2))

@@ -1,28 +1,29 @@
 """The long-range term of a run: the one interface every long-range method implements.
 
-A run's force model (:class:`granjax.forces.model.ForceModel`) asks its long-range term three
+A run's force model (:class:`granjax.forces.model.ForceModel`) asks its long-range term these
 things, and nothing else:
 
-- ``term(positions [N, 3], charges [N], strength) -> (forces [N, 3] in [N], potential energy [J],
-  overflow flag)`` for one ensemble member (jittable; the term is static, hashable
-  configuration, the arrays and ``strength`` are traced);
+- ``term(positions [N, 3], charges [N], strength, state) -> (forces [N, 3] in [N], potential
+  energy [J], overflow flag, state)`` for one ensemble member (jittable; the term is static,
+  hashable configuration, the arrays, ``strength`` and ``state`` are traced). ``state`` is
+  what the term carries from step to step (a pytree, or None for a term that keeps nothing);
+  the run stores it in its checkpoints;
+- ``term.initial_state(positions [M, N, 3])`` (outside jit): the members' states stacked, or
+  None (the default);
 - ``term.grown()``: the same method with more room, after a block whose flag was raised (the
-  block is then redone, see :func:`granjax.simulation.simulate`);
+  block is then redone, see :func:`granjax.simulation.simulate`), and
+  ``term.initial_state(positions, previous)`` states with more room than the ``previous``
+  ones that overflowed;
 - ``term.checkpoint_state()``: what a checkpoint must keep so that a resumed run continues bit
   for bit (its structure and grown capacity); the classmethod ``resumed(settings, state, ...)``
   builds the term back from it.
 
-A term may also keep state between steps: ``term.pair_list(positions)`` (outside jit) gives
-one member's pair list, or None for a term without one (the default); a run carries it beside
-the contact list, passes it to ``term(positions, charges, strength, pair_list)`` after
-``term.refreshed(pair_list, positions)`` (jittable: rebuilt when stale) and stores it in its
-checkpoints. P3M and PME keep the Verlet list of their short-range pairs
-(:class:`granjax.forces.screened.PairList`); its overflow flag is the term's.
-
-A method is built from a scene's ``[long_range]`` section by the classmethod ``for_run``; the
-registry :data:`granjax.registry.LONG_RANGE_METHODS` maps the section's ``method`` name to the
-class. Adding a method is one new module with a :class:`LongRangeTerm` subclass and one line
-in that registry.
+A method is built from its settings by the classmethod ``for_run(settings, ...)``; ``settings``
+is an instance of the class's ``Settings`` (a frozen dataclass: the scene keys the method
+reads, validated by itself, see :mod:`granjax.registry`). P3M and PME carry the Verlet list of
+their short-range pairs (:class:`granjax.forces.screened.PairList`) as their state; its
+overflow flag is the term's. A new method, inside granjax or outside it, is a subclass
+registered with :func:`granjax.registry.register_long_range`.
 """
 
 import abc
@@ -31,29 +32,31 @@ import json
 from dataclasses import dataclass
 from typing import ClassVar
 
+import jax
 import jax.numpy as jnp
+import numpy as np
+
+from granjax.registry import NoSettings
 
 
 class LongRangeTerm(abc.ABC):
     """Abstract long-range term (see the module doc); subclasses are frozen dataclasses."""
 
+    Settings: ClassVar[type] = NoSettings
+
     @abc.abstractmethod
-    def __call__(self, positions, charges, strength):
-        """(forces [N, 3] in [N], potential energy [J], overflow flag) of one member (eq 2.1)."""
+    def __call__(self, positions, charges, strength, state=None):
+        """(forces [N, 3] in [N], potential energy [J], overflow flag, state) of one member (eq 2.1)."""
 
-    def pair_list(self, positions, rows=None):
-        """One member's pair list at host ``positions`` [N, 3] (room for ``rows`` partners a
-        particle, or the term's own choice), or None: this term keeps none."""
+    def initial_state(self, positions, previous=None):
+        """The members' stacked states at host ``positions`` [M, N, 3] (with more room than
+        ``previous``, states that overflowed), or None: this term keeps none."""
         return None
-
-    def refreshed(self, pair_list, positions):
-        """``pair_list`` made valid at ``positions`` (jit-able); only terms that keep one get one."""
-        return pair_list
 
     @classmethod
     @abc.abstractmethod
     def for_run(cls, settings, *, box, periodic, positions, charges, radius):
-        """The term a scene's ``[long_range]`` ``settings`` ask for, in a box of edges ``box`` [m].
+        """The term its ``settings`` (a ``cls.Settings``) ask for, in a box of edges ``box`` [m].
 
         ``positions`` [M, N, 3] are the members' initial positions (to size cell capacities);
         ``charges`` [N] the charges c_i (the masses for gravity, eq 2.1); ``radius`` the
@@ -72,15 +75,11 @@ class LongRangeTerm(abc.ABC):
         """Scalars and strings a checkpoint stores for :meth:`resumed` (none here)."""
         return {}
 
-    def restored(self, state):
-        """The term with the ``state`` a checkpoint stored (:meth:`checkpoint_state`)."""
-        return self
-
     @classmethod
     def resumed(cls, settings, state, **run):
         """The term a checkpoint's ``state`` describes; by default the one :meth:`for_run`
-        builds from ``run`` (box, periodic, positions, charges, radius), :meth:`restored`."""
-        return cls.for_run(settings, **run).restored(state)
+        builds from ``run`` (box, periodic, positions, charges, radius)."""
+        return cls.for_run(settings, **run)
 
 
 @dataclass(frozen=True)
@@ -95,9 +94,9 @@ class CellTerm(LongRangeTerm):
     structure: object
     structure_type: ClassVar[type]
 
-    def __call__(self, positions, charges, strength):
+    def __call__(self, positions, charges, strength, state=None):
         force, potentials, overflow = self.structure(positions, charges, strength)
-        return force, 0.5 * jnp.sum(potentials), overflow
+        return force, 0.5 * jnp.sum(potentials), overflow, state
 
     @property
     def capacity(self):
@@ -114,10 +113,6 @@ class CellTerm(LongRangeTerm):
         # the whole structure, not only its capacity: P3M's mesh was chosen on the first
         # positions, and a resumed run must keep it to continue bit for bit
         return {"long_range_structure": json.dumps(dataclasses.asdict(self.structure))}
-
-    def restored(self, state):
-        capacity = int(state.get("hlc_capacity", 0))  # checkpoints written before the whole structure was
-        return self.with_capacity(capacity) if capacity else self
 
     @classmethod
     def resumed(cls, settings, state, **run):
@@ -136,21 +131,29 @@ class ScreenedTerm(CellTerm):
     between steps, and a step reads each particle's listed partners instead of its 27 cells.
 
     Its ``structure`` has a ``pairs`` property (:class:`~granjax.forces.screened.ScreenedPairs`)
-    and takes the list's partners as a fourth argument.
+    and takes the list's partners as a fourth argument; the list is the term's state.
     """
 
-    def __call__(self, positions, charges, strength, pair_list=None):
-        if pair_list is None:
+    def __call__(self, positions, charges, strength, state=None):
+        if state is None:
             return super().__call__(positions, charges, strength)
-        force, potentials, _ = self.structure(positions, charges, strength, pair_list.neighbours)
-        return force, 0.5 * jnp.sum(potentials), pair_list.overflow
+        state = self.structure.pairs.refreshed(state, positions)
+        force, potentials, _ = self.structure(positions, charges, strength, state.neighbours)
+        return force, 0.5 * jnp.sum(potentials), state.overflow, state
 
-    def pair_list(self, positions, rows=None):
+    def initial_state(self, positions, previous=None):
+        """The members' pair lists with one room for all, or None without a skin. ``previous``
+        (lists that overflowed) sets a floor: room for 1.25x the most partners they ever held,
+        plus one, so that a regrown list does not overflow again at once."""
         pairs = self.structure.pairs
-        return pairs.pair_list(positions, rows) if pairs.skin > 0.0 else None
-
-    def refreshed(self, pair_list, positions):
-        return self.structure.pairs.refreshed(pair_list, positions)
+        if pairs.skin <= 0.0:
+            return None
+        lists = [pairs.pair_list(x) for x in positions]
+        rows = max(int(x.neighbours.shape[-1]) for x in lists)
+        if previous is not None:
+            rows = max(rows, int(1.25 * int(np.max(np.asarray(previous.fullest)))) + 1)
+        lists = [x if x.neighbours.shape[-1] == rows else pairs.pair_list(p, rows) for x, p in zip(lists, positions)]
+        return jax.tree_util.tree_map(lambda *leaves: jnp.stack(leaves), *lists)
 
     @classmethod
     def for_structure(cls, structure, settings, positions, periodic):

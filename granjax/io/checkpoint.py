@@ -14,6 +14,7 @@ reaches the checkpoint's step (:func:`granjax.runner.resume_from`).
 """
 
 import dataclasses
+import importlib
 import os
 import zipfile
 
@@ -29,7 +30,9 @@ def save_checkpoint(path, *, states, neighbors, meta):
     arrays["neighbors/cell_list_capacity"] = np.asarray(-1 if getattr(candidates, "cell_list_capacity", None) is None else candidates.cell_list_capacity)
     arrays["neighbors/touching"] = np.asarray(neighbors.touching)
     arrays["neighbors/near"] = np.asarray(neighbors.near)
-    if neighbors.long_range is not None:
+    if neighbors.long_range is not None:  # a long-range term's state: a dataclass of arrays
+        kind = type(neighbors.long_range)
+        arrays["meta/long_range_state_type"] = np.asarray(f"{kind.__module__}:{kind.__qualname__}")
         for key, value in _fields(neighbors.long_range).items():
             arrays[f"neighbors/long_range/{key}"] = np.asarray(value)
     for key, value in meta.items():
@@ -117,9 +120,10 @@ def restore_run(path, search, identity):
         )
     neighbors = neighbors.set(candidates=candidates, touching=jnp.asarray(arrays["touching"]),
                               near=jnp.asarray(arrays["near"]))
-    pair_list = {k.split("/", 1)[1]: jnp.asarray(v) for k, v in arrays.items() if k.startswith("long_range/")}
-    if pair_list:
-        from granjax.forces.screened import PairList
-
-        neighbors = neighbors.set(long_range=PairList(**pair_list))
+    carried = {k.split("/", 1)[1]: jnp.asarray(v) for k, v in arrays.items() if k.startswith("long_range/")}
+    # checkpoints that name no type came from P3M and PME, whose state is their pair list
+    kind = meta.pop("long_range_state_type", "granjax.forces.screened:PairList")
+    if carried:
+        module, name = kind.split(":")
+        neighbors = neighbors.set(long_range=getattr(importlib.import_module(module), name)(**carried))
     return states, neighbors, meta
