@@ -1,13 +1,13 @@
 """Timing helper shared by the benchmarks: median wall time after a jit warm-up call."""
 
 import argparse
-import os
 import pathlib
-import platform
 import statistics
 import time
 
 import jax
+
+from granjax.host import machine  # noqa: F401  (every benchmark's report carries it)
 
 
 def arguments(doc, sizes, argv=None, extra=None):
@@ -24,21 +24,6 @@ def arguments(doc, sizes, argv=None, extra=None):
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     return args, out
-
-
-def machine():
-    """The machine line every benchmark report carries, with the CPU model and its widest SIMD:
-    XLA's float64 kernels ran 2-4x apart between an AVX-512 and an AVX2 host of this project."""
-    model, flags = platform.processor(), set()
-    if os.path.exists("/proc/cpuinfo"):
-        for line in open("/proc/cpuinfo"):
-            key, _, value = line.partition(":")
-            if key.strip() == "model name":
-                model = value.strip()
-            elif key.strip() == "flags":
-                flags = set(value.split())
-    simd = next((f for f in ("avx512f", "avx2", "avx", "sse4_2") if f in flags), "unknown")
-    return {"platform": platform.platform(), "cpu": model, "simd": simd, "cpus": os.cpu_count(), "jax": jax.__version__}
 
 
 def median_time(fn, repeats):

@@ -34,7 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
-from granjax.host import configure_cpu
+from granjax.host import configure_cpu, machine
 from experiments.barrier_sweep import recorded_fit
 from experiments.common import main_for, run_members, save_figure, stack_members
 from granjax import fitting, sweep, theory
@@ -169,7 +169,7 @@ def run(out, quick=False, *, number=None, strengths=THESIS_STRENGTHS, haff_times
 def report(out, scene, records, x0, strength, f0, wall, mode, method):
     """Analyse ``records`` (members = ``strength``) and write the h5, png, json and md into ``out``."""
     measured, predictions = analyse(scene, records, x0, strength, f0)
-    numbers = summarise(scene, records, x0, measured, predictions, wall, mode, method, out)
+    numbers = {"machine": machine(), **summarise(scene, records, x0, measured, predictions, wall, mode, method, out)}
     write_h5(out / "repulsive_cooling.h5", scene, records, x0, strength, measured, predictions)
     plot(out / "repulsive_cooling.png", scene, records, x0, measured, predictions)
     (out / "repulsive_cooling.json").write_text(json.dumps(numbers, indent=2))

@@ -20,6 +20,8 @@ The options, on XLA's CPU backend (other backends ignore ``xla_cpu_*`` options):
   10-20 ns an element; a contact step at N = 1e5 runs ~1.6x faster without them.
 """
 
+import functools
+
 import jax
 
 CPU_OPTIONS = {
@@ -34,8 +36,29 @@ CPU_OPTIONS = {
 
 def jit(fun, **options):
     """``jax.jit(fun, **options)`` compiled with :data:`CPU_OPTIONS` (``options`` may add to
-    them through its own ``compiler_options``)."""
-    return jax.jit(fun, compiler_options={**CPU_OPTIONS, **options.pop("compiler_options", {})}, **options)
+    them through its own ``compiler_options``).
+
+    JAX takes compiler options only at the top level, so inside another trace (a user's
+    ``jax.jit``, ``grad`` or ``vmap`` around it) the function is the plain ``jax.jit`` of
+    ``fun`` and compiles with the options of the computation it is part of. ``.lower`` lowers
+    the top-level form."""
+    extra = options.pop("compiler_options", {})
+    top_level = jax.jit(fun, compiler_options={**CPU_OPTIONS, **extra}, **options)
+    nested = jax.jit(fun, **options)
+
+    @functools.wraps(fun)
+    def call(*args, **kwargs):
+        if any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves((args, kwargs))):
+            return nested(*args, **kwargs)
+        try:
+            return top_level(*args, **kwargs)
+        except ValueError as error:  # traced inside a computation whose inputs are constants here
+            if "compiler_options" not in str(error):
+                raise
+            return nested(*args, **kwargs)
+
+    call.lower = top_level.lower
+    return call
 
 
 __all__ = ["CPU_OPTIONS", "jit"]
