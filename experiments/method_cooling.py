@@ -38,7 +38,7 @@ import numpy as np
 from experiments.common import main_for, run_members, save_figure, stack_members
 from experiments.repulsive_cooling import setup, simulate_cooling, stage_duration
 from granjax import theory
-from granjax.host import configure_cpu
+from granjax.host import configure_cpu, machine
 from granjax.io.h5md import read_records
 
 THESIS_STRENGTHS = (2e7, 2e8, -2e7)  # c_b, c_b, c_e of Figs 3.11 and 3.12
@@ -73,7 +73,8 @@ def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=D
     walls_path = out / "walls.json"
     methods_ = thesis_size_methods(levels)
     for stage in haff_times:
-        curves, numbers = {}, {"quick": False, "mode": f"thesis size, {stage:g} Haff times", "number": number,
+        curves, numbers = {}, {"machine": machine(), "quick": False, "mode": f"thesis size, {stage:g} Haff times",
+                               "number": number,
                                "levels": " and ".join(map(str, levels)), "near_field": "sphere", "haff_times": stage, "every": 25,
                                "strengths": list(strengths),
                                "runs": []}

@@ -1,6 +1,4 @@
 import os
-import pathlib
-import tempfile
 
 import jax
 
@@ -11,9 +9,8 @@ jax.config.update("jax_enable_x64", True)
 import granjax  # noqa: E402,F401  (enables x64 the same way users get it)
 from granjax import compilation_cache  # noqa: E402
 
-# Tests build the same jitted blocks many times over; one cache per xdist worker (JAX writes
-# entries non-atomically, so two processes must not share a directory); the CLI subprocesses a
-# worker starts (and waits for) inherit its directory through the environment.
-os.environ[compilation_cache.ENVIRONMENT] = str(
-    pathlib.Path(tempfile.gettempdir()) / f"granjax-test-xla-{os.getuid()}" / os.environ.get("PYTEST_XDIST_WORKER", "main"))
-compilation_cache.enable()
+# No persistent compilation cache in the suite, for the workers and the CLI subprocesses they
+# start (through the environment): in fresh-clone runs a worker segfaulted inside JAX's cache
+# write (jax._src.compilation_cache.put_executable_and_time, in executable.serialize()), in a
+# different test each time; the suite takes ~2x longer without it.
+os.environ[compilation_cache.ENVIRONMENT] = "off"
