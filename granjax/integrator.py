@@ -95,15 +95,15 @@ class VelocityVerlet:
                                          contacts.long_range)
         return states
 
-    def _outer_kick(self, state, params, pair_list, closing=True):
+    def _outer_kick(self, state, params, carried, closing=True):
         """Long-range impulse at an outer-step boundary: the closing half kick K dt / 2 (if
         ``closing``) and the opening half of the next outer step, carried in ``force``; returns
-        (state, the term's refreshed pair list)."""
+        (state, the state the term carries, refreshed)."""
         every = self.force_fn.multiple_time_step
-        force, potential, overflow, pair_list = self.force_fn.long_range_term(state, params, pair_list)
+        force, potential, overflow, carried = self.force_fn.long_range_term(state, params, carried)
         velocity = state.velocity + 0.5 * every * self.time_step * force / state.mass[:, None] if closing else state.velocity
         return state.set(velocity=velocity, force=state.force + every * force, potential_energy=potential,
-                         overflow=state.overflow | overflow), pair_list
+                         overflow=state.overflow | overflow), carried
 
     def step(self, states, contacts, params):
         """Advance every member by one time step; returns (states, contacts)."""

@@ -116,11 +116,10 @@ class LongRangeSection:
     @classmethod
     def from_values(cls, values):
         """The section from a flat table: the shared keys, the rest the method's own."""
-        shared = {f.name for f in dataclasses.fields(cls)} - {"settings"}
-        common = {k: v for k, v in values.items() if k in shared}
+        common = {k: v for k, v in values.items() if k in _SHARED_LONG_RANGE_KEYS}
         method = common.get("method", cls.method)
         require_type("long_range.method", method, str)
-        own = {k: v for k, v in values.items() if k not in shared}
+        own = {k: v for k, v in values.items() if k not in _SHARED_LONG_RANGE_KEYS}
         if method == "none":
             require_table("long_range", NoSettings, own, what="keys of method = 'none'")
             return cls(**common, settings=NoSettings())

@@ -36,7 +36,7 @@ print(json.dumps(out))
 
 def test_sharded_sweep_equals_unsharded():
     """In its own interpreter, as a user's script that asked for two CPU devices."""
-    env = {**os.environ, "GRANJAX_COMPILATION_CACHE": "off", "JAX_ENABLE_X64": "True"}
+    env = {**os.environ, "JAX_ENABLE_X64": "True"}
     done = subprocess.run([sys.executable, "-c", SHARDED_SWEEP], capture_output=True, text=True, timeout=600, env=env)
     assert done.returncode == 0, done.stderr[-3000:]
     out = json.loads(done.stdout.strip().splitlines()[-1])
