@@ -25,9 +25,9 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
-from granjax import compiler
-from granjax.host import configure_cpu
 from benchmarks.timing import median_time, scene_step_run
+from granjax.runtime import compiler
+from granjax.runtime.host import configure_cpu
 
 
 def granjax_step_time(number, steps, repeats):
@@ -57,8 +57,8 @@ def lammps_row(start, end, scene, steps, repeats):
                                     mass=p.mass, stiffness=stiffness, damping=damping, time_step=scene.time_step,
                                     skin=scene.integration.skin * 2 * p.radius, steps=steps,
                                     contact_time=scene.contact.contact_time) for _ in range(repeats)]
-    ours_before = float(granjax.observables.kinetic_energy(start.velocity[0], start.mass[0]))
-    ours_after = float(granjax.observables.kinetic_energy(end.velocity[0], end.mass[0]))
+    ours_before = float(granjax.analysis.observables.kinetic_energy(start.velocity[0], start.mass[0]))
+    ours_after = float(granjax.analysis.observables.kinetic_energy(end.velocity[0], end.mass[0]))
     theirs = runs[0]
     collisions = int(end.collisions[0] - start.collisions[0])
     return {

@@ -23,9 +23,9 @@ import jax.numpy as jnp
 
 from benchmarks.longrange import configuration
 from benchmarks.timing import arguments, machine, median_time
-from granjax import compiler
 from granjax.forces.direct import pair_sum
-from granjax.host import configure_cpu
+from granjax.runtime import compiler
+from granjax.runtime.host import configure_cpu
 
 kernel = importlib.import_module("granjax.forces.kernel")
 

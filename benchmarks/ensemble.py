@@ -21,8 +21,8 @@ import platform
 import jax
 
 import granjax
-from granjax.host import configure_cpu
 from benchmarks.timing import scene_step_time
+from granjax.runtime.host import configure_cpu
 
 
 def measure(number, members, single, steps, repeats):

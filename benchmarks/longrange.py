@@ -19,10 +19,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from benchmarks.timing import arguments, machine, median_time
-from granjax import compiler
 from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels, compiled
-from granjax.host import configure_cpu
+from granjax.runtime import compiler
+from granjax.runtime.host import configure_cpu
 
 RADIUS = 5e-4  # the scenes' grains: a = 0.5 mm
 VOLUME_FRACTION = 0.076

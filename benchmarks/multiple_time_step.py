@@ -27,8 +27,8 @@ import statistics
 import numpy as np
 
 import granjax
-from granjax.host import configure_cpu
 from benchmarks.timing import arguments, interleaved_step_times, machine, median_ratio
+from granjax.runtime.host import configure_cpu
 
 EVERY = (1, 5, 10, 25, 50, 125, 250)
 PRECISIONS = {"p3m": "float64", "p3m float32": "float32"}  # row prefix -> long_range.precision

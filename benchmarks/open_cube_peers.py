@@ -24,7 +24,7 @@ from benchmarks.longrange import configuration
 from benchmarks.timing import arguments, machine
 from granjax.forces.direct import direct_on
 from granjax.forces.p3m import compiled, for_tolerance
-from granjax.host import configure_cpu
+from granjax.runtime.host import configure_cpu
 
 SAMPLES = 2048
 

@@ -22,10 +22,10 @@ import numpy as np
 
 from benchmarks.longrange import configuration
 from benchmarks.timing import arguments, median_time
-from granjax import compiler
 from granjax.forces.direct import direct_on, pair_sum
 from granjax.forces.p3m import compiled, for_tolerance
-from granjax.host import configure_cpu
+from granjax.runtime import compiler
+from granjax.runtime.host import configure_cpu
 
 TOLERANCES = (1e-2, 1e-3)
 

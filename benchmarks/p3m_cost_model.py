@@ -22,7 +22,7 @@ from scipy.optimize import nnls
 
 from benchmarks.longrange import configuration
 from benchmarks.timing import arguments, machine, median_time
-from granjax.host import configure_cpu
+from granjax.runtime.host import configure_cpu
 
 # the module, not the function of the same name that granjax.forces exports
 p3m = importlib.import_module("granjax.forces.p3m")

@@ -26,15 +26,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from benchmarks.timing import arguments, machine, median_time
-from granjax import compiler
 from granjax.boundary import Boundary
 from granjax.forces.direct import pair_sum
 from granjax.forces.ewald import ewald_on
 from granjax.forces.p3m import P3M, PERIODIC_SETTINGS, compiled, for_tolerance
 from granjax.forces.pme import PME
 from granjax.forces.pme import compiled as pme_compiled
-from granjax.host import configure_cpu
 from granjax.initial import box_side, random_gas
+from granjax.runtime import compiler
+from granjax.runtime.host import configure_cpu
 
 TOLERANCES = (1e-2, 1e-3, 1e-4)
 LAMMPS_CUTOFFS = (2.5, 3.5, 5.0)  # real-space cut-offs in mean spacings box / N^(1/3)

@@ -33,9 +33,9 @@ import jax
 import jax.numpy as jnp
 
 import granjax
-from granjax import compiler
-from granjax.host import configure_cpu
 from benchmarks.timing import median_time, scene_step_run
+from granjax.runtime import compiler
+from granjax.runtime.host import configure_cpu
 
 PHASES = ("rebuild_check", "rebuild", "drift", "candidates", "compaction", "law", "scatter", "kick")
 INNERMOST_FIRST = ("candidates", "compaction", "law", "scatter", *PHASES[:3], "kick")  # scopes nest in kick
@@ -63,8 +63,9 @@ def phase_of(op_name):
 def profile(members, number, steps):
     scene = granjax.demo_scene().replace(particles={"number": number}, ensemble={"members": members})
     seconds, states, _, integrator = scene_step_run(scene, steps, 3)
-    from granjax import runner, simulation
-    from granjax.sharding import member_mesh_of
+    from granjax import runner
+    from granjax.dynamics import simulation
+    from granjax.runtime.sharding import member_mesh_of
 
     neighbors = integrator.allocate(states)
     params = runner.parameters(scene)

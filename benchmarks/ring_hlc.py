@@ -21,9 +21,10 @@ import jax
 import numpy as np
 
 from benchmarks.timing import median_time
-from granjax import rings, simulation
+from granjax import rings
+from granjax.dynamics import simulation
 from granjax.forces import direct, hlc
-from granjax.host import configure_cpu
+from granjax.runtime.host import configure_cpu
 
 
 def variants(number):

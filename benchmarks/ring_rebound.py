@@ -27,9 +27,11 @@ import time
 import jax
 import numpy as np
 
-from granjax import records, rings, simulation
+from granjax import rings
+from granjax.analysis import records
+from granjax.dynamics import simulation
 from granjax.forces import GRAVITATIONAL_CONSTANT
-from granjax.host import configure_cpu
+from granjax.runtime.host import configure_cpu
 
 
 def granjax_run(scene, steps, repeats):

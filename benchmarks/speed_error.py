@@ -36,14 +36,14 @@ import numpy as np
 from benchmarks.longrange import configuration
 from benchmarks.p3m import chosen
 from benchmarks.timing import arguments, machine, median_time
-from granjax import compiler
 from granjax.forces.direct import pair_sum
 from granjax.forces.hlc import HLC, choose_levels
 from granjax.forces.hlc import compiled as hlc_compiled
 from granjax.forces.p3m import compiled as p3m_compiled
 from granjax.forces.pme import PME, pme_sum
 from granjax.forces.pme import compiled as pme_compiled
-from granjax.host import configure_cpu
+from granjax.runtime import compiler
+from granjax.runtime.host import configure_cpu
 
 TOLERANCES = (1e-2, 1e-3)
 PRECISIONS = ("float64", "float32")  # P3M's, each checked against the float64 exact sum

@@ -19,8 +19,8 @@ import pathlib
 import statistics
 
 import granjax
-from granjax.host import configure_cpu
 from benchmarks.timing import interleaved_step_times, machine, median_ratio
+from granjax.runtime.host import configure_cpu
 
 THESIS_SECONDS = {"direct": 2.26, "hlc H=2": 1.59, "hlc H=3": 0.25}
 

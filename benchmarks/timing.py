@@ -7,7 +7,7 @@ import time
 
 import jax
 
-from granjax.host import machine  # noqa: F401  (every benchmark's report carries it)
+from granjax.runtime.host import machine  # noqa: F401  (every benchmark's report carries it)
 
 
 def arguments(doc, sizes, argv=None, extra=None):
@@ -46,8 +46,9 @@ def prepared_block(scene, steps, spread=True):
     so every timed call is that of a correct run. ``spread=False`` keeps every member on one
     device.
     """
-    from granjax import runner, simulation
-    from granjax.sharding import member_mesh_of, spread_members
+    from granjax import runner
+    from granjax.dynamics import simulation
+    from granjax.runtime.sharding import member_mesh_of, spread_members
 
     states = runner.initial_states(scene)
     integrator = runner.build(scene, states.position)

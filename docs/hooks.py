@@ -1,4 +1,4 @@
-"""mkdocs hooks: the scene reference generated from granjax.scene, and the committed
+"""mkdocs hooks: the scene reference generated from granjax.scenes.scene, and the committed
 experiment summaries (experiments/results/*/NAME.md with their figures) as pages.
 
 The scene reference is read from the section dataclasses' source (default, unit and range live
@@ -20,7 +20,7 @@ FIELD = re.compile(r"^\s+(\w+): [\w |]+ = (.+?)\s+# (.*)$")
 
 def scene_reference():
     """Markdown of every scene section: key, default and meaning (units, allowed values)."""
-    import granjax.scene as scene_module
+    import granjax.scenes.scene as scene_module
 
     lines = [
         "# Scene reference",
@@ -28,10 +28,10 @@ def scene_reference():
         "A scene is a TOML file of sections; every key is optional and has the default shown.",
         "Unknown sections or keys, wrong types and values out of range are refused with an error",
         "that names the key, the value and what is allowed. This page is generated from",
-        "`granjax/scene.py`, so it lists exactly what the code accepts.",
+        "`granjax/scenes/scene.py`, so it lists exactly what the code accepts.",
         "",
     ]
-    from granjax.registry import long_range_method, long_range_methods
+    from granjax.forces.registry import long_range_method, long_range_methods
 
     for section in dataclasses.fields(scene_module.Scene):
         if section.name == "name":

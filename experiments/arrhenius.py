@@ -21,8 +21,9 @@ import numpy as np
 
 from experiments.common import main_for, save_figure
 from experiments.repulsive_cooling import analyse, setup, simulate_cooling
-from granjax import fitting, theory
-from granjax.host import configure_cpu
+from granjax import theory
+from granjax.runtime.host import configure_cpu
+from granjax.studies import fitting
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
 

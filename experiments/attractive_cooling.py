@@ -9,7 +9,7 @@ switch on. Measured per member: E_kin(t); f_E(t) from collision counts in window
 factor 2 - exp(-x) of eq 4.27 (x = E_e/(m T_g)) and the thermal energy m T_g/E_e at which it
 happens (Fig 4.18); the regime (homogeneous / inhomogeneous / agglomerate, Fig 4.20) of the
 configuration after every block, from the count dispersion and the largest cluster
-(:func:`granjax.structure.cooling_regime`); the quality factors q_data = E_sim/E_Haff and q_theo =
+(:func:`granjax.analysis.structure.cooling_regime`); the quality factors q_data = E_sim/E_Haff and q_theo =
 E_theo/E_Haff against t f0_E(0) (Fig 4.21); m T_g/E_e against time with Haff's law and eq 4.28
 with eq 4.31 (Fig 4.25; as 2 - exp(-alpha_e x), linear for x << 1), for the thesis's alpha_e (Table 4.3) and ours
 (the recorded results of experiments/barrier_sweep.py).
@@ -35,11 +35,12 @@ import h5py
 import numpy as np
 
 import granjax
-from granjax.host import configure_cpu
 from experiments.barrier_sweep import recorded_fit
 from experiments.common import main_for, save_figure
 from experiments.repulsive_cooling import THESIS_MT0, simulate_cooling
-from granjax import structure, theory
+from granjax import theory
+from granjax.analysis import structure
+from granjax.runtime.host import configure_cpu
 
 THESIS_MEMBERS = ((0.0, 0.85), (-1e7, 0.85), (-2e7, 0.85), (-5e7, 0.85),
                   (-2e7, 0.90), (-2e7, 0.95), (-2e7, 0.98))  # (c_e, r)

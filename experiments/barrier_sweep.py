@@ -40,9 +40,11 @@ import numpy as np
 import scipy.stats
 
 import granjax
-from granjax.host import configure_cpu
 from experiments.common import main_for, save_figure
-from granjax import fitting, observables, sweep, theory
+from granjax import theory
+from granjax.analysis import observables
+from granjax.runtime.host import configure_cpu
+from granjax.studies import fitting, sweep
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
 BOOTSTRAP = 200
@@ -113,7 +115,7 @@ def measure(nu, quick):
 
 def contact_ratios(snapshots, box, radius, nu):
     """[M] eq 4.23's structural route, g(2a)/g0(2a), of each member from its production snapshots
-    [S, M, N, 3] (appendix C's extrapolation, :func:`granjax.observables.contact_value`)."""
+    [S, M, N, 3] (appendix C's extrapolation, :func:`granjax.analysis.observables.contact_value`)."""
     g0 = float(theory.g0_contact(nu))
     return np.array([float(observables.contact_value(snapshots[:, m], box, radius)) / g0
                      for m in range(snapshots.shape[1])])

@@ -28,9 +28,9 @@ import h5py
 import numpy as np
 
 import granjax
-from granjax.host import configure_cpu
 from benchmarks.timing import machine, median_time, prepared_block
 from experiments.common import main_for, save_figure
+from granjax.runtime.host import configure_cpu
 
 THESIS_DAYS = {"direct": 235.0, "hlc H=2": 166.0, "hlc H=3": 26.0}  # sec 3.8, N = 5832, 9e6 steps
 THESIS_STEPS = 9e6

@@ -16,9 +16,9 @@ import time
 import numpy as np
 
 import granjax
-from granjax.host import configure_cpu
 from granjax import theory
-from granjax.observables import haff_comparison
+from granjax.analysis.observables import haff_comparison
+from granjax.runtime.host import configure_cpu
 
 
 def scene_for(restitution, members, collision_times, quick):

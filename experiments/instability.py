@@ -5,7 +5,7 @@ restitution below which the longest shear wave (r_sh) and the longest density wa
 the periodic box grow. Here the thresholds are put to the test in simulations without long-range
 forces: per density one vmapped ensemble with restitutions below r_cl, between r_cl and r_sh and
 above r_sh, elastic equilibration, then free cooling. The amplitudes of the box's longest waves
-are measured (:func:`granjax.structure.shear_mode`, :func:`granjax.structure.density_mode`; both 1
+are measured (:func:`granjax.analysis.structure.shear_mode`, :func:`granjax.analysis.structure.density_mode`; both 1
 for a gas without correlations) against the number of collisions per particle s.
 
 The cooling is followed in Haff's scaled time: after every segment of ``SEGMENT`` steps all
@@ -35,12 +35,14 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
-from granjax.host import configure_cpu
 from experiments.common import main_for, save_figure
-from granjax import runner, structure, sweep, theory
+from granjax import runner, theory
+from granjax.analysis import structure
 from granjax.contact import SpringDashpot
+from granjax.dynamics.simulation import simulate
 from granjax.forces.model import Parameters
-from granjax.simulation import simulate
+from granjax.runtime.host import configure_cpu
+from granjax.studies import sweep
 
 SEGMENT = 500  # steps between rescalings (~0.5 collisions per particle at f0_E t_c = 0.05)
 FREQUENCY_TIMES_CONTACT = 0.05  # f0_E t_c: collisions stay binary (5 % of the time in contact)

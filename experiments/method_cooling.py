@@ -38,8 +38,8 @@ import numpy as np
 from experiments.common import main_for, run_members, save_figure, stack_members
 from experiments.repulsive_cooling import setup, simulate_cooling, stage_duration
 from granjax import theory
-from granjax.host import configure_cpu, machine
 from granjax.io.h5md import read_records
+from granjax.runtime.host import configure_cpu, machine
 
 THESIS_STRENGTHS = (2e7, 2e8, -2e7)  # c_b, c_b, c_e of Figs 3.11 and 3.12
 DENSITIES = (0.010, 0.152)

@@ -34,14 +34,15 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
-from granjax.host import configure_cpu, machine
 from experiments.barrier_sweep import recorded_fit
 from experiments.common import main_for, run_members, save_figure, stack_members
-from granjax import fitting, sweep, theory
+from granjax import theory
 from granjax.contact import SpringDashpot
+from granjax.dynamics.simulation import Progress, simulate
 from granjax.forces.model import Parameters
 from granjax.io.h5md import read_records
-from granjax.simulation import Progress, simulate
+from granjax.runtime.host import configure_cpu, machine
+from granjax.studies import fitting, sweep
 
 THESIS_STRENGTHS = (0.0, 2e7, 2e8, 2e9)  # c_b of Figs 4.7-4.9
 THESIS_MT0 = 1e-10  # J
@@ -73,7 +74,7 @@ def simulate_cooling(scene, strength, haff_times, *, restitution=None, on_block=
     ``haff_times`` Haff times (of the scene's r) with dissipation and member strengths ``strength``.
 
     ``restitution`` gives each member its own r (default: the scene's); ``on_block(states, ...)``
-    is called after each block of the cooling phase (see :class:`granjax.simulation.Progress`).
+    is called after each block of the cooling phase (see :class:`granjax.dynamics.simulation.Progress`).
     Returns (records from the start of cooling, f0_E(0), the Haff time scale [s]).
     """
     p = scene.particles

@@ -7,7 +7,7 @@ with two changes that make an orbit affordable on 2 CPU cores, both measured her
   once per 7000 s, so contacts stay binary and brief) at dt = 0.8 s (50 steps per contact):
   10x fewer steps. ``contact_check``: r = 0.6 over 0.25 T_Kep at both contact times.
 - self-gravity (flat HLC, H = 4, m+q) as an impulse every K = 10 steps (r-RESPA,
-  :mod:`granjax.integrator`; outer step 8 s = t_c / 5). ``kick_check``: the strongest case with
+  :mod:`granjax.dynamics.integrator`; outer step 8 s = t_c / 5). ``kick_check``: the strongest case with
   K = 1 and K = 10 from the same state, time per step and the deviation in T_g.
 Runs: no self-gravity at r = 1.0, 0.9, 0.6; c_e = -2e5 at r = 0.6 (the thesis's gravitating
 ring of Figs 5.13-5.15); c_e = -2e8 at r = 1.0 (Fig 5.15's elastic cluster). Each run is written
@@ -28,8 +28,8 @@ import numpy as np
 
 from experiments.common import main_for, save_figure
 from granjax import rings
-from granjax.host import configure_cpu
 from granjax.io.h5md import read_records, read_snapshots
+from granjax.runtime.host import configure_cpu
 
 SOFT_CONTACT, SOFT_STEP, KICK_EVERY = 40.0, 0.8, 10
 RUNS = {  # name: (restitution, c_e)

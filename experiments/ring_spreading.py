@@ -22,8 +22,8 @@ import numpy as np
 from experiments.common import main_for, save_figure
 from granjax import rings
 from granjax.boundary import Boundary
-from granjax.host import configure_cpu
 from granjax.initial import keplerian_ring
+from granjax.runtime.host import configure_cpu
 from granjax.theory import spreading
 
 THETA = np.array([0.0, 0.007, 0.014, 0.021, 0.028, 0.035])  # Figs 5.6 and 5.7

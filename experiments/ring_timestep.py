@@ -23,9 +23,9 @@ import numpy as np
 
 from experiments.common import main_for, save_figure
 from granjax import rings
-from granjax.host import configure_cpu
-from granjax.simulation import EnergyRunaway, EnergyWatchdog
-from granjax.timestep import central_closest_approach, encounter_time
+from granjax.dynamics.simulation import EnergyRunaway, EnergyWatchdog
+from granjax.dynamics.timestep import central_closest_approach, encounter_time
+from granjax.runtime.host import configure_cpu
 
 CENTRAL_RADII = (0.001, 0.02)
 

@@ -27,7 +27,7 @@ import numpy as np
 from experiments.common import main_for, save_figure
 from experiments.ring_gravity import SOFT_CONTACT, SOFT_STEP
 from granjax import rings
-from granjax.host import configure_cpu
+from granjax.runtime.host import configure_cpu
 from granjax.theory import spreading
 
 SETS = [(0.0, 0.0), (1.5, 0.0), (1.5, 1.0)]

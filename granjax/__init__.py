@@ -8,7 +8,7 @@ arrays explicitly to measure float32.
 
 Nothing else global changes on import: ``XLA_FLAGS``, ``jax.devices()`` and the allocator are
 as they were, and a user's own ``jax.jit`` compiles as without granjax. granjax compiles its
-own steps with fast XLA options passed per function (:mod:`granjax.compiler`); the process-wide
+own steps with fast XLA options passed per function (:mod:`granjax.runtime.compiler`); the process-wide
 CPU set-up (one JAX device per core for ensembles, an allocator that keeps freed memory) is one
 explicit call, :func:`granjax.configure_cpu`, which the command line makes.
 
@@ -29,17 +29,17 @@ else:
 
 __version__ = "0.1.0"
 
-_SUBMODULES = {"compiler", "contact", "forces", "initial", "multipole", "observables", "theory"}
+_SUBMODULES = {"analysis", "contact", "dynamics", "forces", "initial", "io", "rings", "runtime", "scenes", "studies", "theory"}
 _NAMES = {
     "Boundary": "granjax.boundary",
     "ParticleState": "granjax.state",
-    "Records": "granjax.records",
-    "Scene": "granjax.scene",
-    "SpringDashpot": "granjax.contact",
-    "advise_time_step": "granjax.timestep",
-    "configure_cpu": "granjax.host",
-    "demo_scene": "granjax.scene",
-    "load_scene": "granjax.scene",
+    "Records": "granjax.analysis.records",
+    "Scene": "granjax.scenes.scene",
+    "SpringDashpot": "granjax.contact.spring_dashpot",
+    "advise_time_step": "granjax.dynamics.timestep",
+    "configure_cpu": "granjax.runtime.host",
+    "demo_scene": "granjax.scenes.files",
+    "load_scene": "granjax.scenes.files",
     "run": "granjax.runner",
 }
 

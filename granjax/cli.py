@@ -17,8 +17,8 @@ import argparse
 import sys
 import time
 
+from granjax.dynamics.timestep import EnergyRunaway
 from granjax.io.outputs import check_folder, check_paths
-from granjax.timestep import EnergyRunaway
 
 
 def _parser():
@@ -68,19 +68,19 @@ def main(argv=None):
             print(f"wrote {plot_run(args.run, args.output, frame=args.frame)}")
             return 0
         if args.command in ("run", "ring"):
-            from granjax.scene import load_scene
+            from granjax.scenes.files import load_scene
 
             scene = load_scene(args.scene)
             output = args.output or args.scene.removesuffix(".toml") + ".h5"
         else:
-            from granjax.scene import demo_scene
+            from granjax.scenes.files import demo_scene
 
             scene = demo_scene()
             output = args.output
         check_folder(output)
         check_paths(output, resume=args.resume, overwrite=args.overwrite)
-        from granjax import compilation_cache
-        from granjax.host import configure_cpu
+        from granjax.runtime import compilation_cache
+        from granjax.runtime.host import configure_cpu
 
         if "jax" not in sys.modules:  # a command's own process; main() called from Python keeps the caller's set-up
             configure_cpu()  # before the runner's imports: one JAX device per core, freed memory kept

@@ -6,10 +6,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax import compiler
 from granjax._validation import require_in_range
-from granjax.neighbors import ContactSearch
-from granjax.observables import granular_temperature, momentum
+from granjax.analysis.observables import granular_temperature, momentum
+from granjax.contact.neighbors import ContactSearch
+from granjax.runtime import compiler
 
 RANDOM_CLOSE_PACKING = 0.64
 ALL_PAIRS_BELOW = 1024

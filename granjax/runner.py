@@ -1,4 +1,4 @@
-"""From a :class:`~granjax.scene.Scene` to records and an H5MD file: the one run pipeline.
+"""From a :class:`~granjax.scenes.scene.Scene` to records and an H5MD file: the one run pipeline.
 
 Every run, whether a cooling gas, a sweep member or a planetary ring, goes through the same
 explicit phases:
@@ -25,19 +25,19 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from granjax import initial
+from granjax.analysis.records import Records
 from granjax.boundary import Boundary
 from granjax.constants import GRAVITATIONAL_CONSTANT
-from granjax.contact import SpringDashpot
+from granjax.contact.neighbors import ContactSearch
+from granjax.contact.spring_dashpot import SpringDashpot
+from granjax.dynamics.integrator import VelocityVerlet
+from granjax.dynamics.simulation import EnergyWatchdog, Progress, simulate
 from granjax.forces.model import ForceModel, Parameters
-from granjax.integrator import VelocityVerlet
+from granjax.forces.registry import long_range_method
 from granjax.io.checkpoint import CheckpointError, restore_run, save_run
 from granjax.io.h5md import H5MDWriter, read_observable, read_records, read_snapshots
 from granjax.io.outputs import OutputError, claim_output, expected_output_bytes, writing
-from granjax.neighbors import ContactSearch
-from granjax.records import Records
-from granjax.registry import long_range_method
-from granjax.sharding import spread_members
-from granjax.simulation import EnergyWatchdog, Progress, simulate
+from granjax.runtime.sharding import spread_members
 from granjax.state import ParticleState
 
 
@@ -84,7 +84,7 @@ def build(scene, positions, masses=None, *, check_time_step=True, checkpoint_sta
 
 
 def contact_search(scene):
-    """The scene's :class:`~granjax.neighbors.ContactSearch`: pairs within a diameter, plus the skin."""
+    """The scene's :class:`~granjax.contact.neighbors.ContactSearch`: pairs within a diameter, plus the skin."""
     diameter = 2.0 * scene.particles.radius
     return ContactSearch(boundary_of(scene), cutoff=diameter, skin=scene.integration.skin * diameter,
                          brute_force=scene.integration.contact_search == "all_pairs")
@@ -92,7 +92,7 @@ def contact_search(scene):
 
 def long_range_term(scene, positions, masses, checkpoint_state=None):
     """The :class:`~granjax.forces.term.LongRangeTerm` a scene asks for (or None), from the
-    registry (:mod:`granjax.registry`) and the method's own settings: built for the run, or as a
+    registry (:mod:`granjax.forces.registry`) and the method's own settings: built for the run, or as a
     checkpoint's ``checkpoint_state`` describes it."""
     section = scene.long_range
     if section.method == "none":
@@ -158,7 +158,7 @@ def reset_clocks(states):
 
 
 def watchdog_of(scene):
-    """The scene's :class:`~granjax.simulation.EnergyWatchdog`, or None when it is off."""
+    """The scene's :class:`~granjax.dynamics.simulation.EnergyWatchdog`, or None when it is off."""
     gain = scene.integration.watchdog
     return EnergyWatchdog(gain) if gain > 0.0 else None
 
@@ -349,7 +349,7 @@ def output_bytes(scene):
 
 
 def run(scene, output=None, *, resume=False, progress=False, overwrite=False):
-    """Run ``scene``; returns the production :class:`~granjax.records.Records` from t = 0.
+    """Run ``scene``; returns the production :class:`~granjax.analysis.records.Records` from t = 0.
 
     Args:
       scene: a validated :class:`Scene`.
@@ -376,7 +376,7 @@ def summary(scene, records, snapshots=None):
     gas, or energy, virial ratio, temperatures and width of a ring (with its ``snapshots``)."""
     if scene.central_body is not None and snapshots:
         return _ring_summary(scene, records, snapshots)
-    from granjax.observables import haff_comparison
+    from granjax.analysis.observables import haff_comparison
 
     p = scene.particles
     cooling = haff_comparison(scene, records, windows=1)

@@ -9,7 +9,7 @@ jax.config.update("jax_num_cpu_devices", 2)
 jax.config.update("jax_enable_x64", True)
 
 import granjax  # noqa: E402,F401  (enables x64 the same way users get it)
-from granjax import compilation_cache  # noqa: E402
+from granjax.runtime import compilation_cache  # noqa: E402
 
 # No persistent compilation cache in the suite, for the workers and the CLI subprocesses they
 # start (through the environment): its writes map memory too (a worker segfaulted once inside

@@ -7,9 +7,9 @@ import pytest
 
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
+from granjax.contact.neighbors import ContactSearch
+from granjax.dynamics.integrator import VelocityVerlet
 from granjax.forces.model import ForceModel, Parameters
-from granjax.integrator import VelocityVerlet
-from granjax.neighbors import ContactSearch
 from granjax.state import ParticleState
 
 RADIUS = 5e-4

@@ -15,7 +15,7 @@ import pytest
 
 import granjax
 from granjax.cli import main as cli_main
-from granjax.memory import MemoryLimitError
+from granjax.runtime.memory import MemoryLimitError
 
 # Every case must be refused (exit code 2) with a message that names what is wrong.
 MALFORMED = {
@@ -167,9 +167,9 @@ def test_hlc_memory_estimate_matches_xla(levels, periodic, order, flat, capacity
 def test_p3m_and_run_memory_estimates_bound_xla():
     """P3M and a whole step block: never below XLA's analysis, at most 2.5x above it."""
     from granjax import runner
+    from granjax.dynamics.simulation import _block_fn
     from granjax.forces.p3m import P3M
-    from granjax.memory import contact_pairs_per_particle, run_bytes
-    from granjax.simulation import _block_fn
+    from granjax.runtime.memory import contact_pairs_per_particle, run_bytes
 
     structure = P3M((0.05,) * 3, 1e-3, 1.2e-3, 4.8e-3, capacity=10)
     measured = _xla_bytes(structure.__call__, jax.ShapeDtypeStruct((5000, 3), jnp.float64),

@@ -4,7 +4,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from granjax import fitting, theory
+from granjax import theory
+from granjax.studies import fitting
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
 

@@ -6,7 +6,7 @@ import numpy as np
 
 import granjax
 from granjax import runner
-from granjax.observables import smooth_contact_value
+from granjax.analysis.observables import smooth_contact_value
 
 
 def test_contact_value_gradient_through_a_simulation_matches_finite_differences():

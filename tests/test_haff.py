@@ -4,7 +4,7 @@ import numpy as np
 
 import granjax
 from granjax import theory
-from granjax.observables import haff_comparison
+from granjax.analysis.observables import haff_comparison
 
 
 def test_cooling_gas_follows_haff_and_enskog(tmp_path):

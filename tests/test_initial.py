@@ -5,7 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from granjax import initial, observables
+from granjax import initial
+from granjax.analysis import observables
 from granjax.boundary import Boundary
 
 RADIUS = 5e-4

@@ -7,7 +7,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from granjax import forces, multipole
+from granjax import forces
+from granjax.forces import multipole
 from granjax.forces.hlc import HLC, hlc
 from tests.reference import hard_sphere_gas, numpy_forces, rel_rms
 

@@ -11,13 +11,13 @@ import granjax
 from granjax import runner
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
+from granjax.contact.neighbors import ContactSearch
+from granjax.dynamics.integrator import VelocityVerlet
+from granjax.dynamics.simulation import simulate
 from granjax.forces.direct import DirectTerm
 from granjax.forces.hlc import HLC
 from granjax.forces.model import ForceModel, Parameters
-from granjax.integrator import VelocityVerlet
-from granjax.neighbors import ContactSearch
-from granjax.scene import Scene
-from granjax.simulation import simulate
+from granjax.scenes.scene import Scene
 from granjax.state import ParticleState
 
 MASS = 1.0472e-6

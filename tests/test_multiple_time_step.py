@@ -7,12 +7,12 @@ import pytest
 
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
+from granjax.contact.neighbors import ContactSearch
+from granjax.dynamics.integrator import VelocityVerlet
+from granjax.dynamics.simulation import simulate
 from granjax.forces.central import CentralBody
 from granjax.forces.direct import DirectTerm
 from granjax.forces.model import ForceModel, Parameters
-from granjax.integrator import VelocityVerlet
-from granjax.neighbors import ContactSearch
-from granjax.simulation import simulate
 from granjax.state import ParticleState
 
 BODY = CentralBody(1.0, 0.05, (5.0, 5.0, 5.0))    # G M_c = 1: the orbital period at R = 1 is 2 pi

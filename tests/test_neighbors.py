@@ -9,10 +9,10 @@ import granjax
 from granjax import initial
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
+from granjax.contact.neighbors import ContactSearch
+from granjax.dynamics.integrator import VelocityVerlet
+from granjax.dynamics.simulation import simulate
 from granjax.forces.model import ForceModel, Parameters
-from granjax.integrator import VelocityVerlet
-from granjax.neighbors import ContactSearch
-from granjax.simulation import simulate
 from granjax.state import ParticleState
 
 RADIUS = 5e-4

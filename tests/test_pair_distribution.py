@@ -3,7 +3,9 @@
 import numpy as np
 
 import granjax
-from granjax import observables, sweep, theory
+from granjax import theory
+from granjax.analysis import observables
+from granjax.studies import sweep
 
 
 def test_ideal_gas_pair_distribution_is_one():

@@ -11,10 +11,10 @@ import pytest
 
 import granjax
 from granjax import runner
+from granjax.dynamics.simulation import simulate
 from granjax.forces.p3m import P3MTerm, for_tolerance
 from granjax.forces.pme import PME, PMETerm
 from granjax.forces.screened import ScreenedPairs
-from granjax.simulation import simulate
 from tests.reference import clustered_gas
 
 

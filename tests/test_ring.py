@@ -11,14 +11,18 @@ import granjax
 from granjax import rings
 from granjax.boundary import Boundary
 from granjax.contact import SpringDashpot
+from granjax.contact.neighbors import ContactSearch
+from granjax.dynamics.integrator import VelocityVerlet
+from granjax.dynamics.simulation import EnergyRunaway, simulate
+from granjax.dynamics.timestep import (
+    advise_time_step,
+    central_closest_approach,
+    encounter_time,
+)
 from granjax.forces.central import CentralBody
 from granjax.forces.model import ForceModel, Parameters
 from granjax.initial import keplerian_ring
-from granjax.integrator import VelocityVerlet
-from granjax.neighbors import ContactSearch
-from granjax.simulation import EnergyRunaway, simulate
 from granjax.state import ParticleState
-from granjax.timestep import advise_time_step, central_closest_approach, encounter_time
 
 THESIS = rings.thesis_ring()
 SCENES = pathlib.Path(granjax.__file__).parent / "scenes"
@@ -264,7 +268,8 @@ def test_killed_gravitating_ring_resumes_to_the_same_numbers(tmp_path):
 def test_a_ring_is_a_scene_and_old_ring_files_load_as_that_scene(tmp_path):
     """The shipped ring scene (scene layout) and the same ring in the flat [ring] + [run] layout of
     earlier versions give one Scene; a ring needs its body, and [ring] keys need the placement."""
-    from granjax.scene import Scene, load_scene
+    from granjax.scenes.files import load_scene
+    from granjax.scenes.scene import Scene
 
     legacy = tmp_path / "legacy.toml"
     legacy.write_text('[ring]\nnumber = 300\noptical_depth = 0.1\nrestitution = 0.9\ncontact_time = 80.0\n'

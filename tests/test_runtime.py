@@ -53,10 +53,10 @@ def test_import_leaves_the_users_jax_as_it_was():
 
 
 def test_granjax_compiles_its_own_steps_with_its_options():
-    """granjax.compiler.jit reassociates ((a + b) - a = b at a = 1e16, b = 1) where jax.jit does not."""
+    """granjax.runtime.compiler.jit reassociates ((a + b) - a = b at a = 1e16, b = 1) where jax.jit does not."""
     script = """
 import granjax, jax
-print(float(granjax.compiler.jit(lambda a, b: (a + b) - a)(1e16, 1.0)), float(jax.jit(lambda a, b: (a + b) - a)(1e16, 1.0)))
+print(float(granjax.runtime.compiler.jit(lambda a, b: (a + b) - a)(1e16, 1.0)), float(jax.jit(lambda a, b: (a + b) - a)(1e16, 1.0)))
 """
     assert _fresh(script) == "1.0 0.0"
 
@@ -89,7 +89,7 @@ import jax.numpy as jnp
 if sys.argv[1] == "configured":
     granjax.configure_cpu(devices=1)
 # compiled as granjax compiles its steps (XLA's default YNN fusion would need no temporary here)
-fn = granjax.compiler.jit(lambda x: jnp.sum(jax.lax.optimization_barrier(2.0 * x)))
+fn = granjax.runtime.compiler.jit(lambda x: jnp.sum(jax.lax.optimization_barrier(2.0 * x)))
 x = jnp.ones(2**23)
 assert fn.lower(x).compile().memory_analysis().temp_size_in_bytes >= 2**26
 jax.block_until_ready(fn(x))

@@ -8,8 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from granjax import sharding
-
+from granjax.runtime import sharding
 
 SHARDED_SWEEP = """
 import json, sys
@@ -17,7 +16,7 @@ import jax
 jax.config.update("jax_num_cpu_devices", 2)
 import granjax
 import numpy as np
-from granjax import sweep
+from granjax.studies import sweep
 scene = granjax.Scene().replace(
     particles={"number": 64, "volume_fraction": 0.05, "temperature": 0.05, "seed": 1},
     long_range={"method": "direct", "strength": -1e-30},
@@ -44,7 +43,7 @@ def test_sharded_sweep_equals_unsharded():
     plain, sharded = out["False"], out["True"]
     assert plain["devices_used"] == 1 and sharded["devices_used"] == 2
     # the one- and two-member programs may add a member's sums in different orders (granjax's
-    # fast math, granjax.compiler): last-bit differences, grown through the collisions to 7e-15
+    # fast math, granjax.runtime.compiler): last-bit differences, grown through the collisions to 7e-15
     # in the positions (6e-16 with the options off; measured); a sharding error would show at
     # the size of the forces
     for name in ("kinetic_energy", "potential_energy", "collisions", "position"):

@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from granjax import initial, structure
+from granjax import initial
+from granjax.analysis import structure
 from granjax.boundary import Boundary
 
 

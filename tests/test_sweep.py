@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import granjax
-from granjax import sweep, theory
+from granjax import theory
+from granjax.studies import sweep
 
 
 def test_sweep_member_grid():
@@ -64,8 +65,10 @@ def _metropolis_contact_ratio(nu, x, number, sweeps, seed=1):
     import jax
     import jax.numpy as jnp
 
-    from granjax import initial, montecarlo, observables
+    from granjax import initial
+    from granjax.analysis import observables
     from granjax.boundary import Boundary
+    from granjax.studies import montecarlo
 
     radius = 5e-4
     side = (number * 4 / 3 * np.pi * radius**3 / nu) ** (1 / 3)

@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import pytest
 
 import granjax
-from granjax.scene import Scene
+from granjax.scenes.scene import Scene
 
 
 @pytest.mark.parametrize(
@@ -68,7 +68,7 @@ def test_unsafe_time_step_is_refused_with_a_safe_value():
 
 def test_non_finite_state_stops_the_run():
     from granjax import runner
-    from granjax.simulation import simulate
+    from granjax.dynamics.simulation import simulate
 
     scene = granjax.demo_scene().replace(particles={"number": 50}, integration={"equilibration": 0.0})
     states = runner.initial_states(scene)

@@ -27,8 +27,8 @@ from granjax._validation import (
     require_in_range,
 )
 from granjax.forces.kernel import floating, in_precision, inverse_power, inverse_square
+from granjax.forces.registry import DirectSettings
 from granjax.forces.term import LongRangeTerm
-from granjax.registry import DirectSettings
 
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
 NEAREST_IMAGE = ("minimum_image", "sphere", "shifted")  # each pair through its nearest image

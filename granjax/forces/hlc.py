@@ -49,9 +49,9 @@ from granjax.forces.kernel import (
     inverse_power,
     inverse_square,
 )
+from granjax.forces.registry import HLCSettings
 from granjax.forces.term import CellTerm, headroom_capacity
-from granjax.memory import FLOAT, INDEX, require_memory
-from granjax.registry import HLCSettings
+from granjax.runtime.memory import FLOAT, INDEX, require_memory
 
 ORDERS = ("m", "m+q", "exact")
 NEAR_FIELDS = ("sphere", "cells")
@@ -127,7 +127,7 @@ class HLC:
             + (", cover = 'thesis'" if not self.periodic and self.cover == "full" else "") + " or a smaller box")
 
     def memory_estimate(self, tile=256):
-        """Peak bytes of one evaluation (see :mod:`granjax.memory`): the far levels' moment grids on
+        """Peak bytes of one evaluation (see :mod:`granjax.runtime.memory`): the far levels' moment grids on
         the cell grid with its fringe (14 float64 moments per cell and XLA's temporaries, 18
         doubles in all; periodic: with the pseudo-particle grids of the levels above the first
         and a grid extended along one axis for a box-filter step) and a tile of targets'

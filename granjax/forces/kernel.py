@@ -6,7 +6,7 @@ from functools import lru_cache
 import jax
 import jax.numpy as jnp
 
-from granjax import compiler
+from granjax.runtime import compiler
 
 
 def compiled_cache(maxsize):

@@ -15,9 +15,9 @@ import jax
 import jax.numpy as jnp
 
 from granjax._jax_md import dataclasses
-from granjax.contact import SpringDashpot, contact_forces
+from granjax.contact.spring_dashpot import SpringDashpot, contact_forces
 from granjax.forces.term import LongRangeTerm
-from granjax.sharding import member_by_member
+from granjax.runtime.sharding import member_by_member
 
 
 @dataclasses.dataclass

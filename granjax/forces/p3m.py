@@ -39,10 +39,10 @@ from jax import lax
 from granjax._validation import require_choice, require_in_range
 from granjax.constants import P3M_REACHABLE_TOLERANCE, PRECISIONS
 from granjax.forces.kernel import compiled_cache, in_precision
+from granjax.forces.registry import P3MSettings
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import ScreenedTerm
-from granjax.memory import FLOAT, MemoryLimitError, require_memory
-from granjax.registry import P3MSettings
+from granjax.runtime.memory import FLOAT, MemoryLimitError, require_memory
 
 ORDERS = (3, 5, 7)
 
@@ -208,7 +208,7 @@ class P3M:
                        "ask for a looser tolerance (a coarser mesh) or a smaller box")
 
     def memory_estimate(self, tile=128):
-        """Peak bytes (see :mod:`granjax.memory`): four float64 copies of the zero-padded FFT grid
+        """Peak bytes (see :mod:`granjax.runtime.memory`): four float64 copies of the zero-padded FFT grid
         (building the kernel on the host, then density, transform and potential in the evaluation;
         XLA's analysis counts 2.1-2.7 of them) and a tile of targets' 27 x capacity short-range slots."""
         return 4 * math.prod(self.fft_shape) * FLOAT + tile * 27 * self.capacity * 60

@@ -22,14 +22,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax import compiler
 from granjax._jax_md import dataclasses
 from granjax._validation import require_in_range
 from granjax.boundary import minimum_image
 from granjax.forces.cells import cell_ordered_tiles, cell_table
 from granjax.forces.direct import _sum_rows
 from granjax.forces.kernel import gaussian, reciprocal_sqrt
-from granjax.memory import FLOAT, require_memory
+from granjax.runtime import compiler
+from granjax.runtime.memory import FLOAT, require_memory
 
 _STENCIL = np.array([-1, 0, 1])
 LIST_TILE = 2048  # targets per pass over a pair list

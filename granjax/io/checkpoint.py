@@ -92,7 +92,7 @@ def save_run(path, states, neighbors, done, identity, integrator):
 
 def restore_run(path, search, identity):
     """(states, contact lists, meta) of a :func:`save_run` checkpoint whose ``identity`` matches:
-    the lists rebuilt by ``search`` (a :class:`~granjax.neighbors.ContactSearch`) with the
+    the lists rebuilt by ``search`` (a :class:`~granjax.contact.neighbors.ContactSearch`) with the
     capacities the checkpointed run had; ``meta["records_done"]`` and the long-range term's
     state, from which its ``resumed`` builds it back (:func:`granjax.runner.resume_from`)."""
     import jax.numpy as jnp

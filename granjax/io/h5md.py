@@ -21,7 +21,7 @@ import json
 import h5py
 import numpy as np
 
-from granjax.records import OBSERVABLES
+from granjax.analysis.records import OBSERVABLES
 
 _UNITS = {"position": "m", "velocity": "m s-1"}
 
@@ -89,7 +89,7 @@ class H5MDWriter:
             value.attrs["unit"] = unit
 
     def append_records(self, records):
-        """Append a :class:`granjax.records.Records` block (values [M, T, ...])."""
+        """Append a :class:`granjax.analysis.records.Records` block (values [M, T, ...])."""
         with h5py.File(self.path, "a") as f:
             for name in OBSERVABLES:
                 value = np.moveaxis(np.asarray(records[name], dtype=float), 0, 1)
@@ -134,9 +134,9 @@ def read_observable(path, name):
 
 
 def read_records(path, number):
-    """All observables of an H5MD file written by granjax, as :class:`~granjax.records.Records`
+    """All observables of an H5MD file written by granjax, as :class:`~granjax.analysis.records.Records`
     (values member first)."""
-    from granjax.records import Records
+    from granjax.analysis.records import Records
 
     values = {}
     for name in OBSERVABLES:

@@ -6,7 +6,7 @@ All positions are taken relative to the central body, ``R`` is the distance in i
 
 import numpy as np
 
-from granjax.structure import clusters
+from granjax.analysis.structure import clusters
 
 
 def cylindrical(position, velocity, centre):

@@ -1,12 +1,12 @@
 """The thesis ring (ch. 5) as a preset: ring parameters in the thesis's terms, turned into a Scene.
 
-A ring run is an ordinary :class:`~granjax.scene.Scene`: walls, a ``[central]`` body, the
+A ring run is an ordinary :class:`~granjax.scenes.scene.Scene`: walls, a ``[central]`` body, the
 ``placement = "kepler_ring"`` initial condition with its ``[ring]`` section, flat HLC
 self-gravity and the energy watchdog. :class:`RingScene` holds the same run in the flat keys of
 the thesis (N, a, m, G M_c, R_0, tau_0, c_e, ...) and :meth:`RingScene.to_scene` returns that
 Scene; :func:`thesis_ring` is the thesis's ring. Ring files in the flat ``[ring]`` + ``[run]``
 layout of earlier granjax versions still load (:func:`load_ring`, and ``granjax run``).
-Free of JAX, like :mod:`granjax.scene`.
+Free of JAX, like :mod:`granjax.scenes.scene`.
 """
 
 import dataclasses
@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 from granjax._validation import require_choice, require_in_range, require_toml
 from granjax.constants import P3M_REACHABLE_TOLERANCE, strength_from_thesis
-from granjax.memory import FLOAT, require_memory, run_bytes
-from granjax.scene import RING_PAIRS_PER_PARTICLE, Scene
+from granjax.runtime.memory import FLOAT, require_memory, run_bytes
+from granjax.scenes.scene import RING_PAIRS_PER_PARTICLE, Scene
 
 THESIS_MASS = 5.899e-16            # m [kg]
 THESIS_DIAMETER = 7.86e-4          # 2a [m]
@@ -53,7 +53,7 @@ class RingScene:
         "p3m" (the accuracy-controlled mesh method, relative RMS force error ``tolerance``).
       levels, order: HLC H and multipole order.
       long_range_every: K, steps between self-gravity kicks (impulse multiple time stepping,
-        :mod:`granjax.integrator`); the outer step K dt should stay well below the contact time
+        :mod:`granjax.dynamics.integrator`); the outer step K dt should stay well below the contact time
         and the orbital period (``advise`` checks K dt <= contact_time / 4).
       equilibration: seconds of elastic evolution without self-gravity before the run (thesis
         ch. 7: start from a settled ring); time, step and collision count restart at zero after.
@@ -105,7 +105,7 @@ class RingScene:
         require_in_range("ring.equilibration", self.equilibration, 0.0)
         require_memory(f"ring.number = {self.number}", run_bytes(self.number, 1, RING_PAIRS_PER_PARTICLE),
                        "lower ring.number")
-        self.to_scene()  # the box must hold the ring (granjax.scene checks it)
+        self.to_scene()  # the box must hold the ring (granjax.scenes.scene checks it)
         cell = self.box_side / 3**self.levels
         if self.long_range == "hlc" and self.box_height > 1.5 * cell:
             # a block much taller than wide is no multipole source for its lateral neighbours: at
@@ -115,7 +115,7 @@ class RingScene:
                 f"(levels = {self.levels}); allowed: box_height <= {1.5 * cell:.3g} m or fewer levels")
 
     def to_scene(self, *, members=1, name="ring", duration=None, record_every=100, snapshots=10, watchdog=0.01):
-        """The :class:`~granjax.scene.Scene` of this ring: ``members`` seeds, ``duration`` [s]
+        """The :class:`~granjax.scenes.scene.Scene` of this ring: ``members`` seeds, ``duration`` [s]
         (default one Kepler period), ``snapshots`` evenly spaced snapshots of ``record_every``-step
         records, and the energy watchdog's ``watchdog`` gain (0: off)."""
         duration = self.kepler_period if duration is None else duration
@@ -165,12 +165,12 @@ class RingScene:
     @property
     def law(self):
         """The contact law, a :class:`~granjax.contact.SpringDashpot`."""
-        from granjax.contact import SpringDashpot
+        from granjax.contact.spring_dashpot import SpringDashpot
 
         return SpringDashpot.from_restitution(self.restitution, self.contact_time)
 
     def advise(self):
-        """:meth:`granjax.scene.Scene.advise` of the ring (contacts, self-gravity and the central
+        """:meth:`granjax.scenes.scene.Scene.advise` of the ring (contacts, self-gravity and the central
         body, eq 5.9; the self-gravity's outer step K dt)."""
         return self.to_scene().advise()
 
@@ -212,7 +212,7 @@ def thesis_ring(**changes):
 
 
 def scene_from_ring_file(data, name="ring"):
-    """The :class:`~granjax.scene.Scene` of a flat ring file's TOML data: a ``[ring]`` table of
+    """The :class:`~granjax.scenes.scene.Scene` of a flat ring file's TOML data: a ``[ring]`` table of
     :class:`RingScene` keys and an optional ``[run]`` table (``orbits`` = duration in Kepler
     periods at R_0, default 1; ``record_every`` steps, default 100; ``snapshots``, default 10)."""
     unknown = set(data) - {"ring", "run"}
@@ -236,7 +236,7 @@ def scene_from_ring_file(data, name="ring"):
 
 
 def load_ring(path):
-    """The :class:`~granjax.scene.Scene` of a flat ring file (:func:`scene_from_ring_file`)."""
+    """The :class:`~granjax.scenes.scene.Scene` of a flat ring file (:func:`scene_from_ring_file`)."""
     name = str(path).rsplit("/", 1)[-1].removesuffix(".toml")
     return scene_from_ring_file(require_toml(path), name=name)
 

@@ -6,9 +6,9 @@ preset, which :meth:`~granjax.rings.scene.RingScene.to_scene` turns into a Scene
 run settings a ring study asks for: the duration, snapshots and the energy watchdog.
 """
 
+from granjax.dynamics.simulation import EnergyWatchdog
 from granjax.rings.scene import RingScene, load_ring, snapshot_records, thesis_ring
 from granjax.runner import Prepared, prepare, produce, resume_from, summary
-from granjax.simulation import EnergyWatchdog
 
 RingRun = Prepared
 
@@ -16,7 +16,7 @@ RingRun = Prepared
 def prepare_ring(scene, *, members=1, check_time_step=True, extra=None):
     """Integrator, initial states (``members`` seeds), equilibration and parameters of a ring.
 
-    ``scene`` is a :class:`RingScene` (or the :class:`~granjax.scene.Scene` it gives);
+    ``scene`` is a :class:`RingScene` (or the :class:`~granjax.scenes.scene.Scene` it gives);
     ``check_time_step=False`` skips the time-step advisor (to reproduce the failure of Fig 5.4
     on purpose); ``extra`` = (positions [K, 3], velocities [K, 3]) adds K particles to the ring.
     """

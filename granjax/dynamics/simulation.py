@@ -17,17 +17,17 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import PartitionSpec
 
-from granjax import compiler
-from granjax.records import Records, observe
-from granjax.sharding import member_mesh_of
-from granjax.timestep import EnergyRunaway
+from granjax.analysis.records import Records, observe
+from granjax.dynamics.timestep import EnergyRunaway
+from granjax.runtime import compiler
+from granjax.runtime.sharding import member_mesh_of
 
 
 @lru_cache(maxsize=32)
 def _block_fn(integrator, record_every, records, mesh=None):
     """Jitted block of ``records`` records, ``record_every`` steps apart.
 
-    With a ``mesh`` (members spread over devices, :func:`granjax.sharding.shard_members`) each
+    With a ``mesh`` (members spread over devices, :func:`granjax.runtime.sharding.shard_members`) each
     device steps its own members as one local ensemble (``shard_map``): every gather and
     scatter stays on its device and only the record times are shared. Each device then takes
     its own rebuild decisions, which changes no force (a list holds every pair in reach)."""

@@ -231,7 +231,7 @@ def _running_count(mask, block=16):
 
 
 def contact_forces(law, displacement_fn, position, velocity, mass, radius, contacts, time_step):
-    """Spring-dashpot forces of an ensemble over its :class:`~granjax.neighbors.ContactList`.
+    """Spring-dashpot forces of an ensemble over its :class:`~granjax.contact.neighbors.ContactList`.
 
     Every array has the member axis first; the members are stepped as one system of M N
     particles (each member's pair indices offset by its first particle), so a pair costs one
@@ -254,7 +254,7 @@ def contact_forces(law, displacement_fn, position, velocity, mass, radius, conta
       displacement_fn: ``displacement_fn(Ra, Rb) -> Ra - Rb`` under the boundary's metric.
       position, velocity: [M, N, 3] at the time the force acts [m, m/s].
       mass, radius: [M, N] in [kg, m].
-      contacts: the ensemble's :class:`~granjax.neighbors.ContactList` (its ``touching`` is the
+      contacts: the ensemble's :class:`~granjax.contact.neighbors.ContactList` (its ``touching`` is the
         previous evaluation's).
       time_step: the integrator's dt [s] (see :meth:`SpringDashpot.normal_force`).
     """

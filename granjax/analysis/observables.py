@@ -149,7 +149,7 @@ def contact_value(positions, box, radius, *, bin_width=0.05, fit_range=(1.0, 1.4
     them to the first bin; with overlaps of a few per cent of a radius that overestimates g(2a) at
     nu = 0.076 by ~12 % (measured, tests/test_pair_distribution.py), while leaving them out
     reproduces eq 4.8. An independent estimate is the collision rate route of eq 4.23,
-    ``g0(2a) * f_E/f0_E`` (:func:`granjax.sweep.collision_ratio`).
+    ``g0(2a) * f_E/f0_E`` (:func:`granjax.studies.sweep.collision_ratio`).
 
     Args:
       positions: [N, 3] or [..., N, 3] periodic configurations (a stack is pooled).

@@ -47,7 +47,7 @@ def configure_cpu(devices=None, keep_freed_memory=True):
 
     - ``devices``: JAX CPU devices (default: one per core, :func:`cores`). An ensemble whose member
       count divides over them runs each device's members on its own core
-      (:mod:`granjax.sharding`); a single run is unaffected. It changes ``jax.devices()`` for the
+      (:mod:`granjax.runtime.sharding`); a single run is unaffected. It changes ``jax.devices()`` for the
       whole process, and can only be set before JAX's CPU backend starts: a RuntimeError says so
       if it already has (with a different count).
     - ``keep_freed_memory`` (glibc only): serve every block from one heap that is never trimmed

@@ -1,7 +1,7 @@
 """The long-range methods a scene may name: each one's term class and its own settings table.
 
 A scene's ``[long_range]`` table has five keys every method shares (``method``, ``strength``,
-``thesis_c``, ``every``, ``during_equilibration``, see :class:`granjax.scene.LongRangeSection`);
+``thesis_c``, ``every``, ``during_equilibration``, see :class:`granjax.scenes.scene.LongRangeSection`);
 its other keys belong to the method named and are validated by that method's settings class:
 a frozen dataclass whose fields are the keys (with their defaults) and whose ``validate()``
 and ``check(scene)`` (both optional) raise ValueError naming the key, the value and what is
@@ -9,7 +9,7 @@ allowed.
 
 Registering a method from outside granjax::
 
-    from granjax.registry import register_long_range
+    from granjax.forces.registry import register_long_range
     register_long_range("cutoff", CutoffTerm)        # CutoffTerm.Settings holds its keys
 
 after which a scene may say ``method = "cutoff"`` with the keys of ``CutoffTerm.Settings``

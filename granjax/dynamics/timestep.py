@@ -22,7 +22,7 @@ from granjax._validation import require_in_range
 
 
 class EnergyRunaway(RuntimeError):
-    """Raised by :class:`granjax.simulation.EnergyWatchdog` when a run gains energy it cannot
+    """Raised by :class:`granjax.dynamics.simulation.EnergyWatchdog` when a run gains energy it cannot
     have: an encounter this advisor would have refused was under-resolved (Fig 5.4)."""
 
 

@@ -6,14 +6,18 @@ sections or keys and bad values raise ValueError naming the key, the value and w
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 
-from granjax._validation import require_choice, require_in_range, require_table, require_toml, require_type
+from granjax._validation import (
+    require_choice,
+    require_in_range,
+    require_table,
+    require_toml,
+    require_type,
+)
 from granjax.constants import strength_from_thesis
-from granjax.memory import contact_pairs_per_particle, require_memory, run_bytes
-from granjax.registry import NoSettings, long_range_method, long_range_methods
+from granjax.forces.registry import NoSettings, long_range_method, long_range_methods
+from granjax.runtime.memory import contact_pairs_per_particle, require_memory, run_bytes
 
 # contact candidates per particle in a settled ring (tau ~ 0.3, skin one diameter) are ~2-4;
 # the memory estimate allows for a ring that clumps
@@ -103,7 +107,7 @@ class ContactSection:
 @dataclass(frozen=True)
 class LongRangeSection:
     """The ``[long_range]`` table: five keys every method shares, and the named method's own
-    keys in ``settings`` (its settings class from :mod:`granjax.registry`; in TOML they sit in
+    keys in ``settings`` (its settings class from :mod:`granjax.forces.registry`; in TOML they sit in
     the same table, e.g. ``method = "hlc"`` with ``levels = 3``)."""
 
     method: str = "none"               # "none" | "direct" | "pme" (periodic) | "hlc" | "p3m" | a registered one
@@ -284,8 +288,8 @@ class Scene:
         """The time step [s], checked against contacts (z >= 50), self-gravity at contact and the
         central body (eq 5.9, :func:`granjax.advise_time_step`), and, around a central body, the
         long-range outer step K dt against a quarter contact and eq 5.9 at contact."""
-        from granjax.contact import SpringDashpot
-        from granjax.timestep import advise_time_step, time_step_limits
+        from granjax.contact.spring_dashpot import SpringDashpot
+        from granjax.dynamics.timestep import advise_time_step, time_step_limits
 
         p, c, lr = self.particles, self.contact, self.long_range
         encounters = {}
@@ -355,20 +359,3 @@ _SHARED_LONG_RANGE_KEYS = {f.name for f in dataclasses.fields(LongRangeSection)}
 
 def _sections(scene):
     return {f.name: f.type for f in dataclasses.fields(scene) if f.name != "name"}
-
-
-def load_scene(path):
-    """Read and validate a TOML scene file (flat ``[ring]`` files of earlier versions included)."""
-    data = require_toml(path)
-    name = str(path).rsplit("/", 1)[-1].removesuffix(".toml")
-    if "ring" in data and "particles" not in data:
-        from granjax.rings.scene import scene_from_ring_file
-
-        return scene_from_ring_file(data, name=name)
-    return Scene.from_dict(data, name=name)
-
-
-def demo_scene():
-    """The embedded default: thesis homogeneous cooling, N = 1000, nu = 0.076, r = 0.9 (ch 4)."""
-    text = resources.files("granjax").joinpath("scenes/demo.toml").read_text()
-    return Scene.from_dict(tomllib.loads(text), name="demo")

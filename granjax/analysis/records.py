@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import jax
 import numpy as np
 
-from granjax import observables
+from granjax.analysis import observables
 
 OBSERVABLES = {
     "kinetic_energy": "J",

@@ -14,10 +14,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax import observables, runner, theory
+from granjax import runner, theory
+from granjax.analysis import observables
+from granjax.dynamics.simulation import simulate
 from granjax.forces.model import Parameters
-from granjax.sharding import shard_members, spread_members
-from granjax.simulation import simulate
+from granjax.runtime.sharding import shard_members, spread_members
 
 log = logging.getLogger(__name__)
 
@@ -28,7 +29,7 @@ class SweepResult:
 
     Attributes:
       strength: [M] k; temperature_start: [M] initial T_g; replica: [M] replica index.
-      records: the production :class:`~granjax.records.Records` (t = 0 at its start).
+      records: the production :class:`~granjax.analysis.records.Records` (t = 0 at its start).
       equilibration_time: elastic time spent before production [s].
       final_states: the states at the end (for g(r) snapshots use ``snapshots``).
       snapshots: [S, M, N, 3] positions at the end of each production block.
@@ -86,7 +87,7 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         temperature and x at its design value. Production is NVE either way.
       strict: raise if equilibrium is not reached within ``max_equilibration_blocks``; with
         False go on to production and leave the verdict per member to ``SweepResult.drift``.
-      shard: spread the members over all devices (:func:`granjax.sharding.shard_members`); the
+      shard: spread the members over all devices (:func:`granjax.runtime.sharding.shard_members`); the
         member count must divide over them. None (default): spread them when it does
         (granjax makes every CPU core a device), keep them on one device otherwise.
     Raises:

@@ -28,8 +28,8 @@ import jax
 import jax.numpy as jnp
 
 from granjax.boundary import Boundary
-from granjax.neighbors import ContactSearch
-from granjax.sharding import member_by_member
+from granjax.contact.neighbors import ContactSearch
+from granjax.runtime.sharding import member_by_member
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ The candidate list holds every pair closer than ``cutoff + skin`` (OrderedSparse
 once). It is rebuilt inside jit when some particle has moved more than ``skin/2`` since the
 last build; the decision is taken once for a whole ensemble, so a vmapped run does not rebuild
 every member at every step (``lax.cond`` under ``vmap`` would). A rebuild that finds more
-pairs than the fixed capacity sets jax-md's overflow flag; :mod:`granjax.simulation` then
+pairs than the fixed capacity sets jax-md's overflow flag; :mod:`granjax.dynamics.simulation` then
 reallocates outside jit and redoes the block, so no contact is ever lost.
 
 A :class:`ContactList` is what the integrator carries: the candidates, which of them touched at
@@ -24,7 +24,7 @@ import numpy as np
 
 from granjax._jax_md import dataclasses, partition
 from granjax.boundary import Boundary, squared_length
-from granjax.memory import contact_pairs_per_particle, require_memory, run_bytes
+from granjax.runtime.memory import contact_pairs_per_particle, require_memory, run_bytes
 
 SLOW_ALL_PAIRS = 1000  # N from which an all-pairs rebuild costs more than ~0.1 s on a 2-core CPU
 # Room for candidates within reach of contact, as a fraction of the candidate capacity: in the
@@ -125,7 +125,7 @@ class ContactSearch:
         ``extra_capacity`` pairs per particle), the pairs touching at ``positions`` and room
         for ``near_capacity`` pairs within reach of contact (default: a fraction of the
         candidate capacity)."""
-        from granjax.contact import touching
+        from granjax.contact.spring_dashpot import touching
 
         first = self.allocate(positions[0], extra_capacity)
         candidates = jax.vmap(self.rebuild)(positions, _broadcast(first, len(positions)))
@@ -141,7 +141,7 @@ class ContactSearch:
     def refresh(self, contacts, position, previous_position, radius):
         """``contacts`` with candidates rebuilt at ``position`` [M, N, 3] and their touching flags
         evaluated at ``previous_position``, where the last force evaluation was (jit-able)."""
-        from granjax.contact import touching
+        from granjax.contact.spring_dashpot import touching
 
         candidates = jax.vmap(self.rebuild)(position, contacts.candidates)
         flags = touching(self.boundary.displacement_fn(), previous_position, radius, candidates.idx)
