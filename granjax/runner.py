@@ -249,6 +249,12 @@ def last_records(output):
     return f"the last good records are in {output!r}, to step {end[0]} (t = {end[1]:.6g} s)"
 
 
+def production_records(scene, time_step):
+    """Records of ``integration.record_every`` steps of ``time_step`` [s] that production writes
+    after its first: ``integration.duration`` rounded to whole records (at least one)."""
+    return max(1, round(scene.integration.duration / time_step / scene.integration.record_every))
+
+
 def produce(prepared, output=None, *, done=None, progress=None):
     """Phase 2: record ``integration.duration`` seconds of production; returns a :class:`RunResult`.
 
@@ -266,7 +272,7 @@ def produce(prepared, output=None, *, done=None, progress=None):
     done = done or 0
     members, number = states.position.shape[:2]
     record_every = scene.integration.record_every
-    total = max(1, round(scene.integration.duration / prepared.integrator.time_step / record_every))
+    total = production_records(scene, prepared.integrator.time_step)
     checkpoint = None if output is None else checkpoint_path(output)
     kept = [(float(states.time[0]), np.asarray(states.position), np.asarray(states.velocity))]
     first = Records.from_states(states)
@@ -333,8 +339,10 @@ def run_scene(scene, output=None, *, resume=False, progress=False, overwrite=Fal
 
 def _run_scene(scene, output, resume, progress):
     prepared, done = resume_from(scene, output) if resume else (prepare(scene), None)
-    steps = round(scene.integration.duration / scene.time_step)
-    with tqdm(total=steps, unit="step", disable=not progress, dynamic_ncols=True) as bar:
+    every = scene.integration.record_every
+    # the steps the production records take, a resumed run's bar starting where its file ends
+    steps = production_records(scene, prepared.integrator.time_step) * every
+    with tqdm(total=steps, initial=(done or 0) * every, unit="step", disable=not progress, dynamic_ncols=True) as bar:
         return produce(prepared, output, done=done, progress=bar)
 
 

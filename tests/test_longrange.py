@@ -143,6 +143,25 @@ def test_reciprocal_sqrt_is_float64_accurate_over_its_range():
     assert np.max(np.abs(np.asarray(reciprocal_sqrt(jnp.asarray(r2))) / exact - 1.0)) < 4 * np.finfo(float).eps
 
 
+def test_screened_pair_fast_path_within_the_erfc_bound_of_the_exact_one():
+    """The pair loops' screened kernel (A&S 7.1.26 erfc) against JAX's erfc: |d erfc| < 1.5e-7
+    (A&S's bound) gives |d phi| < 1.5e-7 |k c c| / r and |d g| < 1.5e-7 |k c c| / r^3."""
+    from scipy.special import erfc
+
+    from granjax.forces.kernel import screened_pair
+
+    r = np.geomspace(1e-4, 5e-2, 400)
+    alpha, coupling = 60.0, -2.5
+    g_fast, phi_fast = screened_pair(jnp.asarray(r**2), coupling, alpha)
+    g_exact, phi_exact = screened_pair(jnp.asarray(r**2), coupling, alpha, exact=True)
+    x = alpha * r
+    np.testing.assert_allclose(np.asarray(phi_exact), -coupling * erfc(x) / r, rtol=1e-13, atol=1e-300)
+    force = -coupling * (erfc(x) / r + 2 * alpha / np.sqrt(np.pi) * np.exp(-x * x)) / r**2
+    np.testing.assert_allclose(np.asarray(g_exact), force, rtol=1e-13)
+    assert np.all(np.abs(np.asarray(phi_fast - phi_exact)) * r / abs(coupling) < 1.5e-7)
+    assert np.all(np.abs(np.asarray(g_fast - g_exact)) * r**3 / abs(coupling) < 1.5e-7)
+
+
 def test_gaussian_is_accurate_and_stays_finite_far_out():
     """The screened pairs' exp(-x^2) (a degree-8 series times 2^n set in the exponent bits)
     agrees with numpy to 1e-9 relative wherever the value is above 1e-300 -- the series'

@@ -55,12 +55,37 @@ WITH_P3M = SMALL.replace(long_range={"method": "p3m", "thesis_c": 2e8, "toleranc
 
 
 @pytest.mark.parametrize("scene", [SMALL, WITH_HLC, WITH_P3M], ids=["contacts", "contacts+hlc", "contacts+p3m"])
-def test_resume_is_bit_identical(tmp_path, scene):
+def test_resume_is_bit_identical(tmp_path, scene, monkeypatch):
     whole = tmp_path / "whole.h5"
     split = tmp_path / "split.h5"
     reference = granjax.run(scene, str(whole))
     granjax.run(scene.replace(integration={"duration": scene.integration.duration / 3}), str(split))
-    resumed = granjax.run(scene, str(split), resume=True)
+    bars = []
+
+    class Bar:  # records what the run tells its progress bar
+        def __init__(self, total, initial=0, **_):
+            self.total, self.n = total, initial
+            bars.append(self)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *_):
+            return False
+
+        def update(self, steps):
+            self.n += steps
+
+        def set_postfix(self, **_):
+            pass
+
+    monkeypatch.setattr("granjax.runner.tqdm", Bar)
+    done = len(granjax.io.read_records(split, scene.particles.number).step) - 1
+    resumed = granjax.run(scene, str(split), resume=True, progress=True)
+    # the bar starts where the file ended and ends at its total, the steps of every record
+    every = scene.integration.record_every
+    assert bars[0].total == (len(reference.step) - 1) * every == bars[0].n
+    assert bars[0].total - done * every == resumed.step[-1] - resumed.step[done]
     for name in ("kinetic_energy", "temperature", "collisions", "momentum", "potential_energy"):
         np.testing.assert_array_equal(resumed[name], reference[name])
     with h5py.File(whole, "r") as a, h5py.File(split, "r") as b:

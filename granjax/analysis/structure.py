@@ -17,6 +17,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from granjax.forces.cells import cell_counts
+
 
 def count_dispersion(positions, box, cells_per_side):
     """Var(n)/mean(n) of the particle counts in ``cells_per_side^3`` equal cells of the box.
@@ -24,11 +26,7 @@ def count_dispersion(positions, box, cells_per_side):
     positions [N, 3] in [0, box); box a scalar or [3]. Homogeneous (Poisson) placement gives 1
     within ``sqrt(2/cells)``; clustering drives it up in proportion to the cluster size.
     """
-    positions = np.asarray(positions, float)
-    box = np.broadcast_to(np.asarray(box, float), (3,))
-    index = np.floor(positions / box * cells_per_side).astype(int).clip(0, cells_per_side - 1)
-    flat = np.ravel_multi_index(index.T, (cells_per_side,) * 3)
-    counts = np.bincount(flat, minlength=cells_per_side**3)
+    counts = cell_counts(np.asarray(positions, float), box, (cells_per_side,) * 3)
     return float(counts.var() / counts.mean())
 
 

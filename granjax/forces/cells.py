@@ -1,6 +1,32 @@
-"""Linked-cell tables in fixed shapes, shared by the cell-based long-range methods."""
+"""Linked cells in fixed shapes: the one binning of positions into cells, and the cell tables and
+cell-ordered tiles built on it, shared by the cell-based long-range methods and the analysis."""
 
 import jax.numpy as jnp
+import numpy as np
+
+
+def cell_index(positions, width, cells):
+    """Integer cell (int32) [..., 3] of positions [..., 3] [m] in a grid from the origin of
+    ``cells`` cells per axis (3 ints, or one for a cube), each ``width`` [m] (3 or one) wide.
+    Positions on or past the far edge (rounding) go to the last cell, never outside the grid."""
+    upper = jnp.asarray(cells, jnp.int32) - 1
+    return jnp.clip(jnp.floor(positions / jnp.asarray(width)).astype(jnp.int32), 0, upper)
+
+
+def flat_cell_id(cell, cells):
+    """Row-major flat id of integer cells [..., 3] in a grid of ``cells`` (3 ints); numpy arrays
+    give numpy ids, JAX arrays JAX ids."""
+    _, ny, nz = cells
+    return (cell[..., 0] * ny + cell[..., 1]) * nz + cell[..., 2]
+
+
+def cell_counts(positions, box, cells):
+    """Particles in each cell [prod(cells)] (numpy) of host positions [N, 3] in a box ``box``
+    [m] (3 or one) cut into ``cells`` (3 ints) cells."""
+    cells = tuple(int(c) for c in np.broadcast_to(cells, (3,)))
+    width = np.broadcast_to(np.asarray(box, float), (3,)) / np.asarray(cells)
+    ids = np.asarray(flat_cell_id(cell_index(jnp.asarray(positions), width, cells), cells))
+    return np.bincount(ids, minlength=int(np.prod(cells)))
 
 
 def cell_order(ids, cells):

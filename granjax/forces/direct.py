@@ -26,7 +26,14 @@ from granjax._validation import (
     require_finite,
     require_in_range,
 )
-from granjax.forces.kernel import floating, in_precision, inverse_power, inverse_square
+from granjax.forces.cells import cell_index
+from granjax.forces.kernel import (
+    floating,
+    in_precision,
+    inverse_power,
+    inverse_square,
+    screened_pair,
+)
 from granjax.forces.registry import DirectSettings
 from granjax.forces.term import LongRangeTerm
 
@@ -67,11 +74,7 @@ def _pair_terms(components, target_charge, source_charge, strength, exponent, va
         potential = potential + coupling * inv_cut - (r - cutoff) * slope_cut  # phi - phi(rc) - (r - rc) phi'(rc)
         g = g + slope_cut * inverse_r
     if screening:
-        # phi = -k c c erfc(a r)/r; F = -k c c (erfc(a r)/r^2 + 2a/sqrt(pi) exp(-a^2 r^2)/r) rhat
-        r = jnp.sqrt(safe_r2)
-        screened = jax.scipy.special.erfc(screening * r)
-        potential = -coupling * screened / r
-        g = -coupling * (screened / r + 2.0 * screening / jnp.sqrt(jnp.pi) * jnp.exp(-(screening * r) ** 2)) / safe_r2
+        g, potential = screened_pair(safe_r2, coupling, screening, exact=True)
     return g, potential
 
 
@@ -135,7 +138,7 @@ def pair_sum(positions, charges, strength, *, box=None, images="open", exponent=
     if images == "cell_image":
         cells = 3**levels
         width = box_array / cells
-        cell = jnp.clip(jnp.floor(pos / width).astype(jnp.int32), 0, cells - 1)
+        cell = cell_index(pos, width, cells)
 
     def components(ti, si):
         out = []

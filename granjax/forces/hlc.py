@@ -41,13 +41,26 @@ import numpy as np
 
 from granjax._validation import require_choice, require_finite, require_in_range
 from granjax.constants import PRECISIONS
-from granjax.forces.cells import cell_ordered_tiles, cell_table
+from granjax.forces.cells import (
+    cell_index,
+    cell_ordered_tiles,
+    cell_table,
+    flat_cell_id,
+)
 from granjax.forces.direct import _sum_rows
 from granjax.forces.kernel import (
     compiled_cache,
     in_precision,
     inverse_power,
     inverse_square,
+)
+from granjax.forces.multipole import (
+    PSEUDO_COLUMNS,
+    RAW_MOMENTS,
+    expansion,
+    pseudo_particles,
+    raw_moments,
+    translated,
 )
 from granjax.forces.registry import HLCSettings
 from granjax.forces.term import CellTerm, headroom_capacity
@@ -56,10 +69,8 @@ from granjax.runtime.memory import FLOAT, INDEX, require_memory
 ORDERS = ("m", "m+q", "exact")
 NEAR_FIELDS = ("sphere", "cells")
 COVERS = ("full", "thesis")
-_K = 14  # moments per cell: q, |q|, |q| r (3), q r (3), q r r^T (6: xx, yy, zz, xy, xz, yz)
-_PSEUDO = 14  # pseudo-particle columns: occupied, q, centre (3), dipole (3), second moment (6)
-_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))  # the second moments' components
-_PAIR_ROWS, _PAIR_COLUMNS = (np.array(k) for k in zip(*_PAIRS))
+_K = RAW_MOMENTS  # moments per cell
+_PSEUDO = PSEUDO_COLUMNS  # columns per pseudo particle
 
 
 def _offsets(flat):
@@ -220,29 +231,11 @@ class HLC:
 
     # moments ------------------------------------------------------------------------------
     def cell_of(self, positions):
-        width = jnp.asarray(self.width)
-        return jnp.clip(jnp.floor(positions / width).astype(jnp.int32), 0, jnp.asarray(self.cells, jnp.int32) - 1)
+        """The finest-level cell [N, 3] of each position (:func:`~granjax.forces.cells.cell_index`)."""
+        return cell_index(positions, self.width, self.cells)
 
     def _flat_id(self, cell):
-        _, ny, nz = self.cells
-        return (cell[..., 0] * ny + cell[..., 1]) * nz + cell[..., 2]
-
-    @staticmethod
-    def _moments(offset, charges):
-        """The 14 moments (:data:`_K`) of charges ``charges`` [...] at ``offset`` (3 arrays [...])
-        from a reference point: q, |q|, |q| r (3), q r (3), q r r^T (xx, yy, zz, xy, xz, yz)."""
-        weight = jnp.abs(charges)
-        return [charges, weight, *(weight * x for x in offset), *(charges * x for x in offset),
-                *(charges * offset[i] * offset[j] for i, j in _PAIRS)]
-
-    @staticmethod
-    def _translated(moments, shift):
-        """Moments [14, ...] of the same charges about a reference point moved by ``-shift``
-        [3, ...] [m]: |q| r += |q| s, q r += q s, q r r^T += q r s^T + s (q r)^T + q s s^T."""
-        q, a, first = moments[0:1], moments[1:2], moments[5:8]
-        i, j = _PAIR_ROWS, _PAIR_COLUMNS
-        second = first[i] * shift[j] + first[j] * shift[i] + q * shift[i] * shift[j]
-        return moments + jnp.concatenate([jnp.zeros_like(moments[:2]), a * shift, q * shift, second])
+        return flat_cell_id(cell, self.cells)
 
     def block_moments(self, positions, charges):
         """Moment grids, one per far level, each [14, *grid_shape] (moment-major): at cell x, the
@@ -265,7 +258,7 @@ class HLC:
         27.6-30.7 ms, H = 2 level). The wrapped and translated copies before that ran as ~130
         kernels, 7.7-10.9 ms for the moments alone."""
         cell = self.cell_of(positions)
-        moments = jnp.stack(self._moments([positions[:, a] for a in range(3)], charges), axis=1)
+        moments = jnp.stack(raw_moments([positions[:, a] for a in range(3)], charges), axis=1)
         moments = jax.ops.segment_sum(moments, self._flat_id(cell), int(np.prod(self.cells)))
         grid = moments.T.reshape((_K,) + self.cells)
         if not self.periodic:
@@ -277,7 +270,7 @@ class HLC:
                 if self.periodic:
                     edge = np.zeros((3, 1, 1, 1))
                     edge[axis] = self.box[axis]
-                    head = self._translated(jax.lax.slice_in_dim(g, 0, 2 * b, axis=axis + 1), jnp.asarray(edge, g.dtype))
+                    head = translated(jax.lax.slice_in_dim(g, 0, 2 * b, axis=axis + 1), jnp.asarray(edge, g.dtype))
                     g = jnp.concatenate([g, head], axis=axis + 1)
                 pad = 0 if self.periodic else 2 * b  # walls: the window reads empty cells past the fringe
                 window, padding, dilation = [1] * 4, [(0, 0)] * 4, [1] * 4
@@ -287,11 +280,11 @@ class HLC:
         return [g[(slice(None),) + tuple(slice(0, n) for n in self.grid_shape)] for g in grids]
 
     def _pseudo_grid(self, moments):
-        """Pseudo particles (:func:`_pseudo_particles`) [cells, 14] of a block-moment grid
+        """Pseudo particles (:func:`~granjax.forces.multipole.pseudo_particles`) [cells, 14] of a block-moment grid
         [14, *grid_shape], their centres relative to :meth:`_origin` of each block: the rows the
         far levels gather."""
         origin = self._grid_origins(self.grid_shape, moments.dtype) if self.periodic else None
-        return jnp.stack(_pseudo_particles(moments, origin), axis=-1).reshape(-1, _PSEUDO)
+        return jnp.stack(pseudo_particles(moments, origin), axis=-1).reshape(-1, _PSEUDO)
 
     def _grid_origins(self, shape, dtype):
         """:meth:`_origin` [3, *shape] of the blocks starting at every cell of a grid of ``shape``."""
@@ -309,8 +302,7 @@ class HLC:
     def _grid_index(self, start):
         """Flat index into a moment grid of the blocks starting at cells ``start`` [..., 3]."""
         start = _wrap(start, self.cells) if self.periodic else start + jnp.asarray(self.padding, jnp.int32)
-        _, ny, nz = self.grid_shape
-        return (start[..., 0] * ny + start[..., 1]) * nz + start[..., 2]
+        return flat_cell_id(start, self.grid_shape)
 
     # cell table ----------------------------------------------------------------------------
     def cell_table(self, positions):
@@ -390,7 +382,7 @@ class HLC:
                 parts = [pairs]
                 if remaining is not None:  # the sphere's level 1: the 27 window cells, the own one empty
                     start = at[:, None, :] + jnp.asarray(self._window, jnp.int32)
-                    parts.append(self._far(target, coupling, _pseudo_particles(remaining),
+                    parts.append(self._far(target, coupling, pseudo_particles(remaining),
                                            self._origin(start, dtype)))
                 for offsets, grid in zip(self._table_offsets, rest or ()):
                     start = at[:, None, :] + jnp.asarray(offsets, jnp.int32)
@@ -484,7 +476,7 @@ class HLC:
             left = use & ~exact
             reference = self._origin(cell[:, None, :] + jnp.asarray(relative, jnp.int32), dtype)
             local = [source[a] - reference[..., a:a + 1] for a in range(3)]
-            moments = self._moments(local, jnp.where(left, member_charges, 0.0))
+            moments = raw_moments(local, jnp.where(left, member_charges, 0.0))
             # one variadic reduction over the slots: 14 sums re-derived the pair geometry each
             shape = moments[0].shape
             remaining = [m.reshape(shape[:-1]) for m in _sum_rows(tuple(m.reshape(-1, shape[-1]) for m in moments))]
@@ -504,36 +496,17 @@ class HLC:
 
     def _far(self, target, coupling, pseudo, reference):
         """Row sums [tile] x 4 (force components, potential) of the multipole terms of pseudo
-        particles ``pseudo`` (:func:`_pseudo_particles`: 14 columns [tile, P], centres relative
+        particles ``pseudo`` (:func:`~granjax.forces.multipole.pseudo_particles`: 14 columns [tile, P], centres relative
         to ``reference`` [tile, P, 3]) on targets ``target`` (3 x [tile, 1]) with ``coupling``
         k c_i [tile, 1]: eq 2.13 (m) and 2.14 (m+q)."""
-        occupied, q = pseudo[0] > 0.5, pseudo[1]
+        occupied = pseudo[0] > 0.5
         d = [target[a] - reference[..., a] - pseudo[2 + a] for a in range(3)]
         r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         occupied = occupied & (r2 > 0.0)
         safe_r2 = jnp.where(occupied, r2, 1.0)
-        s = self.exponent
-        inv = inverse_power(safe_r2, s)
-        inv_r2 = inverse_square(inv, safe_r2, s)
-        u = inv * inv_r2  # r^-(s+2)
         weight = jnp.where(occupied, coupling, 0.0)
-        # monopole
-        potential = -q * inv
-        g = -s * q * u  # force along d
-        force = [0.0, 0.0, 0.0]
-        if self.order == "m+q":
-            dipole = pseudo[5:8]
-            xx, yy, zz, xy, xz, yz = pseudo[8:14]
-            md = [xx * d[0] + xy * d[1] + xz * d[2], xy * d[0] + yy * d[1] + yz * d[2], xz * d[0] + yz * d[1] + zz * d[2]]
-            pd = dipole[0] * d[0] + dipole[1] * d[1] + dipole[2] * d[2]
-            dmd = md[0] * d[0] + md[1] * d[1] + md[2] * d[2]
-            trace = xx + yy + zz
-            u2 = u * inv_r2
-            # phi = -k c [s p.d / r^(s+2) + (s(s+2) dMd / r^(s+4) - s trM / r^(s+2)) / 2]; F = -grad phi
-            potential = potential - (s * pd * u + 0.5 * (s * (s + 2) * dmd * u2 - s * trace * u))
-            g = g - s * (s + 2) * pd * u2 + 0.5 * s * (s + 2) * (trace * u2 - (s + 4) * dmd * u2 * inv_r2)
-            force = [s * dipole[a] * u + s * (s + 2) * md[a] * u2 for a in range(3)]
-        return _sum_rows(tuple(weight * (force[a] + g * d[a]) for a in range(3)) + (weight * potential,))
+        terms = expansion(d, safe_r2, pseudo, self.exponent, quadrupole=self.order == "m+q")
+        return _sum_rows(tuple(weight * sum(term[k] for term in terms) for k in range(4)))
 
     def _add_background(self, positions, charges, strength, forces, potentials):
         density = jnp.sum(charges) / float(np.prod(self.box))
@@ -551,33 +524,6 @@ def _wrap(index, size):
     evaluation."""
     size = jnp.asarray(size, index.dtype)
     return jnp.where(index < 0, index + size, jnp.where(index >= size, index - size, index))
-
-
-def _pseudo_particles(moments, origin=None):
-    """Pseudo particles, 14 columns [...], from block moments, 14 columns [...]
-    (:meth:`HLC._moments`, any frame): occupied (1 or 0), charge q, the centre of |c| (3; eq
-    2.13, relative to ``origin``, 3 columns, when given), and the dipole (3) and second moment
-    (xx, yy, zz, xy, xz, yz) about that centre (eq 2.14). Blocks without |c| (empty, or only
-    neutral members) get zeros and occupied = 0.
-
-    Column by column: the sphere's level 1, formed per target, then fuses into its multipole
-    loop, where the stacked [14, tile, 27] array had been written out first, and the tables
-    (:meth:`HLC._pseudo_grid`) stack the columns as rows without a transpose. At H = 3,
-    N = 5832, periodic, in one process (medians of 7, four rounds): "sphere" 12.0-14.1 against
-    13.9-17.5 ms, float32 11.4-13.3 against 14.0-14.7 ms; "cells", its float32 and H = 2 level.
-    Between walls (full cover: 107^3 cells with the fringe at H = 3) the rows take longer to
-    stack than the old transpose: the open cube at N = 1e4 1.07-1.12x slower."""
-    q, a = moments[0], moments[1]
-    occupied = a > 0.0
-    safe = jnp.where(occupied, a, 1.0)
-    centre = [m / safe for m in moments[2:5]]
-    first = moments[5:8]
-    dipole = [f - q * c for f, c in zip(first, centre)]
-    quadrupole = [moments[8 + k] - first[i] * centre[j] - first[j] * centre[i] + q * centre[i] * centre[j]
-                  for k, (i, j) in enumerate(_PAIRS)]
-    if origin is not None:
-        centre = [c - o for c, o in zip(centre, origin)]
-    return [jnp.where(occupied, column, 0.0) for column in [jnp.ones_like(q), q, *centre, *dipole, *quadrupole]]
 
 
 def choose_levels(number, flat=False, particles_per_cell=10.0):

@@ -106,6 +106,36 @@ _LN2_HIGH = 0.6931471803691238
 _LN2_LOW = 1.9082149292705877e-10
 
 
+def erfc_from_gaussian(x, gauss):
+    """erfc(x) for x >= 0 from ``gauss`` = exp(-x^2), Abramowitz & Stegun 7.1.26 (absolute error
+    < 1.5e-7): cheaper than ``jax.scipy.special.erfc`` in a pair loop that needs exp(-x^2) anyway."""
+    t = 1.0 / (1.0 + 0.3275911 * x)
+    return t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429)))) * gauss
+
+
+def screened_pair(r2, coupling, alpha, *, exact=False):
+    """The real-space Ewald pair (s = 1): ``(g, phi)`` at squared distances ``r2`` (> 0) [m^2] with
+    couplings ``coupling`` = k c_i c_j, where phi = -k c_i c_j erfc(alpha r)/r [J] and the force on
+    i is ``g d`` [N] for the separation d = r_i - r_j, g = phi'(r)/r.
+
+    ``exact=True`` (the reference Ewald sums) takes JAX's sqrt, exp and erfc; otherwise the pair
+    loop's own :func:`reciprocal_sqrt`, :func:`gaussian` and :func:`erfc_from_gaussian` (1.5e-7
+    absolute in erfc), for the methods whose tolerances are 1e-5 or looser."""
+    if exact:
+        inverse = 1.0 / jnp.sqrt(r2)
+        x = alpha * (r2 * inverse)
+        gauss = jnp.exp(-x * x)
+        erfc = jax.scipy.special.erfc(x)
+    else:
+        inverse = reciprocal_sqrt(r2)
+        x = alpha * (r2 * inverse)
+        gauss = gaussian(x)
+        erfc = erfc_from_gaussian(x, gauss)
+    potential = -coupling * erfc * inverse
+    g = (potential - coupling * gauss * (2.0 * alpha / math.sqrt(math.pi))) * (inverse * inverse)
+    return g, potential
+
+
 def inverse_power(r2, exponent):
     """r^(-s) from r^2; fast paths for s = 1 (:func:`reciprocal_sqrt`) and s = 2 (pow is ~1.7x
     slower on CPU)."""
@@ -124,4 +154,5 @@ def inverse_square(inverse, r2, exponent):
     return inverse if exponent == 2.0 else 1.0 / r2
 
 
-__all__ = ["floating", "gaussian", "in_precision", "inverse_power", "inverse_square", "reciprocal_sqrt"]
+__all__ = ["erfc_from_gaussian", "floating", "gaussian", "in_precision", "inverse_power", "inverse_square", "reciprocal_sqrt",
+           "screened_pair"]

@@ -25,23 +25,20 @@ import numpy as np
 from granjax._jax_md import dataclasses
 from granjax._validation import require_in_range
 from granjax.boundary import minimum_image
-from granjax.forces.cells import cell_ordered_tiles, cell_table
+from granjax.forces.cells import (
+    cell_counts,
+    cell_index,
+    cell_ordered_tiles,
+    cell_table,
+    flat_cell_id,
+)
 from granjax.forces.direct import _sum_rows
-from granjax.forces.kernel import gaussian, reciprocal_sqrt
+from granjax.forces.kernel import screened_pair
 from granjax.runtime import compiler
 from granjax.runtime.memory import FLOAT, require_memory
 
 _STENCIL = np.array([-1, 0, 1])
 LIST_TILE = 2048  # targets per pass over a pair list
-
-
-def _erfc(x, gauss):
-    """erfc(x) for x >= 0 from exp(-x^2), Abramowitz & Stegun 7.1.26 (absolute error < 1.5e-7).
-
-    Cheaper than jax.scipy.special.erfc inside the pair loop, where exp(-x^2) is needed anyway.
-    """
-    t = 1.0 / (1.0 + 0.3275911 * x)
-    return t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429)))) * gauss
 
 
 @dataclasses.dataclass
@@ -113,17 +110,13 @@ class ScreenedPairs:
 
     def occupancy(self, positions):
         """The fullest cell's count for host positions [N, 3] (numpy)."""
-        cells = np.asarray(self.cells)
-        cell = np.clip(np.floor(np.asarray(positions) / (np.asarray(self.box) / cells)).astype(int), 0, cells - 1)
-        return int(np.bincount(np.ravel_multi_index(cell.T, self.cells)).max())
+        return int(cell_counts(positions, self.box, self.cells).max())
 
     def _cell(self, positions):
-        width = jnp.asarray(self.box) / jnp.asarray(self.cells)
-        return jnp.clip(jnp.floor(positions / width).astype(jnp.int32), 0, jnp.asarray(self.cells) - 1)
+        return cell_index(positions, jnp.asarray(self.box) / jnp.asarray(self.cells), self.cells)
 
     def _flat_id(self, cell):
-        _, ny, nz = self.cells
-        return (cell[..., 0] * ny + cell[..., 1]) * nz + cell[..., 2]
+        return flat_cell_id(cell, self.cells)
 
     def cell_table(self, positions):
         """[cells, capacity] particle indices per short-range cell (N pads) and the fullest count."""
@@ -157,15 +150,10 @@ class ScreenedPairs:
         """(F_x, F_y, F_z [N], phi_s [J]) on a target from sources at displacements ``d`` [m]
         with squared distances ``r2`` and couplings k c_i c_j: the screened force and the
         shifted potential of the pairs closer than r_c (the others give zeros)."""
-        split = 2.0 * self.split
         use = (r2 < self.cutoff**2) & (r2 > 0.0)
-        inverse = reciprocal_sqrt(jnp.where(use, r2, 1.0))
-        scaled = r2 * inverse * (1.0 / split)
-        gauss = gaussian(scaled)
         coupling = jnp.where(use, coupling, 0.0)
-        screened = -coupling * _erfc(scaled, gauss) * inverse  # phi_s = erfc(r/2r_s)/r
-        # F_i = k c_i c_j phi_s'(r) d/r
-        g = (screened - coupling * gauss * (2.0 / (math.sqrt(math.pi) * split))) * inverse**2
+        # phi_s = erfc(r/2r_s)/r: the Ewald kernel at alpha = 1/(2 r_s)
+        g, screened = screened_pair(jnp.where(use, r2, 1.0), coupling, 1.0 / (2.0 * self.split))
         return g * d[0], g * d[1], g * d[2], screened + coupling * self._edge
 
     @property

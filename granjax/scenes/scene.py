@@ -12,7 +12,6 @@ from granjax._validation import (
     require_choice,
     require_in_range,
     require_table,
-    require_toml,
     require_type,
 )
 from granjax.constants import strength_from_thesis
