@@ -46,6 +46,7 @@ nav:
       - Contacts and the clamp calibration: methods/contacts.md
       - Long-range forces (direct, HLC, PME, P3M): methods/long_range.md
       - Multiple time stepping: methods/multiple_time_stepping.md
+      - "Liquid-state theory of the barrier": methods/liquid_theory.md
       - "Long range at the thesis's size": methods/long_range_performance.md
   - Validation against the thesis: validation.md
   - Performance: performance.md

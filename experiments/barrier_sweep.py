@@ -163,8 +163,9 @@ def structural_route(shaped, collision_ratio, collision_error):
     return {"contact_ratio": mean.tolist(), "contact_error": error.tolist(), "route_pull": pull.tolist()}
 
 
-def fits(shaped, signed):
-    """Per-density fits on the replicas combined, each with Hessian and bootstrap errors."""
+def measurable_points(shaped, signed):
+    """The points the fits may take, at one density: (mean x [P], the mask of measurable points
+    [P], the replicas' combined ratio [P] and its error [P])."""
     x = shaped["order_parameter"].mean(axis=0)
     ratio, error = shaped["ratio"], shaped["error"]
     # a point where some replica counted fewer than MIN_COLLISIONS has no usable Poisson error (at
@@ -180,6 +181,13 @@ def fits(shaped, signed):
     # homogeneous gas collides no more often than two particles do, 2 - exp(-x); more than 5 sigma
     # above that is a cluster (measured: f/f0 = 2.4-75 where the box's Jeans threshold is passed)
     measurable &= ~((signed < 0) & (combined - np.asarray(theory.attractive_correction(x)) > 5.0 * combined_error))
+    return x, measurable, combined, combined_error
+
+
+def fits(shaped, signed):
+    """Per-density fits on the replicas combined, each with Hessian and bootstrap errors."""
+    ratio, error = shaped["ratio"], shaped["error"]
+    x, measurable, combined, _ = measurable_points(shaped, signed)
     repulsive, attractive = (signed > 0) & measurable, (signed < 0) & measurable
     linear_regime = repulsive & (signed <= 1.0)
 

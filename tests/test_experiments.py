@@ -67,3 +67,23 @@ def test_thesis_size_cooling_deepens_and_resumes(tmp_path):
     assert ratio - 3.0 * error > float(theory.repulsive_correction(x))
     assert numbers[216]["duration_s"] == records[0].time[-1]
     assert (tmp_path / "repulsive_cooling_sizes.png").exists()
+
+
+def test_barrier_theory_quick(tmp_path):
+    """The OZ theory beside the recorded sweep (quick: nu = 0.01 and 0.038, HNC and RHNC): at
+    nu = 0.01 HNC predicts every measured point within 3 standard errors with no fitted
+    parameter (5 points: were the theory exact, all inside 3 sigma with probability 99 %),
+    where the Debye-Hueckel barrier misses by more than 10; the predicted delta lies within
+    10 % of the thesis's Table 4.2 value at both densities."""
+    from experiments import barrier_theory
+
+    numbers = barrier_theory.run(tmp_path, quick=True)
+    dilute = numbers["densities"]["0.01"]
+    assert dilute["closures"]["hnc"]["solved"] == dilute["closures"]["hnc"]["points"]
+    assert dilute["closures"]["hnc"]["max_abs_pull"] < 3.0
+    assert dilute["Debye-Hueckel"]["max_abs_pull"] > 10.0
+    for nu, entry in numbers["densities"].items():
+        delta = entry["closures"]["hnc"]["predicted_delta_epsilon"]["delta"]
+        assert abs(delta / theory.THESIS_TABLE_4_2[float(nu)]["delta"] - 1) < 0.1
+    for name in ("barrier_theory.h5", "barrier_theory.png", "barrier_theory.md"):
+        assert (tmp_path / name).exists()

@@ -2,7 +2,9 @@
 
 Everything is jax.numpy: it broadcasts, vmaps and differentiates. Modules: ``kinetic`` (Enskog,
 Haff), ``corrections`` (two-particle and effective-barrier factors), ``cooling`` (the energy ODE
-with diffrax), ``instability`` (cluster and shear thresholds).
+with diffrax), ``instability`` (cluster and shear thresholds), ``liquid`` (the Ornstein-Zernike
+equation for charged hard spheres: g(r) and the barrier ratio g(2a)/g0(2a) with no fitted
+parameter).
 """
 
 from granjax.theory.cooling import CoolingCurve, cooling_curve
@@ -42,8 +44,10 @@ from granjax.theory.kinetic import (
     haff_time_scale,
     number_density,
 )
+from granjax.theory.liquid import CLOSURES, barrier_ratio, pair_correlation
 
 __all__ = [
+    "CLOSURES", "barrier_ratio", "pair_correlation",
     "CoolingCurve", "cooling_curve", "THESIS_ALPHA_FITS", "THESIS_BARRIER_FIT", "THESIS_TABLE_4_2", "THESIS_TABLE_4_3",
     "arrhenius_alpha", "attractive_correction", "attractive_correction_erf", "attractive_correction_taylor",
     "attractive_linear_correction", "barrier_fit_parameters", "contact_energy", "linear_barrier_correction",

@@ -1,0 +1,249 @@
+"""The barrier from liquid-state theory, with no fitted parameter, beside the elastic sweeps.
+
+The thesis fits its correction for repulsion, g(2a)/g0(2a) = exp(-delta x)(1 + epsilon x^2)
+(eqs 4.25-4.26, six parameters over the densities of Table 4.2). Here the Ornstein-Zernike
+equation for charged hard spheres in a neutralising background (granjax.theory.liquid) predicts
+it from nu and x alone, closure by closure, and every prediction is set beside the measured sweep
+(experiments/results/barrier_sweep_full: N = 1000, x to 25, three replicas, the collision-rate
+route f_E/f0_E of eq 4.23 with its Poisson error), the thesis's fit and the Debye-Hueckel barrier
+exp(-x/(1 + kappa 2a)), in standard errors per point. Also:
+
+* delta and epsilon of Table 4.2 predicted: eq 4.25 fitted to the theory's curve at the sweep's
+  points with the sweep's weights;
+* one closure parameter fitted through the differentiable solver: the packing of the RHNC
+  hard-sphere bridge, with optax (L-BFGS on the chi^2 of the points; its error from the chi^2
+  curvature), beside the zero-parameter value (the gas's own volume fraction).
+
+    python -m experiments.barrier_theory [--quick] [--out experiments/out/barrier_theory]
+
+Quick: the two lower densities, HNC and RHNC, the sweep's points and a 6-point curve, no bridge
+fit. Full: the four densities and all closures, a 26-point curve, the bridge fit per density.
+No simulation runs here: the measured points are the recorded sweep's.
+"""
+
+import json
+import math
+import pathlib
+import time
+
+import h5py
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from experiments.barrier_sweep import measurable_points
+from experiments.common import main_for, save_figure
+from granjax import theory
+from granjax.runtime.host import configure_cpu, machine
+from granjax.studies import fitting
+from granjax.theory import liquid
+
+SWEEP = pathlib.Path(__file__).parent / "results" / "barrier_sweep_full" / "barrier_sweep.h5"
+DENSITIES = (0.010, 0.038, 0.076, 0.152)
+
+
+def sweep_points(nu, path=SWEEP):
+    """The measured repulsive points at one density: (x [P], f_E/f0_E [P], error [P]) of the
+    points the sweep's own fits take (measurable, x > 0), and its x = 0 point (ratio, error)."""
+    with h5py.File(path, "r") as f:
+        group = f[f"nu_{nu}"]
+        shaped = {key: group[key][()] for key in group if key != "signed_x_design"}
+        signed = group["signed_x_design"][()]
+    x, measurable, ratio, error = measurable_points(shaped, signed)
+    keep = measurable & (signed > 0)
+    zero = measurable & (signed == 0)
+    return x[keep], ratio[keep], error[keep], (float(ratio[zero][0]), float(error[zero][0]))
+
+
+def predictions(nu, x, closure):
+    """g(2a)/g0(2a) [P] of one closure at the couplings ``x`` (NaN where the OZ iteration finds no
+    solution), in one vmapped solve."""
+    solve = jax.vmap(lambda coupling: liquid.pair_correlation(nu, coupling, closure=closure))
+    charged = solve(jnp.asarray(x, float))
+    neutral = liquid.pair_correlation(nu, 0.0, closure=closure, ramp=1)
+    ratio = np.asarray(charged.contact) / float(neutral.contact)
+    return np.where(np.asarray(charged.residual) < 1e-9, ratio, np.nan)
+
+
+def pulls(model, ratio, error):
+    """(model - data)/error per point, and the summary: chi^2/P, max |pull|, points solved."""
+    pull = (np.asarray(model) - ratio) / error
+    solved = np.isfinite(pull)
+    return pull, {"chi2_per_point": float(np.mean(pull[solved] ** 2)) if solved.any() else None,
+                  "max_abs_pull": float(np.max(np.abs(pull[solved]))) if solved.any() else None,
+                  "solved": int(solved.sum()), "points": int(pull.size)}
+
+
+def fit_bridge_packing(nu, x, ratio, error, iterations=12):
+    """The RHNC bridge's packing fitted to the measured ratios through the differentiable solver:
+    (value, error from the chi^2 curvature, chi^2 at the best value)."""
+
+    def chi2(log_packing):
+        packing = jnp.exp(log_packing)
+        model = jax.vmap(lambda c: liquid.pair_correlation(nu, c, closure="rhnc", bridge_packing=packing).contact)(
+            jnp.asarray(x, float))
+        neutral = liquid.pair_correlation(nu, 0.0, closure="rhnc", bridge_packing=packing, ramp=1).contact
+        return jnp.sum(((model / neutral - ratio) / error) ** 2)
+
+    value_and_grad = jax.value_and_grad(chi2)
+    optimizer = optax.lbfgs()
+    parameter = jnp.asarray(math.log(nu))
+    state = optimizer.init(parameter)
+    for _ in range(iterations):
+        value, grad = value_and_grad(parameter)
+        updates, state = optimizer.update(grad, state, parameter, value=value, grad=grad, value_fn=chi2)
+        parameter = optax.apply_updates(parameter, updates)
+    step = 1e-3
+    curvature = (float(jax.grad(chi2)(parameter + step)) - float(jax.grad(chi2)(parameter - step))) / (2 * step)
+    best = float(jnp.exp(parameter))
+    # chi^2/2 curvature in log packing -> error of the packing (Delta chi^2 = 1)
+    return best, best * math.sqrt(2.0 / curvature) if curvature > 0 else math.inf, float(chi2(parameter))
+
+
+def run(out, quick=False):
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    densities = DENSITIES[:2] if quick else DENSITIES
+    closures = ("hnc", "rhnc") if quick else liquid.CLOSURES
+    curve_x = np.linspace(0.0, 25.0, 6 if quick else 26)
+    numbers = {"machine": machine(), "quick": quick, "densities": {}}
+    for nu in densities:
+        x, ratio, error, zero = sweep_points(nu)
+        entry = {"x": x.tolist(), "ratio": ratio.tolist(), "error": error.tolist(), "x0_ratio": zero, "closures": {}}
+        delta, epsilon = theory.barrier_fit_parameters(nu)
+        references = {"thesis eq 4.25/4.26": theory.quadratic_barrier_correction(x, delta, epsilon),
+                      "Debye-Hueckel": theory.screened_correction(x, nu)}
+        for name, model in references.items():
+            entry[name] = {"prediction": np.asarray(model).tolist(), **pulls(model, ratio, error)[1]}
+        for closure in closures:
+            model = predictions(nu, x, closure)
+            pull, summary = pulls(model, ratio, error)
+            curve = predictions(nu, curve_x, closure)
+            solved = np.isfinite(model)
+            predicted = None
+            if solved.sum() >= 3:
+                fit = fitting.fit_quadratic_barrier(x[solved], model[solved], error[solved])
+                predicted = {k: fit.parameters[k] for k in ("delta", "epsilon")}
+            # the same with the theory scaled by the sweep's own x = 0 point (its shared offset)
+            rescaled = pulls(model * zero[0], ratio, error)[1]
+            entry["closures"][closure] = {"prediction": model.tolist(), "pull": pull.tolist(), **summary,
+                                          "rescaled": rescaled, "curve": curve.tolist(),
+                                          "predicted_delta_epsilon": predicted}
+        if not quick:
+            best, spread, chi2 = fit_bridge_packing(nu, x, ratio, error)
+            entry["bridge_fit"] = {"packing": best, "error": spread, "chi2_per_point": chi2 / len(x)}
+        numbers["densities"][str(nu)] = entry
+    numbers["curve_x"] = curve_x.tolist()
+    numbers["wall_seconds"] = time.perf_counter() - start
+    write(out, numbers)
+    return numbers
+
+
+def write(out, numbers):
+    tmp = out / "barrier_theory.h5.tmp"
+    with h5py.File(tmp, "w") as f:
+        f.attrs["machine"] = json.dumps(numbers["machine"])
+        f["curve_x"] = numbers["curve_x"]
+        for nu, entry in numbers["densities"].items():
+            group = f.create_group(f"nu_{nu}")
+            for key in ("x", "ratio", "error"):
+                group[key] = entry[key]
+            for closure, values in entry["closures"].items():
+                group[f"{closure}/prediction"] = values["prediction"]
+                group[f"{closure}/curve"] = values["curve"]
+    tmp.replace(out / "barrier_theory.h5")
+    (out / "barrier_theory.json").write_text(json.dumps(numbers, indent=1, default=float))
+    plot(out / "barrier_theory.png", numbers)
+    (out / "barrier_theory.md").write_text(summary(numbers))
+
+
+def plot(path, numbers):
+    import matplotlib.pyplot as plt
+
+    densities = numbers["densities"]
+    fig, axes = plt.subplots(1, len(densities), figsize=(4.2 * len(densities), 3.8), squeeze=False)
+    x_curve = np.asarray(numbers["curve_x"])
+    for ax, (nu, entry) in zip(axes[0], densities.items()):
+        ax.errorbar(entry["x"], entry["ratio"], entry["error"], fmt="ko", ms=3, label="sweep f_E/f0_E")
+        for closure, values in entry["closures"].items():
+            ax.semilogy(x_curve, values["curve"], label=closure.upper())
+        nu_value = float(nu)
+        delta, epsilon = theory.barrier_fit_parameters(nu_value)
+        ax.semilogy(x_curve, theory.quadratic_barrier_correction(x_curve, delta, epsilon), "k--", label="thesis 4.25/4.26")
+        ax.semilogy(x_curve, theory.screened_correction(x_curve, nu_value), "k:", label="Debye-Hueckel")
+        ax.set(title=f"nu = {nu}", xlabel="x = E_b/(m T_g)", ylabel="g(2a)/g0(2a)", ylim=(1e-3, 1.2))
+    axes[0][0].legend(fontsize=7)
+    save_figure(fig, path)
+
+
+def _machine_line(machine):
+    return f"{machine['cpu']} ({machine['simd']}), {machine['cores_usable']} cores, jax {machine['jax']}"
+
+
+def _table(header, rows):
+    """Markdown table lines: ``header`` cells, then one line per row of cells."""
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+
+
+def _agreement(values, rescaled=False):
+    values = values["rescaled"] if rescaled else values
+    if values["chi2_per_point"] is None:
+        return "no solution"
+    solved = "" if rescaled else f" ({values['solved']}/{values['points']})"
+    return f"{values['chi2_per_point']:.1f}, {values['max_abs_pull']:.1f}{solved}"
+
+
+def summary(numbers):
+    densities = numbers["densities"]
+    closures = list(next(iter(densities.values()))["closures"])
+    references = ["thesis eq 4.25/4.26", "Debye-Hueckel"]
+    lines = ["# The barrier from the Ornstein-Zernike equation (beyond the thesis; eqs 4.19, 4.25-4.26)", "",
+             f"Mode: {'quick' if numbers['quick'] else 'full'}; {_machine_line(numbers['machine'])}; "
+             f"{numbers['wall_seconds']:.0f} s. Measured: the elastic sweep of experiments/barrier_sweep.py "
+             "(full mode, N = 1000, its fitted points, f_E/f0_E with Poisson errors). Theory: granjax.theory.liquid, "
+             "64 points a diameter to 32 diameters, no fitted parameter.", "",
+             "Agreement with the sweep per density: chi^2 per point and the largest |pull| (standard errors), "
+             "points solved / points.", ""]
+    lines += _table(["nu"] + closures + references,
+                    [[nu] + [_agreement(e["closures"][c]) for c in closures] + [_agreement(e[r]) for r in references]
+                     for nu, e in densities.items()])
+    lines += ["", "The same with each closure scaled by the sweep's own x = 0 ratio (the offset that the Enskog "
+              "normalisation gives every point; the x = 0 point's own error ignored):", ""]
+    lines += _table(["nu"] + closures, [[nu] + [_agreement(e["closures"][c], rescaled=True) for c in closures]
+                                        for nu, e in densities.items()])
+    lines += ["", "delta and epsilon of eq 4.25 predicted (eq 4.25 fitted to each closure's curve at the sweep's "
+              "points and weights) beside the thesis's Table 4.2:", ""]
+
+    def predicted(values):
+        p = values["predicted_delta_epsilon"]
+        return "-" if p is None else f"{p['delta']:.3f}, {p['epsilon']:.4f}"
+
+    lines += _table(["nu", "thesis delta, epsilon"] + closures,
+                    [[nu, "{delta}, {epsilon}".format(**theory.THESIS_TABLE_4_2[float(nu)])]
+                     + [predicted(e["closures"][c]) for c in closures] for nu, e in densities.items()])
+    if any("bridge_fit" in e for e in densities.values()):
+        lines += ["", "One closure parameter fitted through the differentiable solver (optax L-BFGS on chi^2): the "
+                  "packing of the RHNC hard-sphere bridge, against its zero-parameter value nu:", ""]
+        lines += _table(["nu", "fitted packing", "chi^2 per point (fitted)", "chi^2 per point (packing = nu)"],
+                        [[nu, f"{e['bridge_fit']['packing']:.3f} +- {e['bridge_fit']['error']:.3f}",
+                          f"{e['bridge_fit']['chi2_per_point']:.1f}", f"{e['closures']['rhnc']['chi2_per_point']:.1f}"]
+                         for nu, e in densities.items()])
+    zero = {nu: e["x0_ratio"] for nu, e in numbers["densities"].items()}
+    lines += ["", "Reading: a pull > 0 means the theory predicts more collisions than measured. Every closure "
+              "is normalised by its own uncharged contact value, the sweep by the Enskog rate with "
+              "Carnahan-Starling's g0; the sweep's x = 0 points sit at "
+              + ", ".join(f"{v[0]:.3f} +- {v[1]:.3f} (nu = {nu})" for nu, v in zero.items())
+              + ", the offset every x > 0 point shares. The measured gas has the minimum-image direct sum, "
+              "the theory a neutralising background (the periodic Ewald-type system).", ""]
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    configure_cpu()
+    main_for(__doc__, "barrier_theory", run, argv)
+
+
+if __name__ == "__main__":
+    main()

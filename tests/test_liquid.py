@@ -1,0 +1,122 @@
+"""The Ornstein-Zernike solver (granjax.theory.liquid) against published numbers and exact relations.
+
+Tolerances: the grid's own error (second order in the spacing, measured below by halving it),
+the quoted accuracy of the closures in the literature, and finite differences for gradients.
+"""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from granjax.theory import liquid
+
+FINE = liquid.RadialGrid(points=128, diameters=32)
+
+
+def _contact(eta, closure, grid=liquid.RadialGrid()):
+    return float(liquid.pair_correlation(eta, 0.0, closure=closure, grid=grid, ramp=1).contact)
+
+
+@pytest.mark.parametrize("eta", [0.1, 0.2, 0.3, 0.4])
+def test_percus_yevick_contact_value_is_the_analytic_one(eta):
+    """Hard spheres, PY: g(2a+) = (1 + eta/2)/(1 - eta)^2 (Wertheim, Thiele 1963). The grid error
+    falls as dr^2 (x4 a halving, 64 -> 128 points a diameter), so the Richardson value
+    (4 g_128 - g_64)/3 must meet the analytic one far closer than either."""
+    exact = (1 + eta / 2) / (1 - eta) ** 2
+    coarse, fine = _contact(eta, "py"), _contact(eta, "py", FINE)
+    assert abs(coarse / exact - 1) < 1.2e-3
+    assert 3.5 < (coarse - exact) / (fine - exact) < 4.5
+    assert abs((4 * fine - coarse) / 3 / exact - 1) < 2e-5
+
+
+@pytest.mark.parametrize("eta", [0.1, 0.2, 0.3, 0.4])
+def test_reference_hnc_hard_spheres_sit_near_carnahan_starling(eta):
+    """RHNC with the Malijevsky-Labik bridge reproduces simulated hard-sphere contact values to
+    about 1 %, where HNC overshoots (at eta = 0.4 by 24 %) and PY undershoots (10 %):
+    Carnahan-Starling (1 - eta/2)/(1 - eta)^3, itself within ~1 % of simulation here."""
+    cs = (1 - eta / 2) / (1 - eta) ** 3
+    assert abs(_contact(eta, "rhnc") / cs - 1) < 0.01
+    assert _contact(eta, "hnc") > _contact(eta, "rhnc") > _contact(eta, "py")
+
+
+def _ocp_energy_mc(gamma):
+    """The one-component plasma's excess energy per particle, beta U/N, from the Monte Carlo fit of
+    Slattery, Doolen and DeWitt (Phys. Rev. A 26, 2255, 1982), valid for 1 <= Gamma <= 160."""
+    return -0.89752 * gamma + 0.94544 * gamma**0.25 + 0.17954 * gamma**-0.25 - 0.80049
+
+
+@pytest.mark.parametrize("gamma", [1.0, 10.0, 100.0])
+def test_hnc_one_component_plasma_energy_within_one_percent_of_monte_carlo(gamma):
+    """Point charges in a neutralising background, lengths in Wigner-Seitz radii (rho = 3/(4 pi):
+    volume_fraction 1/8), beta u = Gamma/r. HNC is known to lie within ~1 % of the simulated
+    energies over Gamma = 1-100 (e.g. Ng, J. Chem. Phys. 61, 2680, 1974)."""
+    result = liquid.pair_correlation(0.125, gamma, hard_core=False, ramp=12)
+    energy = float(liquid.excess_energy(result, 0.125, gamma))
+    assert abs(energy / _ocp_energy_mc(gamma) - 1) < 0.01
+
+
+@pytest.mark.parametrize("volume_fraction, coupling", [(0.076, 4.0), (0.152, 20.0)])
+def test_perfect_screening_and_the_stillinger_lovett_rule(volume_fraction, coupling):
+    """A neutralising background screens every charge perfectly, S(0) = 0, and the second moment
+    obeys Stillinger-Lovett, S(k) = k^2/kappa^2 + O(k^4) with kappa^2 = 4 pi rho x (x in units
+    of the diameter): at the grid's first k (k/kappa ~ 0.01-0.04) the O(k^4) term is < 0.2 %."""
+    result = liquid.pair_correlation(volume_fraction, coupling)
+    kappa2 = 4 * math.pi * (6 * volume_fraction / math.pi) * coupling
+    k, s = float(result.k[0]), float(result.structure_factor[0])
+    assert abs(s * kappa2 / k**2 - 1) < 2e-3
+
+
+def test_the_contact_value_converges_with_the_grid_and_the_box():
+    """At nu = 0.076, x = 8 the contact value moves by < 1e-3 when the spacing halves or the box
+    doubles: the default grid's error is below the sweeps' statistical errors (~1-3 %)."""
+    base = float(liquid.pair_correlation(0.076, 8.0).contact)
+    finer = float(liquid.pair_correlation(0.076, 8.0, grid=FINE).contact)
+    wider = float(liquid.pair_correlation(0.076, 8.0, grid=liquid.RadialGrid(64, 64)).contact)
+    assert abs(finer / base - 1) < 1e-3
+    assert abs(wider / base - 1) < 1e-6
+
+
+def test_gradients_by_implicit_differentiation_match_finite_differences():
+    def contact(nu, x, packing):
+        return liquid.pair_correlation(nu, x, closure="rhnc", bridge_packing=packing).contact
+
+    point = (0.076, 4.0, 0.076)
+    gradient = jax.grad(contact, argnums=(0, 1, 2))(*point)
+    for k, analytic in enumerate(gradient):
+        step = 1e-5 * point[k]
+        up, down = list(point), list(point)
+        up[k] += step
+        down[k] -= step
+        numeric = (float(contact(*up)) - float(contact(*down))) / (2 * step)
+        # central differences: truncation ~ step^2 g''' and round-off ~ 1e-12 / step
+        assert abs(float(analytic) / numeric - 1) < 1e-6, (k, float(analytic), numeric)
+
+
+def test_barrier_ratio_limits_and_a_vmapped_table():
+    """g(2a)/g0(2a) is 1 at x = 0; in the dilute limit it tends to the Debye-Hueckel barrier
+    exp(-x/(1 + kappa 2a)) (the limiting law; screening still lowers the barrier by 7 % at
+    nu = 1e-4, kappa 2a = 0.07, so the two-particle exp(-x) of eq 4.17 is reached only as
+    kappa -> 0); a vmapped table equals the point-by-point values."""
+    from granjax import theory
+
+    assert float(liquid.barrier_ratio(0.076, 0.0)) == pytest.approx(1.0, abs=1e-12)
+    dilute = float(liquid.barrier_ratio(1e-4, 2.0))
+    # the effective barrier -ln(ratio) against DH's x/(1 + kappa 2a): first order in kappa 2a,
+    # so within a few (kappa 2a)^2 x ~ 1 %
+    assert math.log(dilute) / math.log(float(theory.screened_correction(2.0, 1e-4))) == pytest.approx(1.0, abs=0.01)
+    assert dilute > math.exp(-2.0)
+    table = jax.vmap(lambda x: liquid.barrier_ratio(0.076, x))(jnp.array([1.0, 4.0, 9.0]))
+    single = [float(liquid.barrier_ratio(0.076, x)) for x in (1.0, 4.0, 9.0)]
+    np.testing.assert_allclose(np.asarray(table), single, rtol=1e-10)
+
+
+def test_bad_inputs_are_refused_with_the_parameter_named():
+    with pytest.raises(ValueError, match="coupling = -1: attraction"):
+        liquid.pair_correlation(0.076, -1.0)
+    with pytest.raises(ValueError, match="volume_fraction"):
+        liquid.pair_correlation(0.6, 1.0)
+    with pytest.raises(ValueError, match="closure"):
+        liquid.pair_correlation(0.076, 1.0, closure="msa")
