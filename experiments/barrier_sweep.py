@@ -40,9 +40,11 @@ import numpy as np
 import scipy.stats
 
 import granjax
-from granjax.host import configure_cpu
 from experiments.common import main_for, save_figure
-from granjax import fitting, observables, sweep, theory
+from granjax import theory
+from granjax.analysis import observables
+from granjax.runtime.host import configure_cpu
+from granjax.studies import fitting, sweep
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
 BOOTSTRAP = 200
@@ -113,7 +115,7 @@ def measure(nu, quick):
 
 def contact_ratios(snapshots, box, radius, nu):
     """[M] eq 4.23's structural route, g(2a)/g0(2a), of each member from its production snapshots
-    [S, M, N, 3] (appendix C's extrapolation, :func:`granjax.observables.contact_value`)."""
+    [S, M, N, 3] (appendix C's extrapolation, :func:`granjax.analysis.observables.contact_value`)."""
     g0 = float(theory.g0_contact(nu))
     return np.array([float(observables.contact_value(snapshots[:, m], box, radius)) / g0
                      for m in range(snapshots.shape[1])])
@@ -161,8 +163,9 @@ def structural_route(shaped, collision_ratio, collision_error):
     return {"contact_ratio": mean.tolist(), "contact_error": error.tolist(), "route_pull": pull.tolist()}
 
 
-def fits(shaped, signed):
-    """Per-density fits on the replicas combined, each with Hessian and bootstrap errors."""
+def measurable_points(shaped, signed):
+    """The points the fits may take, at one density: (mean x [P], the mask of measurable points
+    [P], the replicas' combined ratio [P] and its error [P])."""
     x = shaped["order_parameter"].mean(axis=0)
     ratio, error = shaped["ratio"], shaped["error"]
     # a point where some replica counted fewer than MIN_COLLISIONS has no usable Poisson error (at
@@ -178,6 +181,13 @@ def fits(shaped, signed):
     # homogeneous gas collides no more often than two particles do, 2 - exp(-x); more than 5 sigma
     # above that is a cluster (measured: f/f0 = 2.4-75 where the box's Jeans threshold is passed)
     measurable &= ~((signed < 0) & (combined - np.asarray(theory.attractive_correction(x)) > 5.0 * combined_error))
+    return x, measurable, combined, combined_error
+
+
+def fits(shaped, signed):
+    """Per-density fits on the replicas combined, each with Hessian and bootstrap errors."""
+    ratio, error = shaped["ratio"], shaped["error"]
+    x, measurable, combined, _ = measurable_points(shaped, signed)
     repulsive, attractive = (signed > 0) & measurable, (signed < 0) & measurable
     linear_regime = repulsive & (signed <= 1.0)
 
