@@ -25,6 +25,7 @@ import json
 import math
 import pathlib
 import time
+from functools import partial
 
 import h5py
 import jax
@@ -56,14 +57,20 @@ def sweep_points(nu, path=SWEEP):
     return x[keep], ratio[keep], error[keep], (float(ratio[zero][0]), float(error[zero][0]))
 
 
+@partial(jax.jit, static_argnums=0)
+def _ratios(closure, nu, x, packing):
+    """g(2a)/g0(2a) [P] and the OZ residuals [P] at couplings ``x`` [P], compiled once per closure
+    and length (a process that compiled a program per call would run out of memory mappings)."""
+    charged = jax.vmap(lambda c: liquid.pair_correlation(nu, c, closure=closure, bridge_packing=packing))(x)
+    neutral = liquid.pair_correlation(nu, 0.0 * nu, closure=closure, bridge_packing=packing, ramp=1)
+    return charged.contact / neutral.contact, charged.residual
+
+
 def predictions(nu, x, closure):
     """g(2a)/g0(2a) [P] of one closure at the couplings ``x`` (NaN where the OZ iteration finds no
     solution), in one vmapped solve."""
-    solve = jax.vmap(lambda coupling: liquid.pair_correlation(nu, coupling, closure=closure))
-    charged = solve(jnp.asarray(x, float))
-    neutral = liquid.pair_correlation(nu, 0.0, closure=closure, ramp=1)
-    ratio = np.asarray(charged.contact) / float(neutral.contact)
-    return np.where(np.asarray(charged.residual) < 1e-9, ratio, np.nan)
+    ratio, residual = _ratios(closure, jnp.asarray(nu, float), jnp.asarray(x, float), jnp.asarray(nu, float))
+    return np.where(np.asarray(residual) < 1e-9, np.asarray(ratio), np.nan)
 
 
 def pulls(model, ratio, error):
@@ -78,27 +85,30 @@ def pulls(model, ratio, error):
 def fit_bridge_packing(nu, x, ratio, error, iterations=12):
     """The RHNC bridge's packing fitted to the measured ratios through the differentiable solver:
     (value, error from the chi^2 curvature, chi^2 at the best value)."""
+    nu, x, ratio, error = (jnp.asarray(v, float) for v in (nu, x, ratio, error))
 
     def chi2(log_packing):
-        packing = jnp.exp(log_packing)
-        model = jax.vmap(lambda c: liquid.pair_correlation(nu, c, closure="rhnc", bridge_packing=packing).contact)(
-            jnp.asarray(x, float))
-        neutral = liquid.pair_correlation(nu, 0.0, closure="rhnc", bridge_packing=packing, ramp=1).contact
-        return jnp.sum(((model / neutral - ratio) / error) ** 2)
+        model, _ = _ratios("rhnc", nu, x, jnp.exp(log_packing))
+        return jnp.sum(((model - ratio) / error) ** 2)
 
-    value_and_grad = jax.value_and_grad(chi2)
     optimizer = optax.lbfgs()
-    parameter = jnp.asarray(math.log(nu))
+
+    @jax.jit
+    def step(parameter, state):
+        value, grad = optax.value_and_grad_from_state(chi2)(parameter, state=state)
+        updates, state = optimizer.update(grad, state, parameter, value=value, grad=grad, value_fn=chi2)
+        return optax.apply_updates(parameter, updates), state
+
+    parameter = jnp.asarray(jnp.log(nu))
     state = optimizer.init(parameter)
     for _ in range(iterations):
-        value, grad = value_and_grad(parameter)
-        updates, state = optimizer.update(grad, state, parameter, value=value, grad=grad, value_fn=chi2)
-        parameter = optax.apply_updates(parameter, updates)
-    step = 1e-3
-    curvature = (float(jax.grad(chi2)(parameter + step)) - float(jax.grad(chi2)(parameter - step))) / (2 * step)
+        parameter, state = step(parameter, state)
+    slope = jax.jit(jax.grad(chi2))
+    delta = 1e-3
+    curvature = (float(slope(parameter + delta)) - float(slope(parameter - delta))) / (2 * delta)
     best = float(jnp.exp(parameter))
     # chi^2/2 curvature in log packing -> error of the packing (Delta chi^2 = 1)
-    return best, best * math.sqrt(2.0 / curvature) if curvature > 0 else math.inf, float(chi2(parameter))
+    return best, best * math.sqrt(2.0 / curvature) if curvature > 0 else math.inf, float(jax.jit(chi2)(parameter))
 
 
 def run(out, quick=False):

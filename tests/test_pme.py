@@ -17,10 +17,13 @@ def test_pme_matches_numpy_ewald():
     for charges in (np.ones(300), rng.choice([-1.0, 1.0], 300)):
         reference, reference_energy = numpy_ewald(positions, charges, -1.0, box, alpha=7.0 / box)
         force, energy = forces.pme_sum(positions, charges, -1.0, box=box)
-        # measured: 5.2e-5 and 5.4e-5 (forces), 1.0e-4 and 4.0e-5 (energy) at 3 cells, 60 mesh points
-        assert rel_rms(force, reference) < 2e-4
+        # the Python guide quotes 5.2e-5 by default and 6.4e-6 at refinement 2 (same-sign charges;
+        # mixed: 5.4e-5 and 6.5e-6): each figure held as a bound 20 % above it. The energy: 1.0e-4
+        # and 4.0e-5 at 3 cells, 60 mesh points
+        assert rel_rms(force, reference) < 1.2 * 5.2e-5
         assert abs(float(energy) / reference_energy - 1) < 5e-4
         fine, fine_energy = forces.pme_sum(positions, charges, -1.0, box=box, refinement=2)
+        assert rel_rms(fine, reference) < 1.2 * 6.4e-6
         assert rel_rms(fine, reference) < rel_rms(force, reference) / 4  # the mesh error converges (8x measured)
 
 
@@ -35,7 +38,7 @@ def test_pme_with_more_cells_than_the_minimum_image_needs():
     charges = np.ones(300)
     reference, _ = numpy_ewald(positions, charges, -1.0, box, alpha=7.0 / box)
     force = forces.pme(positions, charges, -1.0, box=box, cells=8)
-    assert rel_rms(force, reference) < 5e-4
+    assert rel_rms(force, reference) < 1.2 * 2.9e-4  # the figure the Python guide quotes, 20 % margin
     fine = forces.pme(positions, charges, -1.0, box=box, cells=8, refinement=2)
     assert rel_rms(fine, reference) < rel_rms(force, reference) / 4
 

@@ -6,7 +6,7 @@ import numpy as np
 
 
 def cell_index(positions, width, cells):
-    """Integer cell (int32) [..., 3] of positions [..., 3] [m] in a grid from the origin of
+    """Integer cell (int32) [..., 3] of positions [..., 3] (in m) in a grid from the origin of
     ``cells`` cells per axis (3 ints, or one for a cube), each ``width`` [m] (3 or one) wide.
     Positions on or past the far edge (rounding) go to the last cell, never outside the grid."""
     upper = jnp.asarray(cells, jnp.int32) - 1

@@ -48,7 +48,7 @@ def raw_moments(offset, charges):
 
 def translated(moments, shift):
     """Raw moments [14, ...] of the same charges about a reference point moved by ``-shift``
-    [3, ...] [m]: |q| r += |q| s, q r += q s, q r r^T += q r s^T + s (q r)^T + q s s^T."""
+    (3 arrays [...], in m): |q| r += |q| s, q r += q s, q r r^T += q r s^T + s (q r)^T + q s s^T."""
     q, a, first = moments[0:1], moments[1:2], moments[5:8]
     i, j = _PAIR_ROWS, _PAIR_COLUMNS
     second = first[i] * shift[j] + first[j] * shift[i] + q * shift[i] * shift[j]
@@ -130,7 +130,7 @@ def _group(positions, charges, center):
 
 
 def moments(positions, charges, center=None):
-    """:class:`Moments` of a group (positions [n, 3] [m], charges [n]) about ``center`` (default:
+    """:class:`Moments` of a group (positions [n, 3] in m, charges [n]) about ``center`` (default:
     its centre of |c|, eq 2.13)."""
     pseudo, reference = _group(positions, charges, center)
     second = jnp.zeros((3, 3))

@@ -169,9 +169,11 @@ def _iterate(closure, grid, core, model, gamma_s):
     return inverse(grid, -c_s_k + c_k / (1.0 - rho * c_k))
 
 
-def _anderson(step, start, *, memory=6, mixing=0.5, tolerance=1e-11, iterations=3000):
+def _anderson(step, start, *, memory=6, mixing=0.5, tolerance=1e-11, iterations=300):
     """The fixed point of ``step`` by Anderson mixing (Walker and Ni 2011): returns (solution,
-    largest residual |step(x) - x|, iterations)."""
+    largest residual |step(x) - x|, iterations). A converging state takes 11-17 iterations a
+    ramp stage (nu up to 0.152, x up to 25): ``iterations`` leaves a wide margin and bounds the
+    time a state without a solution costs."""
     size = start.shape[-1]
     zeros = jnp.zeros((memory, size), start.dtype)
 
