@@ -31,7 +31,7 @@ def scene_reference():
         "`granjax/scenes/scene.py`, so it lists exactly what the code accepts.",
         "",
     ]
-    from granjax.forces.registry import long_range_method, long_range_methods
+    from granjax.registry import long_range_method, long_range_methods
 
     for section in dataclasses.fields(scene_module.Scene):
         if section.name == "name":

@@ -33,10 +33,10 @@ from granjax.contact.spring_dashpot import SpringDashpot
 from granjax.dynamics.integrator import VelocityVerlet
 from granjax.dynamics.simulation import EnergyWatchdog, Progress, simulate
 from granjax.forces.model import ForceModel, Parameters
-from granjax.forces.registry import long_range_method
 from granjax.io.checkpoint import CheckpointError, restore_run, save_run
 from granjax.io.h5md import H5MDWriter, read_observable, read_records, read_snapshots
 from granjax.io.outputs import OutputError, claim_output, expected_output_bytes, writing
+from granjax.registry import long_range_method
 from granjax.runtime.sharding import spread_members
 from granjax.state import ParticleState
 
@@ -92,7 +92,7 @@ def contact_search(scene):
 
 def long_range_term(scene, positions, masses, checkpoint_state=None):
     """The :class:`~granjax.forces.term.LongRangeTerm` a scene asks for (or None), from the
-    registry (:mod:`granjax.forces.registry`) and the method's own settings: built for the run, or as a
+    registry (:mod:`granjax.registry`) and the method's own settings: built for the run, or as a
     checkpoint's ``checkpoint_state`` describes it."""
     section = scene.long_range
     if section.method == "none":

@@ -11,8 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from granjax.forces.registry import long_range_methods, register_long_range
 from granjax.forces.term import LongRangeTerm
+from granjax.registry import long_range_methods, register_long_range
 from granjax.runner import run_scene
 from granjax.scenes.files import load_scene
 

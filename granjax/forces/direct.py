@@ -34,8 +34,8 @@ from granjax.forces.kernel import (
     inverse_square,
     screened_pair,
 )
-from granjax.forces.registry import DirectSettings
 from granjax.forces.term import LongRangeTerm
+from granjax.registry import DirectSettings
 
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
 NEAREST_IMAGE = ("minimum_image", "sphere", "shifted")  # each pair through its nearest image

@@ -62,8 +62,8 @@ from granjax.forces.multipole import (
     raw_moments,
     translated,
 )
-from granjax.forces.registry import HLCSettings
 from granjax.forces.term import CellTerm, headroom_capacity
+from granjax.registry import HLCSettings
 from granjax.runtime.memory import FLOAT, INDEX, require_memory
 
 ORDERS = ("m", "m+q", "exact")

@@ -39,9 +39,9 @@ from jax import lax
 from granjax._validation import require_choice, require_in_range
 from granjax.constants import P3M_REACHABLE_TOLERANCE, PRECISIONS
 from granjax.forces.kernel import compiled_cache, in_precision
-from granjax.forces.registry import P3MSettings
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import ScreenedTerm
+from granjax.registry import P3MSettings
 from granjax.runtime.memory import FLOAT, MemoryLimitError, require_memory
 
 ORDERS = (3, 5, 7)

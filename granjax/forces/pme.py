@@ -33,9 +33,9 @@ from granjax._jax_md import electrostatics
 from granjax._validation import require_in_range
 from granjax.forces.direct import _check
 from granjax.forces.kernel import compiled_cache
-from granjax.forces.registry import PMESettings
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import ScreenedTerm
+from granjax.registry import PMESettings
 from granjax.runtime.memory import FLOAT, MemoryLimitError, require_memory
 
 # alpha r_c: the real-space pair terms beyond r_c are below erfc(3.5) ~ 7e-7 of a pair's 1/r

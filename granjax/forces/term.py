@@ -20,10 +20,10 @@ things, and nothing else:
 
 A method is built from its settings by the classmethod ``for_run(settings, ...)``; ``settings``
 is an instance of the class's ``Settings`` (a frozen dataclass: the scene keys the method
-reads, validated by itself, see :mod:`granjax.forces.registry`). P3M and PME carry the Verlet list of
+reads, validated by itself, see :mod:`granjax.registry`). P3M and PME carry the Verlet list of
 their short-range pairs (:class:`granjax.forces.screened.PairList`) as their state; its
 overflow flag is the term's. A new method, inside granjax or outside it, is a subclass
-registered with :func:`granjax.forces.registry.register_long_range`.
+registered with :func:`granjax.registry.register_long_range`.
 """
 
 import abc
@@ -36,7 +36,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax.forces.registry import NoSettings
+from granjax.registry import NoSettings
 
 
 class LongRangeTerm(abc.ABC):

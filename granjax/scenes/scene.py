@@ -15,7 +15,7 @@ from granjax._validation import (
     require_type,
 )
 from granjax.constants import strength_from_thesis
-from granjax.forces.registry import NoSettings, long_range_method, long_range_methods
+from granjax.registry import NoSettings, long_range_method, long_range_methods
 from granjax.runtime.memory import contact_pairs_per_particle, require_memory, run_bytes
 
 # contact candidates per particle in a settled ring (tau ~ 0.3, skin one diameter) are ~2-4;
@@ -106,7 +106,7 @@ class ContactSection:
 @dataclass(frozen=True)
 class LongRangeSection:
     """The ``[long_range]`` table: five keys every method shares, and the named method's own
-    keys in ``settings`` (its settings class from :mod:`granjax.forces.registry`; in TOML they sit in
+    keys in ``settings`` (its settings class from :mod:`granjax.registry`; in TOML they sit in
     the same table, e.g. ``method = "hlc"`` with ``levels = 3``)."""
 
     method: str = "none"               # "none" | "direct" | "pme" (periodic) | "hlc" | "p3m" | a registered one

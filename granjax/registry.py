@@ -9,7 +9,7 @@ allowed.
 
 Registering a method from outside granjax::
 
-    from granjax.forces.registry import register_long_range
+    from granjax.registry import register_long_range
     register_long_range("cutoff", CutoffTerm)        # CutoffTerm.Settings holds its keys
 
 after which a scene may say ``method = "cutoff"`` with the keys of ``CutoffTerm.Settings``
