@@ -16,9 +16,7 @@ Medians over repeats after jit warm-up; particle-steps per second and the ratios
 
 import argparse
 import json
-import os
 import pathlib
-import platform
 
 import jax
 import jax.numpy as jnp
@@ -27,7 +25,7 @@ import numpy as np
 import granjax
 from benchmarks.timing import median_time, scene_step_run
 from granjax.runtime import compiler
-from granjax.runtime.host import configure_cpu
+from granjax.runtime.host import configure_cpu, machine
 
 
 def granjax_step_time(number, steps, repeats):
@@ -139,8 +137,7 @@ def main(argv=None):
             row["speed_vs_lammps"] = row["lammps_s_per_step"] / ours
         rows.append(row)
         print(json.dumps(rows[-1]))
-    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__,
-                          "device": str(jax.devices()[0])},
+    report = {"machine": {**machine(), "device": str(jax.devices()[0])},
               "steps": args.steps, "repeats": args.repeats, "rows": rows}
     (out / "contact_step.json").write_text(json.dumps(report, indent=2))
     import matplotlib

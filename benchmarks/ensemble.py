@@ -14,15 +14,13 @@ Medians over repeats after jit warm-up; JSON and a PNG go to ``benchmarks/out/``
 
 import argparse
 import json
-import os
 import pathlib
-import platform
 
 import jax
 
 import granjax
 from benchmarks.timing import scene_step_time
-from granjax.runtime.host import configure_cpu
+from granjax.runtime.host import configure_cpu, machine
 
 
 def measure(number, members, single, steps, repeats):
@@ -49,8 +47,7 @@ def main(argv=None):
         for members in args.members:
             rows.append(measure(number, members, single, args.steps, args.repeats))
             print(json.dumps(rows[-1]), flush=True)
-    result = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
-                          "cpus": os.cpu_count(), "jax": jax.__version__, "devices": len(jax.devices())},
+    result = {"machine": {**machine(), "devices": len(jax.devices())},
               "rows": rows}
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

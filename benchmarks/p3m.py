@@ -12,11 +12,8 @@ the RMS force (P3M is not pairwise antisymmetric) and the fitted exponent of tim
 """
 
 import json
-import os
-import platform
 import time
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -25,7 +22,7 @@ from benchmarks.timing import arguments, median_time
 from granjax.forces.direct import direct_on, pair_sum
 from granjax.forces.p3m import compiled, for_tolerance
 from granjax.runtime import compiler
-from granjax.runtime.host import configure_cpu
+from granjax.runtime.host import configure_cpu, machine
 
 TOLERANCES = (1e-2, 1e-3)
 
@@ -67,7 +64,13 @@ def main(argv=None):
             rows.append({"config": kind, "N": number, "method": "direct", "seconds": direct_time, "ratio_to_direct": 1.0})
             print(json.dumps(rows[-1]), flush=True)
             for tolerance in TOLERANCES:
-                structure, sampled, setup = chosen(positions, charges, box, tolerance)
+                try:
+                    structure, sampled, setup = chosen(positions, charges, box, tolerance)
+                except ValueError as error:  # the tolerance is out of P3M's reach here: say so, go on
+                    rows.append({"config": kind, "N": number, "method": "p3m", "tolerance": tolerance,
+                                 "unreachable": str(error)})
+                    print(json.dumps(rows[-1]), flush=True)
+                    continue
                 fn = compiled(structure)
                 seconds, result = median_time(lambda: fn(positions, charges, 1.0), args.repeats)
                 force = np.asarray(result[0])
@@ -81,7 +84,7 @@ def main(argv=None):
                        "net_force_over_rms": float(np.linalg.norm(force.sum(0)) / np.sqrt(np.mean(np.sum(force**2, 1))))}
                 rows.append(row)
                 print(json.dumps(row), flush=True)
-    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__},
+    report = {"machine": machine(),
               "repeats": args.repeats, "rows": rows, "scaling": scaling(rows), "crossover": crossover(rows)}
     (out / "p3m.json").write_text(json.dumps(report, indent=2))
     plot(rows, out / "p3m.png")
@@ -89,7 +92,8 @@ def main(argv=None):
 
 
 def _series(rows, kind, method, tolerance=None):
-    chosen = [r for r in rows if r["config"] == kind and r["method"] == method and r.get("tolerance") == tolerance]
+    chosen = [r for r in rows if r["config"] == kind and r["method"] == method and r.get("tolerance") == tolerance
+              and "seconds" in r]
     return np.array([r["N"] for r in chosen]), np.array([r["seconds"] for r in chosen])
 
 
@@ -109,7 +113,8 @@ def crossover(rows):
     found = {}
     for kind in ("open", "ring"):
         for tolerance in TOLERANCES:
-            faster = [r["N"] for r in rows if r["config"] == kind and r.get("tolerance") == tolerance and r["ratio_to_direct"] < 1]
+            faster = [r["N"] for r in rows if r["config"] == kind and r.get("tolerance") == tolerance
+                      and r.get("ratio_to_direct", 1.0) < 1]
             found[f"{kind} {tolerance:g}"] = min(faster) if faster else None
     return found
 

@@ -22,9 +22,7 @@ import collections
 import glob
 import gzip
 import json
-import os
 import pathlib
-import platform
 import re
 import shutil
 import tempfile
@@ -35,7 +33,7 @@ import jax.numpy as jnp
 import granjax
 from benchmarks.timing import median_time, scene_step_run
 from granjax.runtime import compiler
-from granjax.runtime.host import configure_cpu
+from granjax.runtime.host import configure_cpu, machine
 
 PHASES = ("rebuild_check", "rebuild", "drift", "candidates", "compaction", "law", "scatter", "kick")
 INNERMOST_FIRST = ("candidates", "compaction", "law", "scatter", *PHASES[:3], "kick")  # scopes nest in kick
@@ -119,8 +117,7 @@ def main(argv=None):
         print(json.dumps(row), flush=True)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__,
-                          "devices": len(jax.devices())}, "bandwidth_bytes_per_s": rate, "rows": rows}
+    report = {"machine": {**machine(), "devices": len(jax.devices())}, "bandwidth_bytes_per_s": rate, "rows": rows}
     (out / "profile_step.json").write_text(json.dumps(report, indent=2))
     header = "| members x N | ns / particle-step | kernels / step | " + " | ".join((*PHASES, "loop")) + " | floor ns | x floor |"
     lines = [header, "|" + "---|" * (len(PHASES) + 6)]

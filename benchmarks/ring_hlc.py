@@ -13,9 +13,7 @@ divergence only.
 
 import argparse
 import json
-import os
 import pathlib
-import platform
 
 import jax
 import numpy as np
@@ -24,7 +22,7 @@ from benchmarks.timing import median_time
 from granjax import rings
 from granjax.dynamics import simulation
 from granjax.forces import direct, hlc
-from granjax.runtime.host import configure_cpu
+from granjax.runtime.host import configure_cpu, machine
 
 
 def variants(number):
@@ -79,8 +77,7 @@ def main(argv=None):
                 rings.kepler_dispersion(p_h[0], v_h[0], central) / rings.kepler_dispersion(p_d[0], v_d[0], central) - 1)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    report = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "jax": jax.__version__,
-                          "device": str(jax.devices()[0])},
+    report = {"machine": {**machine(), "device": str(jax.devices()[0])},
               "number": args.number, "run_steps": args.run_steps, "rows": rows}
     (out / "ring_hlc.json").write_text(json.dumps(report, indent=2))
     print(json.dumps(report, indent=2))

@@ -18,9 +18,7 @@ numerics of one model.
 
 import argparse
 import json
-import os
 import pathlib
-import platform
 import statistics
 import time
 
@@ -31,7 +29,7 @@ from granjax import rings
 from granjax.analysis import records
 from granjax.dynamics import simulation
 from granjax.forces import GRAVITATIONAL_CONSTANT
-from granjax.runtime.host import configure_cpu
+from granjax.runtime.host import configure_cpu, machine
 
 
 def granjax_run(scene, steps, repeats):
@@ -126,7 +124,7 @@ def main(argv=None):
         }
     import rebound
 
-    result = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
+    result = {"machine": {**machine(), "device": str(jax.devices()[0])},
               "rebound": rebound.__version__, "number": args.number, "steps": args.steps,
               "orbits": args.steps / per_orbit, "restitution": args.restitution, "rows": rows}
     out = pathlib.Path(args.out)

@@ -12,14 +12,13 @@ slope through the origin over x <= 10 (sigma(ln I) = sqrt(2/C) per window).
 Quick: N = 216, three Haff times, f0 t_c = 0.03 (overlaps reach ~0.2 a at nu = 0.010).
 """
 
-import json
 import pathlib
 import time
 
 import h5py
 import numpy as np
 
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, save_figure, write_results
 from experiments.repulsive_cooling import analyse, setup, simulate_cooling
 from granjax import theory
 from granjax.runtime.host import configure_cpu
@@ -77,8 +76,8 @@ def write(out, results, quick):
               "statistical only; the quick mode's hot start (f0 t_c = 0.03) and N = 216 add biases we have not "
               "measured."]
     (out / "arrhenius.md").write_text("\n".join(lines) + "\n")
-    (out / "arrhenius.json").write_text(json.dumps({str(nu): {k: r[k] for k in ("alpha", "alpha_error", "haff_offset")}
-                                                     for nu, r in results.items()}, indent=2))
+    write_results(out / "arrhenius.json", {str(nu): {k: r[k] for k in ("alpha", "alpha_error", "haff_offset")}
+                                           for nu, r in results.items()})
     import matplotlib
 
     matplotlib.use("Agg")

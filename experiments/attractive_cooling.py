@@ -36,7 +36,7 @@ import numpy as np
 
 import granjax
 from experiments.barrier_sweep import recorded_fit
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, save_figure, write_results
 from experiments.repulsive_cooling import THESIS_MT0, simulate_cooling
 from granjax import theory
 from granjax.analysis import structure
@@ -225,7 +225,7 @@ def plot_densities(out):
     ax.set(xlabel="m T_g / E_e", ylabel="f*", title="dimensionless collision frequency (Fig 4.23)")
     ax.legend(fontsize=7)
     save_figure(fig, out / "attractive_cooling_densities.png")
-    (out / "attractive_cooling_onsets.json").write_text(json.dumps(onsets, indent=2))
+    write_results(out / "attractive_cooling_onsets.json", onsets)
     return onsets
 
 
@@ -271,7 +271,7 @@ def report(out, scene, records, x0, strength, restitution, snapshots, run_info):
     write_analysis(out / "attractive_cooling.h5", measured)
     plot(out / "attractive_cooling.png", scene, records, chosen, measured, snapshots, f0, strength)
     plot_regimes(out / "attractive_cooling_regimes.png", scene, snapshots, snapshot_member(chosen))
-    (out / "attractive_cooling.json").write_text(json.dumps(numbers, indent=2, default=float))
+    write_results(out / "attractive_cooling.json", numbers)
     return numbers
 
 

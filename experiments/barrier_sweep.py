@@ -40,7 +40,7 @@ import numpy as np
 import scipy.stats
 
 import granjax
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, save_figure, write_results
 from granjax import theory
 from granjax.analysis import observables
 from granjax.runtime.host import configure_cpu
@@ -298,7 +298,7 @@ def write(out, numbers, data):
             for key, value in shaped.items():
                 g[key] = value  # [replica, point]
     tmp.replace(out / "barrier_sweep.h5")
-    (out / "barrier_sweep.json").write_text(json.dumps(numbers, indent=2))
+    write_results(out / "barrier_sweep.json", numbers)
     mode = "quick" if numbers["quick"] else "full"
     lines = ["# Effective barriers from elastic sweeps (Tables 4.2, 4.3, eq 4.26, Figs 4.12, 4.13, 4.24)", "",
              f"Mode: {mode}; minimum-image direct sum, collision-rate route of eq 4.23 (f_E/f0_E, Poisson errors), "

@@ -34,7 +34,7 @@ import numpy as np
 import optax
 
 from experiments.barrier_sweep import measurable_points
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, save_figure, write_results
 from granjax import theory
 from granjax.runtime.host import configure_cpu, machine
 from granjax.studies import fitting
@@ -164,7 +164,7 @@ def write(out, numbers):
                 group[f"{closure}/prediction"] = values["prediction"]
                 group[f"{closure}/curve"] = values["curve"]
     tmp.replace(out / "barrier_theory.h5")
-    (out / "barrier_theory.json").write_text(json.dumps(numbers, indent=1, default=float))
+    write_results(out / "barrier_theory.json", numbers, indent=1)
     plot(out / "barrier_theory.png", numbers)
     (out / "barrier_theory.md").write_text(summary(numbers))
 

@@ -61,7 +61,9 @@ def run_member(walls_path, key, path, scene, label):
         return
     walls = _walls(walls_path)  # read again: another driver may have written its members
     wall = walls.get(key, {"wall_s": 0.0})["wall_s"] + time.perf_counter() - start
-    walls[key] = {"wall_s": wall, "duration_s": scene.integration.duration}
+    # the wall time at each duration reached, so that a stage's report can be redone later
+    stages = {**walls.get(key, {}).get("wall_at", {}), f"{scene.integration.duration:.9g}": wall}
+    walls[key] = {"wall_s": wall, "duration_s": scene.integration.duration, "wall_at": stages}
     atomic_write(walls_path, json.dumps(walls, indent=2))
 
 
@@ -78,11 +80,30 @@ def run_members(walls_path, members, poll=30.0):
         time.sleep(poll)
 
 
-def stack_members(members):
-    """One :class:`granjax.Records` of several single-member runs, cut to their common length."""
+def stage_wall(walls, keys, duration):
+    """Wall seconds the members ``keys`` took to reach ``duration`` (their total so far where a
+    run predates the per-stage record)."""
+    return sum(walls[key].get("wall_at", {}).get(f"{duration:.9g}", walls[key]["wall_s"]) for key in keys)
+
+
+def stack_members(members, until=None):
+    """One :class:`granjax.Records` of several single-member runs, cut to their common length
+    and, given ``until`` [s], to the records at or before that time (a stage's report must not
+    see the records a deeper stage has already added)."""
     length = min(len(m.time) for m in members)
+    if until is not None:
+        length = min(length, int(np.searchsorted(members[0].time, until * (1 + 1e-9), side="right")))
     values = {k: np.concatenate([m.values[k][:, :length] for m in members]) for k in members[0].values}
     return granjax.Records(members[0].time[:length], members[0].step[:length], values, members[0].number)
+
+
+def write_results(path, numbers, indent=2):
+    """Write an experiment's numbers as JSON (atomically), headed by the machine line
+    (:func:`granjax.runtime.host.machine`) of the host that computed them."""
+    from granjax.runtime.host import machine
+
+    atomic_write(path, json.dumps({"machine": machine(), **{k: v for k, v in numbers.items() if k != "machine"}},
+                                  indent=indent, default=float))
 
 
 def atomic_write(path, text):

@@ -29,7 +29,7 @@ import numpy as np
 
 import granjax
 from benchmarks.timing import machine, median_time, prepared_block
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, save_figure, write_results
 from granjax.runtime.host import configure_cpu
 
 THESIS_DAYS = {"direct": 235.0, "hlc H=2": 166.0, "hlc H=3": 26.0}  # sec 3.8, N = 5832, 9e6 steps
@@ -143,7 +143,7 @@ def run(out, quick=False):
                                       "vs_N_log3_N": scaling_exponent(rows, n_log3_n)}
         if "seconds_per_step" in rows.get(5832, {}):
             numbers["days_for_9e6_steps_at_5832"][name] = rows[5832]["seconds_per_step"] * THESIS_STEPS / 86400
-    (out / "cost_scaling.json").write_text(json.dumps(numbers, indent=2))
+    write_results(out / "cost_scaling.json", numbers)
     write_h5(out / "cost_scaling.h5", table)
     plot(out / "cost_scaling.png", table)
     (out / "cost_scaling.md").write_text(summary(numbers, table))

@@ -18,6 +18,7 @@ import numpy as np
 import granjax
 from granjax import theory
 from granjax.analysis.observables import haff_comparison
+from experiments.common import write_results
 from granjax.runtime.host import configure_cpu
 
 
@@ -52,7 +53,7 @@ def run(out, quick=False):
         results[r] = a
     summary = summarize(results, quick)
     (out / "haff.md").write_text(summary["markdown"])
-    (out / "haff.json").write_text(json.dumps(summary["numbers"], indent=2))
+    write_results(out / "haff.json", summary["numbers"])
     plot(results, out / "haff.png")
     return summary["numbers"]
 

@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, save_figure, write_results
 from granjax import runner, theory
 from granjax.analysis import structure
 from granjax.contact import SpringDashpot
@@ -129,7 +129,7 @@ def run(out, quick=False):
 def report(out, results, wall, quick, target):
     numbers = summarise(results, wall, quick, target, out)
     plot(out / "instability.png", results)
-    (out / "instability.json").write_text(json.dumps(numbers, indent=2, default=float))
+    write_results(out / "instability.json", numbers)
     return numbers
 
 

@@ -35,7 +35,7 @@ import time
 import h5py
 import numpy as np
 
-from experiments.common import main_for, run_members, save_figure, stack_members
+from experiments.common import main_for, run_members, save_figure, stack_members, stage_wall, write_results
 from experiments.repulsive_cooling import setup, simulate_cooling, stage_duration
 from granjax import theory
 from granjax.io.h5md import read_records
@@ -95,11 +95,11 @@ def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=D
             walls = run_members(walls_path, members)
             for name in methods_:
                 paths = [m[1] for m in members if m[0].startswith(f"nu{nu}/{name}/")]
-                records = stack_members([read_records(path, number) for path in paths])
+                records = stack_members([read_records(path, number) for path in paths], until=duration)
                 curves[(nu, name)] = (records.time, p.mass * records["temperature"] / energy[:, None])
                 numbers["runs"].append({"volume_fraction": nu, "method": name, "steps": int(records.step[-1]),
-                                        "seconds": sum(walls[m[0]]["wall_s"] for m in members
-                                                       if m[0].startswith(f"nu{nu}/{name}/"))})
+                                        "seconds": stage_wall(walls, [m[0] for m in members
+                                                                      if m[0].startswith(f"nu{nu}/{name}/")], duration)})
             numbers[f"x0 nu={nu}"] = [float(x) for x in x0]
         numbers["wall_seconds"] = sum(r["seconds"] for r in numbers["runs"])
         numbers["comparison"] = compare(curves, number, "N^2 shifted", strengths)
@@ -107,7 +107,7 @@ def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=D
         write_h5(out / "method_cooling.h5", curves, numbers)
         plot(out / "method_cooling.png", curves, strengths)
         summarise(out / "method_cooling.md", numbers)
-        (out / "method_cooling.json").write_text(json.dumps(numbers, indent=2, default=float))
+        write_results(out / "method_cooling.json", numbers)
     return numbers
 
 
@@ -145,7 +145,7 @@ def run(out, quick=False):
     write_h5(out / "method_cooling.h5", curves, numbers)
     plot(out / "method_cooling.png", curves)
     summarise(out / "method_cooling.md", numbers)
-    (out / "method_cooling.json").write_text(json.dumps(numbers, indent=2, default=float))
+    write_results(out / "method_cooling.json", numbers)
     return numbers
 
 

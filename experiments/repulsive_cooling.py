@@ -35,7 +35,7 @@ import numpy as np
 
 import granjax
 from experiments.barrier_sweep import recorded_fit
-from experiments.common import main_for, run_members, save_figure, stack_members
+from experiments.common import main_for, run_members, save_figure, stack_members, stage_wall, write_results
 from granjax import theory
 from granjax.contact import SpringDashpot
 from granjax.dynamics.simulation import Progress, simulate
@@ -173,7 +173,7 @@ def report(out, scene, records, x0, strength, f0, wall, mode, method):
     numbers = {"machine": machine(), **summarise(scene, records, x0, measured, predictions, wall, mode, method, out)}
     write_h5(out / "repulsive_cooling.h5", scene, records, x0, strength, measured, predictions)
     plot(out / "repulsive_cooling.png", scene, records, x0, measured, predictions)
-    (out / "repulsive_cooling.json").write_text(json.dumps(numbers, indent=2))
+    write_results(out / "repulsive_cooling.json", numbers)
     return numbers
 
 
@@ -219,12 +219,14 @@ def run_thesis_size(out, *, numbers=(1000, 5832), haff_times=(10.0, 30.0, 100.0)
             keys = [f"N{number}/member{k}" for k in range(strength.size)]
             walls = run_members(walls_path, [(keys[k], folder / f"member{k}.h5", member_scene(scene, s, f0, duration),
                                               f"c_b = {strengths[k]:g}") for k, s in enumerate(strength)])
-            records = stack_members([read_records(folder / f"member{k}.h5", number) for k in range(strength.size)])
-            wall = sum(walls[key]["wall_s"] for key in keys)
+            records = stack_members([read_records(folder / f"member{k}.h5", number) for k in range(strength.size)],
+                                    until=duration)
+            wall = stage_wall(walls, keys, duration)
             method = (f"periodic P3M (tolerance {THESIS_SIZE_LONG_RANGE['tolerance']:g}, kicked every "
                       f"{THESIS_SIZE_LONG_RANGE['every']} steps)")
             numbers_out[number] = report(folder, scene, records, x0, strength, f0, wall,
                                          f"thesis size, {stage:g} Haff times", method)
+            write_results(folder / f"stage_{stage:g}_haff_times.json", numbers_out[number])
         plot_sizes(out / "repulsive_cooling_sizes.png", [out / f"N{n}" for n in numbers])
     return numbers_out
 

@@ -26,7 +26,7 @@ import time
 import h5py
 import numpy as np
 
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, save_figure, write_results
 from granjax import rings
 from granjax.io.h5md import read_records, read_snapshots
 from granjax.runtime.host import configure_cpu
@@ -191,7 +191,7 @@ def write(out, numbers, results, scene):
             for key, value in res.items():
                 g[key] = value
     tmp.replace(out / "ring_gravity.h5")
-    (out / "ring_gravity.json").write_text(json.dumps(numbers, indent=2))
+    write_results(out / "ring_gravity.json", numbers)
     (out / "ring_gravity.md").write_text(summary(numbers, scene))
     plot(out / "ring_gravity.png", results, scene)
 

@@ -11,7 +11,6 @@ case against Pringle's exact solution (the thesis's ref [100]).
 Quick: 300 cells in x and four (alpha, beta) sets; full: 1200 cells and eight sets.
 """
 
-import json
 import pathlib
 import time
 
@@ -19,7 +18,7 @@ import h5py
 import jax
 import numpy as np
 
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, save_figure, write_results
 from granjax import rings
 from granjax.boundary import Boundary
 from granjax.initial import keplerian_ring
@@ -85,7 +84,7 @@ def write(out, numbers, solutions, x, edges, sets, theta):
             g["optical_depth"], g["mass"] = sol.optical_depth, sol.mass
             g.attrs.update(alpha=alpha, beta=beta)
     tmp.replace(out / "ring_spreading.h5")
-    (out / "ring_spreading.json").write_text(json.dumps(numbers, indent=2))
+    write_results(out / "ring_spreading.json", numbers)
     lines = ["# Spreading of a viscous ring (thesis Figs 5.6-5.8, eqs 5.16-5.24)", "",
              f"Mode: {'quick' if numbers['quick'] else 'full'}; {numbers['cells']} finite-volume cells in x = sqrt(R/R_0) "
              f"on [0.6, 1.4], diffrax Tsit5 (rtol 1e-8); all solves took {numbers['solve_seconds']:.1f} s.", "",

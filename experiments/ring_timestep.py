@@ -14,14 +14,13 @@ that run and the advisor refuses it beforehand. With a_c = 0.02 the particle bou
 Quick: 30 ring particles, direct self-gravity; full: 500 ring particles, flat HLC (H = 4).
 """
 
-import json
 import pathlib
 import time
 
 import h5py
 import numpy as np
 
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, save_figure, write_results
 from granjax import rings
 from granjax.dynamics.simulation import EnergyRunaway, EnergyWatchdog
 from granjax.dynamics.timestep import central_closest_approach, encounter_time
@@ -88,7 +87,7 @@ def write(out, numbers, curves, thesis):
             g = f.create_group(f"central_radius_{radius}")
             g["time_over_kepler_period"], g["kinetic_energy_ratio"] = orbits, ratio
     tmp.replace(out / "ring_timestep.h5")
-    (out / "ring_timestep.json").write_text(json.dumps(numbers, indent=2))
+    write_results(out / "ring_timestep.json", numbers)
     c = numbers["contact_limit"]
     lines = ["# Time step and close encounters in a ring (thesis Figs 5.3, 5.4, eq 5.9)", "",
              f"Mode: {'quick' if numbers['quick'] else 'full'}; thesis ring values, G M_c = 1.14e-10 m^3/s^2 (derived), "

@@ -17,14 +17,13 @@ epicyclically). Full: the thesis's seven restitutions over 6 T_Kep with the soft
 cores; the thesis's contacts would need 1.2e6).
 """
 
-import json
 import pathlib
 import time
 
 import h5py
 import numpy as np
 
-from experiments.common import main_for, save_figure
+from experiments.common import main_for, save_figure, write_results
 from experiments.ring_gravity import SOFT_CONTACT, SOFT_STEP
 from granjax import rings
 from granjax.runtime.host import configure_cpu
@@ -113,7 +112,7 @@ def write(out, numbers, results, theta, predicted):
             f[f"theory/alpha_{a}_beta_{b}"] = v
         f["theory/theta"] = theta
     tmp.replace(out / "ring_viscous.h5")
-    (out / "ring_viscous.json").write_text(json.dumps(numbers, indent=2))
+    write_results(out / "ring_viscous.json", numbers)
     lines = ["# Non-gravitating rings (thesis Figs 5.9-5.11)", "",
              f"Mode: {'quick' if numbers['quick'] else 'full'}; thesis ring, N = 4728, {numbers['orbits']} T_Kep "
              "per run, no self-gravity" + (f", softened contacts t_c = {SOFT_CONTACT:g} s, dt = {SOFT_STEP:g} s "

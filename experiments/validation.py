@@ -104,7 +104,7 @@ def haff_rows(results):
     from experiments.haff import scene_for
 
     rows = []
-    for r, d in data.items():
+    for r, d in ((r, d) for r, d in data.items() if r != "machine"):
         _, f0 = scene_for(float(r), d["members"], d["collision_times"], False)
         common = dict(N=1000, thesis_N=5832, thesis_duration_s=None, script="python -m experiments.haff",
                       wall_s=d["wall_seconds"], duration_s=d["collision_times"] / f0)
@@ -155,10 +155,15 @@ def repulsive_rows(results):
 def size_rows(results):
     """Fig 4.9 left: the dissipation rate does not depend on N at fixed nu (thesis: N = 1000 and
     5832 'agree nearly perfectly'); compared through the Arrhenius slope of the same windows."""
-    small = _load(results, "repulsive_cooling_thesis/N1000/repulsive_cooling.json")
-    large = _load(results, "repulsive_cooling_thesis/N5832/repulsive_cooling.json")
-    if small is None or large is None or small.get("duration_s") != large.get("duration_s"):
+    folder = results / "repulsive_cooling_thesis"
+    common = sorted({path.name for path in (folder / "N1000").glob("stage_*_haff_times.json")}
+                    & {path.name for path in (folder / "N5832").glob("stage_*_haff_times.json")},
+                    key=lambda name: float(name.split("_")[1]))
+    if not common:
         return []
+    # the deepest stage both sizes have reached
+    small = _load(folder, f"N1000/{common[-1]}")
+    large = _load(folder, f"N5832/{common[-1]}")
     difference = large["alpha"] - small["alpha"]
     error = math.hypot(large["alpha_error"], small["alpha_error"])
     return [row("Fig 4.9", "alpha(N = 5832) - alpha(N = 1000), nu = 0.076, r = 0.85", 0.0, difference, error,
