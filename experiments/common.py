@@ -4,6 +4,8 @@ staged, checkpointed member runs of the thesis-size modes."""
 import argparse
 import json
 import os
+import signal
+import sys
 import time
 
 import numpy as np
@@ -39,6 +41,10 @@ def _walls(walls_path):
     return json.loads(walls_path.read_text()) if walls_path.exists() else {}
 
 
+def _terminate(signum, frame):
+    sys.exit(128 + signum)
+
+
 def _reached(walls, key, duration):
     return walls.get(key, {"duration_s": 0.0})["duration_s"] >= duration * (1 - 1e-9)
 
@@ -46,38 +52,55 @@ def _reached(walls, key, duration):
 def run_member(walls_path, key, path, scene, label):
     """Run one member to ``scene``'s duration (continuing its checkpoint), unless it is there
     already or another driver holds it (several drivers may share a folder: each takes the
-    members no other is running)."""
+    members no other is running). Its wall time is added to ``walls_path`` however the run
+    ends (a SIGTERM or Ctrl-C at a session's end included); the duration only when it got there."""
     if _reached(_walls(walls_path), key, scene.integration.duration):
         return
     resume = os.path.exists(granjax.runner.checkpoint_path(path))
     print(f"{key}: {label} to t = {scene.integration.duration:.4g} s ({'resumed' if resume else 'new'})", flush=True)
     start = time.perf_counter()
+    reached = False
     try:
         granjax.run(scene, path, resume=resume, progress=True)
+        reached = True
     except OutputError as refused:
         if "in use" not in str(refused):
             raise
         print(f"{key}: run by another driver", flush=True)
-        return
+        start = None
+    finally:
+        if start is not None:
+            _add_wall(walls_path, key, time.perf_counter() - start, scene.integration.duration if reached else None)
+
+
+def _add_wall(walls_path, key, seconds, reached):
     walls = _walls(walls_path)  # read again: another driver may have written its members
-    wall = walls.get(key, {"wall_s": 0.0})["wall_s"] + time.perf_counter() - start
-    # the wall time at each duration reached, so that a stage's report can be redone later
-    stages = {**walls.get(key, {}).get("wall_at", {}), f"{scene.integration.duration:.9g}": wall}
-    walls[key] = {"wall_s": wall, "duration_s": scene.integration.duration, "wall_at": stages}
+    entry = walls.get(key, {"wall_s": 0.0, "duration_s": 0.0})
+    entry = {**entry, "wall_s": entry["wall_s"] + seconds}
+    if reached is not None:
+        # the wall time at each duration reached, so that a stage's report can be redone later
+        entry["duration_s"] = reached
+        entry["wall_at"] = {**entry.get("wall_at", {}), f"{reached:.9g}": entry["wall_s"]}
+    walls[key] = entry
     atomic_write(walls_path, json.dumps(walls, indent=2))
 
 
 def run_members(walls_path, members, poll=30.0):
     """Run every member (``(key, path, scene, label)``, see :func:`run_member`) to its scene's
     duration, waiting for those another driver holds (and taking them over if it stops);
-    returns the wall-time record."""
-    while True:
-        for member in members:
-            run_member(walls_path, *member)
-        walls = _walls(walls_path)
-        if all(_reached(walls, key, scene.integration.duration) for key, _, scene, _ in members):
-            return walls
-        time.sleep(poll)
+    returns the wall-time record. A SIGTERM ends the driver as Ctrl-C does, through the members'
+    clean-up (their wall time is recorded; their checkpoints are already on disk)."""
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        while True:
+            for member in members:
+                run_member(walls_path, *member)
+            walls = _walls(walls_path)
+            if all(_reached(walls, key, scene.integration.duration) for key, _, scene, _ in members):
+                return walls
+            time.sleep(poll)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def stage_wall(walls, keys, duration):
@@ -88,11 +111,12 @@ def stage_wall(walls, keys, duration):
 
 def stack_members(members, until=None):
     """One :class:`granjax.Records` of several single-member runs, cut to their common length
-    and, given ``until`` [s], to the records at or before that time (a stage's report must not
-    see the records a deeper stage has already added)."""
+    and, given ``until`` [s], to the records up to the first at or after that time (where a run
+    to that duration ends: runs end on whole records), so that a stage's report does not see
+    the records a deeper stage has already added."""
     length = min(len(m.time) for m in members)
     if until is not None:
-        length = min(length, int(np.searchsorted(members[0].time, until * (1 + 1e-9), side="right")))
+        length = min(length, int(np.searchsorted(members[0].time, until * (1 - 1e-9))) + 1)
     values = {k: np.concatenate([m.values[k][:, :length] for m in members]) for k in members[0].values}
     return granjax.Records(members[0].time[:length], members[0].step[:length], values, members[0].number)
 
