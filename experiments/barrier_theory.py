@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+import granjax
 from experiments.barrier_sweep import measurable_points
 from experiments.common import main_for, save_figure, write_results
 from granjax import theory
@@ -42,6 +43,9 @@ from granjax.theory import liquid
 
 SWEEP = pathlib.Path(__file__).parent / "results" / "barrier_sweep_full" / "barrier_sweep.h5"
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
+# the thesis-size repulsive cooling runs (experiments/repulsive_cooling.py --thesis-size)
+COOLING = pathlib.Path(__file__).parent / "results" / "repulsive_cooling_thesis"
+COOLING_PREDICTION = "thesis eq 4.25+4.26"  # the fitted barrier's prediction, stored beside the records
 
 
 def sweep_points(nu, path=SWEEP):
@@ -111,6 +115,30 @@ def fit_bridge_packing(nu, x, ratio, error, iterations=12):
     return best, best * math.sqrt(2.0 / curvature) if curvature > 0 else math.inf, float(jax.jit(chi2)(parameter))
 
 
+def cooling_with_theory(folder, factor):
+    """Fig 4.14 with the theory's barrier: the energy ODE (eq 4.18) of every charged member of a
+    thesis-size cooling run (``folder/repulsive_cooling.h5``) with ``factor(x)`` in place of
+    eqs 4.25-4.26, from the member's own T_g(0). Returns its members' final E_kin over this
+    prediction and over the fitted barrier's, with x(0) and x at the end."""
+    with h5py.File(folder / "repulsive_cooling.h5", "r") as f:
+        scene = granjax.Scene.from_dict(json.loads(f.attrs["scene"]))
+        time_s, strength, x0 = f["time"][()], f["strength"][()], f["x0"][()]
+        energy, temperature = f["records/kinetic_energy"][()], f["records/temperature"][()]
+        fitted = [f[f"predictions/member{m}/{COOLING_PREDICTION}"][-1] for m in range(len(x0))]
+    p = scene.particles
+    contact = np.asarray(theory.contact_energy(strength, p.mass, p.radius))
+    members = []
+    for m in np.flatnonzero(x0 > 0):
+        curve = theory.cooling_curve(time_s, float(temperature[m, 0]), scene.contact.restitution, mass=p.mass,
+                                     radius=p.radius, volume_fraction=p.volume_fraction, number=p.number,
+                                     contact_energy=float(contact[m]), correction=factor)
+        members.append({"x0": float(x0[m]), "x_end": float(contact[m] / (p.mass * temperature[m, -1])),
+                        "over_theory": float(energy[m, -1] / curve.kinetic_energy[-1]),
+                        "over_fitted_barrier": float(energy[m, -1] / fitted[m])})
+    return {"number": p.number, "volume_fraction": p.volume_fraction, "duration_s": float(time_s[-1]),
+            "members": members}
+
+
 def run(out, quick=False):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -146,6 +174,10 @@ def run(out, quick=False):
             entry["bridge_fit"] = {"packing": best, "error": spread, "chi2_per_point": chi2 / len(x)}
         numbers["densities"][str(nu)] = entry
     numbers["curve_x"] = curve_x.tolist()
+    # Fig 4.14 with the HNC barrier (HNC: the closure solved at every x of the sweeps)
+    factor = liquid.barrier_correction(0.076, closure="hnc", max_coupling=25.0, points=11 if quick else 26)
+    numbers["cooling"] = {folder.name: cooling_with_theory(folder, factor)
+                          for folder in sorted(COOLING.glob("N*")) if (folder / "repulsive_cooling.h5").exists()}
     numbers["wall_seconds"] = time.perf_counter() - start
     write(out, numbers)
     return numbers
@@ -189,7 +221,8 @@ def plot(path, numbers):
 
 
 def _machine_line(machine):
-    return f"{machine['cpu']} ({machine['simd']}), {machine['cores_usable']} cores, jax {machine['jax']}"
+    cores = machine["cores_usable"]
+    return f"{machine['cpu']} ({machine['simd']}), {cores} core{'s' if cores > 1 else ''} used, jax {machine['jax']}"
 
 
 def _table(header, rows):
@@ -240,6 +273,17 @@ def summary(numbers):
                         [[nu, f"{e['bridge_fit']['packing']:.3f} +- {e['bridge_fit']['error']:.3f}",
                           f"{e['bridge_fit']['chi2_per_point']:.1f}", f"{e['closures']['rhnc']['chi2_per_point']:.1f}"]
                          for nu, e in densities.items()])
+    if numbers.get("cooling"):
+        lines += ["", "Fig 4.14 with the theory's barrier: the final kinetic energy of each charged member of the "
+                  "thesis-size cooling runs (experiments/repulsive_cooling.py --thesis-size, nu = 0.076, "
+                  "r = 0.85) over the eq 4.18 prediction with the HNC g(2a)/g0(2a) (no fitted parameter), "
+                  "beside the same over the prediction with the thesis's fitted eqs 4.25-4.26:", ""]
+        lines += _table(["N", "t [s]", "x(0)", "x(end)", "E_kin / HNC prediction", "E_kin / eq 4.25-4.26 prediction"],
+                        [[str(c["number"]), f"{c['duration_s']:.1f}", f"{m['x0']:.4g}", f"{m['x_end']:.3g}",
+                          f"{m['over_theory']:.3f}", f"{m['over_fitted_barrier']:.3f}"]
+                         for c in numbers["cooling"].values() for m in c["members"]])
+        lines += ["", "A ratio above 1: the gas kept more energy than predicted (it collided less often than "
+                  "the barrier used predicts)."]
     zero = {nu: e["x0_ratio"] for nu, e in numbers["densities"].items()}
     lines += ["", "Reading: a pull > 0 means the theory predicts more collisions than measured. Every closure "
               "is normalised by its own uncharged contact value, the sweep by the Enskog rate with "

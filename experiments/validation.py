@@ -152,6 +152,24 @@ def repulsive_rows(results):
     return rows
 
 
+def theory_cooling_rows(results):
+    """Fig 4.14 with the zero-parameter barrier: the thesis-size cooling runs over eq 4.18 with the
+    HNC g(2a)/g0(2a) (experiments/barrier_theory.py, beyond the thesis)."""
+    d = _load(results, "barrier_theory/barrier_theory.json")
+    if d is None or d.get("quick") or "cooling" not in d:
+        return []
+    rows = []
+    for run in d["cooling"].values():
+        for member in run["members"]:
+            if member["x0"] > 1.0:  # c_b = 2e9, as in the Fig 4.14 rows of the fitted barrier
+                rows.append(row("Fig 4.14 (OZ)", f"E_kin(end) / eq 4.18 with the HNC barrier (no fitted parameter), "
+                                f"x(0) = {member['x0']:.3g}", 1.0, member["over_theory"], None, N=run["number"],
+                                thesis_N=1000, duration_s=run["duration_s"], thesis_duration_s=None,
+                                script="python -m experiments.barrier_theory", wall_s=d["wall_seconds"],
+                                note=f"beyond the thesis; with eq 4.25-4.26 instead: {member['over_fitted_barrier']:.3f}"))
+    return rows
+
+
 def size_rows(results):
     """Fig 4.9 left: the dissipation rate does not depend on N at fixed nu (thesis: N = 1000 and
     5832 'agree nearly perfectly'); compared through the Arrhenius slope of the same windows."""
@@ -218,7 +236,8 @@ def cost_rows(results):
     return rows
 
 
-BUILDERS = (cost_rows, haff_rows, repulsive_rows, size_rows, arrhenius_rows, barrier_rows, attractive_rows)
+BUILDERS = (cost_rows, haff_rows, repulsive_rows, theory_cooling_rows, size_rows, arrhenius_rows, barrier_rows,
+            attractive_rows)
 
 
 def collect(results):

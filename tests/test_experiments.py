@@ -85,5 +85,13 @@ def test_barrier_theory_quick(tmp_path):
     for nu, entry in numbers["densities"].items():
         delta = entry["closures"]["hnc"]["predicted_delta_epsilon"]["delta"]
         assert abs(delta / theory.THESIS_TABLE_4_2[float(nu)]["delta"] - 1) < 0.1
+    # Fig 4.14 with the HNC barrier on the committed thesis-size cooling runs: HNC predicts more
+    # collisions than the sweeps measure at large x, so the gas keeps more energy than it predicts,
+    # more than the fitted barrier's prediction allows (differences 4-16 %, against ~1 % statistical
+    # errors of a final energy from 2e4-2e5 collisions)
+    for run in numbers["cooling"].values():
+        for member in run["members"]:
+            assert member["over_theory"] > member["over_fitted_barrier"]
+    assert {"N1000", "N5832"} <= set(numbers["cooling"])
     for name in ("barrier_theory.h5", "barrier_theory.png", "barrier_theory.md"):
         assert (tmp_path / name).exists()

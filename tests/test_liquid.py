@@ -113,6 +113,28 @@ def test_barrier_ratio_limits_and_a_vmapped_table():
     np.testing.assert_allclose(np.asarray(table), single, rtol=1e-10)
 
 
+def test_barrier_correction_interpolates_the_solver_and_drives_the_cooling_ode():
+    """The tabulated correction equals the solver on its nodes and within 5e-3 between them
+    (linear in ln g(2a) on square-spaced nodes; measured 1.1e-3 at x = 0.5 with 26 nodes to 25,
+    2.5e-3 at x = 1.25 with the 11 nodes to 10 here). In eq 4.18 it lies between the two bounds the physics sets: screening
+    lowers the barrier (g(2a)/g0(2a) > exp(-x), less energy left than the two-particle theory
+    predicts) but never removes it (< 1, more energy left than Haff's law)."""
+    from granjax import theory
+
+    factor = liquid.barrier_correction(0.076, max_coupling=10.0, points=11)
+    nodes = 10.0 * np.linspace(0.0, 1.0, 11) ** 2
+    np.testing.assert_allclose(np.asarray(factor(nodes[[3, 7, 10]])),
+                               [float(liquid.barrier_ratio(0.076, x)) for x in nodes[[3, 7, 10]]], rtol=1e-10)
+    between = 0.5 * (nodes[3] + nodes[4])
+    assert float(factor(between)) == pytest.approx(float(liquid.barrier_ratio(0.076, between)), rel=5e-3)
+    assert float(factor(12.0)) < float(factor(10.0))  # continued past the table, still falling
+    kw = dict(mass=5.2e-7, radius=5e-4, volume_fraction=0.076, contact_energy=1.46e-10, number=1000)
+    times = np.linspace(0.0, 50.0, 6)
+    energy = {name: float(theory.cooling_curve(times, 1e-4, 0.85, correction=c, **kw).kinetic_energy[-1])
+              for name, c in (("haff", None), ("two-particle", theory.repulsive_correction), ("hnc", factor))}
+    assert energy["haff"] < energy["hnc"] < energy["two-particle"]
+
+
 def test_bad_inputs_are_refused_with_the_parameter_named():
     with pytest.raises(ValueError, match="coupling = -1: attraction"):
         liquid.pair_correlation(0.076, -1.0)
@@ -120,3 +142,5 @@ def test_bad_inputs_are_refused_with_the_parameter_named():
         liquid.pair_correlation(0.6, 1.0)
     with pytest.raises(ValueError, match="closure"):
         liquid.pair_correlation(0.076, 1.0, closure="msa")
+    with pytest.raises(ValueError, match="max_coupling"):
+        liquid.barrier_correction(0.076, max_coupling=0.0)

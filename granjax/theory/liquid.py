@@ -259,7 +259,7 @@ class PairCorrelation(NamedTuple):
 def _pair_correlation(closure, grid, core, ramp, density, coupling, bridge_packing):
     model = _Model(jnp.asarray(density, float), jnp.asarray(coupling, float), jnp.asarray(bridge_packing, float))
     gamma_s, left = _solve(closure, grid, core, model, ramp)
-    r, short, long, long_k, _ = _potentials(grid, model, core)
+    r, _, long, long_k, _ = _potentials(grid, model, core)
     g = _closure_g(closure, grid, model, gamma_s, core)
     contact = g[grid.points - 1] if core else jnp.nan
     direct = g - 1.0 - gamma_s - long
@@ -335,6 +335,43 @@ def barrier_ratio(volume_fraction, coupling, *, closure="hnc", bridge_packing=No
     return charged / neutral
 
 
+def barrier_correction(volume_fraction, *, closure="hnc", max_coupling=25.0, points=26, bridge_packing=None,
+                       grid=RadialGrid(), ramp=8):
+    """The theory's correction factor for repulsion as a function of the coupling x, ready for
+    :func:`granjax.theory.cooling_curve`: eq 4.18 with g(2a)/g0(2a) from the OZ equation in place
+    of the fitted eqs 4.25-4.26 (the zero-parameter prediction of Fig 4.14).
+
+    The ratio is solved at ``points`` couplings on [0, ``max_coupling``], spaced as the squares of
+    evenly spaced numbers (dense at small x, where ln g(2a) bends most; one vmapped solve), and
+    interpolated linearly in its logarithm; beyond ``max_coupling`` the last
+    interval's slope continues it (ln g(2a) falls nearly linearly in x there, the Arrhenius form
+    of eq 4.21). Other arguments as for :func:`pair_correlation`. Returns ``factor(x)``, a
+    function of an array of couplings that JAX can trace (inside diffrax's solve). Raises
+    ValueError, naming the state, where the iteration finds no solution on the table.
+    """
+    require_in_range("max_coupling", float(max_coupling), 0.0, 200.0, low_open=True)
+    require_in_range("points", int(points), 2, 10_000)
+    table = float(max_coupling) * jnp.linspace(0.0, 1.0, int(points)) ** 2
+    charged = jax.vmap(lambda x: pair_correlation(volume_fraction, x, closure=closure, bridge_packing=bridge_packing,
+                                                  grid=grid, ramp=ramp))(table)
+    neutral = pair_correlation(volume_fraction, 0.0, closure=closure, bridge_packing=bridge_packing, grid=grid, ramp=1)
+    residual = np.asarray(charged.residual)
+    unsolved = ~(np.isfinite(residual) & (residual < 1e-9))
+    if unsolved.any():
+        raise ValueError(f"no OZ solution found with closure {closure!r} at volume_fraction = {volume_fraction:g}, "
+                         f"coupling = {float(table[int(np.argmax(unsolved))]):g} on the table [0, {max_coupling:g}]; "
+                         "allowed: a max_coupling below the first state without a solution")
+    log_ratio = jnp.log(charged.contact / neutral.contact)
+    slope = (log_ratio[-1] - log_ratio[-2]) / (table[-1] - table[-2])
+
+    def factor(coupling):
+        coupling = jnp.asarray(coupling, float)
+        inside = jnp.interp(coupling, table, log_ratio)
+        return jnp.exp(jnp.where(coupling > table[-1], log_ratio[-1] + slope * (coupling - table[-1]), inside))
+
+    return factor
+
+
 def excess_energy(result, volume_fraction, coupling):
     """Excess internal energy per particle over the thermal energy, beta U_ex/N =
     (rho/2) int beta u(r) h(r) 4 pi r^2 dr (the background cancels the mean field), from a
@@ -345,5 +382,5 @@ def excess_energy(result, volume_fraction, coupling):
     return 0.5 * density * jnp.sum(integrand) * (r[1] - r[0])
 
 
-__all__ = ["CLOSURES", "PairCorrelation", "RadialGrid", "barrier_ratio", "excess_energy", "forward",
+__all__ = ["CLOSURES", "PairCorrelation", "RadialGrid", "barrier_correction", "barrier_ratio", "excess_energy", "forward",
            "hard_sphere_bridge", "inverse", "pair_correlation"]
