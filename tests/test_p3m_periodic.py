@@ -7,7 +7,7 @@ import pytest
 
 import granjax
 from granjax import forces
-from granjax.forces.p3m import P3M, compiled
+from granjax.forces.p3m import P3M, compiled, for_tolerance
 from tests.reference import clustered_gas, hard_sphere_gas, numpy_ewald, rel_rms
 
 # the Madelung energy of a simple cubic lattice of charges in a neutralising background (one per
@@ -31,6 +31,33 @@ def test_periodic_p3m_meets_the_tolerance_against_the_ewald_sum(configuration, t
     reference, _ = numpy_ewald(positions, charges, -2.0, side, alpha=10.0 / side, n_max=14)
     force = forces.p3m(positions, charges, -2.0, box=side, tolerance=tolerance, periodic=True)
     assert rel_rms(force, reference) <= tolerance
+
+
+# the errors docs/methods/long_range_performance.md quotes at the thesis's size (N = 5832, like
+# charges, 1024 sampled targets against the Ewald sum), held to 10 % of each figure
+THESIS_SIZE_ERRORS = {1e-2: 2.9e-3, 1e-3: 4.1e-4, 1e-4: 5.8e-5}
+
+
+def test_the_quoted_errors_at_the_thesis_size():
+    """At N = 5832 the chosen structures give the quoted errors against the Ewald sum (granjax's
+    ewald_on, itself within 3e-10 of the numpy Ewald sum): each below its tolerance, as the
+    contract says, and at the figure the docs give."""
+    from granjax.boundary import Boundary
+    from granjax.forces.ewald import ewald_on
+    from granjax.initial import box_side, random_gas
+
+    number = 5832
+    side = box_side(number, 5e-4, 0.076)
+    positions = np.asarray(random_gas(jax.random.PRNGKey(0), jnp.full(number, 5e-4), Boundary("periodic", (side,) * 3)))
+    charges = np.ones(number)
+    targets = np.sort(np.random.default_rng(1).choice(number, 1024, replace=False))
+    exact = np.asarray(ewald_on(jnp.asarray(targets), positions, charges, 1.0, box=side))
+    for tolerance, quoted in THESIS_SIZE_ERRORS.items():
+        structure, _ = for_tolerance(positions, charges, 1.0, box=side, tolerance=tolerance, periodic=True)
+        force = np.asarray(compiled(structure)(jnp.asarray(positions), jnp.asarray(charges), 1.0)[0])
+        error = float(np.sqrt(np.mean(np.sum((force[targets] - exact) ** 2, axis=1)) / np.mean(np.sum(force**2, axis=1))))
+        assert error < tolerance
+        assert error == pytest.approx(quoted, rel=0.1)
 
 
 def test_a_lone_charge_has_the_madelung_energy_and_no_force():
