@@ -227,7 +227,9 @@ def run_thesis_size(out, *, numbers=(1000, 5832), haff_times=(10.0, 30.0, 100.0)
             numbers_out[number] = report(folder, scene, records, x0, strength, f0, wall,
                                          f"thesis size, {stage:g} Haff times", method)
             write_results(folder / f"stage_{stage:g}_haff_times.json", numbers_out[number])
-        plot_sizes(out / "repulsive_cooling_sizes.png", [out / f"N{n}" for n in numbers])
+        # every size reported so far, not only this driver's: drivers may be given different --numbers
+        plot_sizes(out / "repulsive_cooling_sizes.png",
+                   sorted((f for f in out.glob("N*") if (f / "repulsive_cooling.h5").exists()), key=lambda f: int(f.name[1:])))
     return numbers_out
 
 
