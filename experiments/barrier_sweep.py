@@ -85,23 +85,36 @@ def design(quick):
     return Design(1000, 3, 4, np.array([0.0, 1, 2, 4, 6, 9, 12, 16, 20, 25, -0.05, -0.1, -0.15]), 50, True, 0.05)
 
 
+def elastic_scene(nu, number, long_range_every, records_per_block=25):
+    """The sweeps' elastic gas: N spheres at volume fraction nu, t_c = 1e-3 s, the minimum-image
+    direct sum kicked every ``long_range_every`` steps (its strength set per member), records
+    every 200 steps, at the temperature where f0_E t_c = 0.015 at every density (the same
+    contact-time-to-flight ratio keeps the overlaps comparable)."""
+    scene = granjax.Scene().replace(
+        particles={"number": number, "volume_fraction": nu, "seed": 21},
+        contact={"contact_time": 1e-3},
+        long_range={"method": "direct", "strength": -1e-30, "every": long_range_every},
+        integration={"record_every": 200, "records_per_block": records_per_block})
+    p = scene.particles
+    unit = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, 1.0, nu))
+    return scene.replace(particles={"temperature": (0.015 / 1e-3 / unit) ** 2})
+
+
+def strengths_for(scene, coupling):
+    """k [m^3 kg^-1 s^-2] that gives the order parameter x = E/(m T_g) at the scene's
+    temperature: k = -2 a x m T_g / c^2 with c = m (k < 0 repels, x > 0)."""
+    p = scene.particles
+    return -2.0 * p.radius * np.asarray(coupling, float) * p.temperature / p.mass
+
+
 def measure(nu, quick):
     """The sweep at one density: (scene, per-replica ratios [R, P], signed design x [P], seconds)."""
     plan = design(quick)
     signed, replicas = plan.signed_x, plan.replicas
-    scene = granjax.Scene().replace(
-        particles={"number": plan.number, "volume_fraction": nu, "seed": 21},
-        contact={"contact_time": 1e-3},
-        long_range={"method": "direct", "strength": -1e-30, "every": plan.long_range_every},
-        integration={"record_every": 200, "records_per_block": 25})
+    scene = elastic_scene(nu, plan.number, plan.long_range_every)
     p = scene.particles
-    unit = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, 1.0, nu))
-    # the same contact-time-to-flight ratio at every density keeps the overlaps comparable
-    temperature = (0.015 / 1e-3 / unit) ** 2
-    scene = scene.replace(particles={"temperature": temperature})
     start = time.perf_counter()
-    # k = -2 a x m T_g / c^2 with c = m: k < 0 repels (x > 0), k > 0 attracts (x < 0)
-    result = sweep.equilibrium_sweep(scene, -2.0 * p.radius * signed * temperature / p.mass,
+    result = sweep.equilibrium_sweep(scene, strengths_for(scene, signed),
                                      replicas=replicas, production_blocks=plan.production_blocks,
                                      thermalize=plan.thermalize, drift_tolerance=plan.drift_tolerance,
                                      max_equilibration_blocks=10, strict=False)

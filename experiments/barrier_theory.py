@@ -14,9 +14,10 @@ exp(-x/(1 + kappa 2a)), in standard errors per point. Also:
   through [1, 1.4] diameters, its value at contact) applied to each closure's g(r) reads
   g_C(2a) != g(2a); g_C(2a)/g(2a) of HNC beside the sweep's structural route over its collision
   route, point by point (where the sweep recorded both);
-* one closure parameter fitted through the differentiable solver: the packing of the RHNC
-  hard-sphere bridge, with optax (L-BFGS on the chi^2 of the points; its error from the chi^2
-  curvature), beside the zero-parameter value (the gas's own volume fraction).
+* one closure parameter at a time fitted through the differentiable solver: the packing of the
+  RHNC hard-sphere bridge and the strength s of the BPGG Coulomb bridge, with optax (L-BFGS on
+  the chi^2 of the points; its error from the chi^2 curvature), beside their zero-parameter
+  values (the gas's own volume fraction; s = 15/8).
 
     python -m experiments.barrier_theory [--quick] [--out experiments/out/barrier_theory]
 
@@ -39,7 +40,7 @@ import optax
 
 import granjax
 from experiments.barrier_sweep import measurable_points, structural_route
-from experiments.common import main_for, save_figure, write_results
+from experiments.common import machine_line, main_for, save_figure, write_results
 from granjax import theory
 from granjax.runtime.host import configure_cpu, machine
 from granjax.studies import fitting
@@ -90,18 +91,21 @@ def sweep_routes(nu, path=SWEEP):
     return x[keep], quotient[keep], quotient_error[keep]
 
 
-def appendix_c_contact(r, g, bin_width=0.05, fit_range=(1.0, 1.4)):
-    """What appendix C's extrapolation (:func:`granjax.analysis.observables.contact_value`) reads
-    from a g(r) known on a grid (r in diameters): the bin averages a pair histogram measures
-    (weighted by the shell volume, r^2), a straight line through them over ``fit_range``, its
-    value at contact."""
-    edges = np.arange(fit_range[0], fit_range[1] + 0.5 * bin_width, bin_width)
+def bin_averages(r, g, edges):
+    """[B] what a pair histogram with bins ``edges`` [B+1] measures of a g(r) known on a grid
+    ``r`` (same length unit): its averages over the bins weighted by the shell volume, r^2."""
     fine = np.linspace(edges[0], edges[-1], 200 * (len(edges) - 1) + 1)
     weight = fine**2
-    values = np.interp(fine, r, g) * weight
     which = np.minimum(np.searchsorted(edges, fine, side="right") - 1, len(edges) - 2)
-    means = np.bincount(which, values) / np.bincount(which, weight)
-    slope, intercept = np.polyfit(0.5 * (edges[1:] + edges[:-1]), means, 1)
+    return np.bincount(which, np.interp(fine, r, g) * weight) / np.bincount(which, weight)
+
+
+def appendix_c_contact(r, g, bin_width=0.05, fit_range=(1.0, 1.4)):
+    """What appendix C's extrapolation (:func:`granjax.analysis.observables.contact_value`) reads
+    from a g(r) known on a grid (r in diameters): the :func:`bin_averages`, a straight line
+    through them over ``fit_range``, its value at contact."""
+    edges = np.arange(fit_range[0], fit_range[1] + 0.5 * bin_width, bin_width)
+    slope, intercept = np.polyfit(0.5 * (edges[1:] + edges[:-1]), bin_averages(r, g, edges), 1)
     return slope * fit_range[0] + intercept
 
 
@@ -115,18 +119,19 @@ def structural_bias(nu, x, closure="hnc"):
 
 
 @partial(jax.jit, static_argnums=0)
-def _ratios(closure, nu, x, packing):
+def _ratios(closure, nu, x, packing, strength):
     """g(2a)/g0(2a) [P] and the OZ residuals [P] at couplings ``x`` [P], compiled once per closure
     and length (a process that compiled a program per call would run out of memory mappings)."""
-    charged = jax.vmap(lambda c: liquid.pair_correlation(nu, c, closure=closure, bridge_packing=packing))(x)
-    neutral = liquid.pair_correlation(nu, 0.0 * nu, closure=closure, bridge_packing=packing, ramp=1)
+    bridge = dict(closure=closure, bridge_packing=packing, bridge_strength=strength)
+    charged = jax.vmap(lambda c: liquid.pair_correlation(nu, c, **bridge))(x)
+    neutral = liquid.pair_correlation(nu, 0.0 * nu, ramp=1, **bridge)
     return charged.contact / neutral.contact, charged.residual
 
 
 def predictions(nu, x, closure):
     """g(2a)/g0(2a) [P] of one closure at the couplings ``x`` (NaN where the OZ iteration finds no
-    solution), in one vmapped solve."""
-    ratio, residual = _ratios(closure, jnp.asarray(nu, float), jnp.asarray(x, float), jnp.asarray(nu, float))
+    solution), in one vmapped solve, with the closure's zero-parameter bridge."""
+    ratio, residual = _ratios(closure, *(jnp.asarray(v, float) for v in (nu, x, nu, liquid.BPGG_STRENGTH)))
     return np.where(np.asarray(residual) < 1e-9, np.asarray(ratio), np.nan)
 
 
@@ -139,13 +144,32 @@ def pulls(model, ratio, error):
                   "solved": int(solved.sum()), "points": int(pull.size)}
 
 
-def fit_bridge_packing(nu, x, ratio, error, iterations=12):
-    """The RHNC bridge's packing fitted to the measured ratios through the differentiable solver:
-    (value, error from the chi^2 curvature, chi^2 at the best value)."""
+# closure: (the bridge parameter fitted, its value from the unconstrained variable p, p at the
+# zero-parameter value given nu, the range the value may take); the strength is kept in the
+# closure's range [1, 3]
+BRIDGE_FITS = {"rhnc": ("packing", jnp.exp, jnp.log, (0.0, 0.5)),
+               "bpgg": ("strength", lambda p: 1.0 + 2.0 * jax.nn.sigmoid(p),
+                        lambda nu: jnp.log((liquid.BPGG_STRENGTH - 1.0) / (3.0 - liquid.BPGG_STRENGTH)) + 0.0 * nu,
+                        (1.0, 3.0))}
+
+
+def at_bound(closure, value):
+    """Whether a fitted bridge parameter ran to within 1 % of the edge of its range, where the
+    chi^2 has no minimum inside and the curvature gives no error."""
+    low, high = BRIDGE_FITS[closure][3]
+    return bool(min(value - low, high - value) < 0.01 * (high - low))
+
+
+def fit_bridge(closure, nu, x, ratio, error, iterations=12):
+    """One bridge parameter of ``closure`` (:data:`BRIDGE_FITS`) fitted to the measured ratios
+    through the differentiable solver, from its zero-parameter value: (value, error from the
+    chi^2 curvature, chi^2 at the best value)."""
+    name, value_of, start, _ = BRIDGE_FITS[closure]
     nu, x, ratio, error = (jnp.asarray(v, float) for v in (nu, x, ratio, error))
 
-    def chi2(log_packing):
-        model, _ = _ratios("rhnc", nu, x, jnp.exp(log_packing))
+    def chi2(p):
+        bridge = {"packing": nu, "strength": jnp.asarray(liquid.BPGG_STRENGTH), name: value_of(p)}
+        model, _ = _ratios(closure, nu, x, bridge["packing"], bridge["strength"])
         return jnp.sum(((model - ratio) / error) ** 2)
 
     optimizer = optax.lbfgs()
@@ -156,16 +180,16 @@ def fit_bridge_packing(nu, x, ratio, error, iterations=12):
         updates, state = optimizer.update(grad, state, parameter, value=value, grad=grad, value_fn=chi2)
         return optax.apply_updates(parameter, updates), state
 
-    parameter = jnp.asarray(jnp.log(nu))
+    parameter = jnp.asarray(start(nu))
     state = optimizer.init(parameter)
     for _ in range(iterations):
         parameter, state = step(parameter, state)
     slope = jax.jit(jax.grad(chi2))
     delta = 1e-3
     curvature = (float(slope(parameter + delta)) - float(slope(parameter - delta))) / (2 * delta)
-    best = float(jnp.exp(parameter))
-    # chi^2/2 curvature in log packing -> error of the packing (Delta chi^2 = 1)
-    return best, best * math.sqrt(2.0 / curvature) if curvature > 0 else math.inf, float(jax.jit(chi2)(parameter))
+    # chi^2/2 curvature in p -> error of p (Delta chi^2 = 1), carried to the value by its slope
+    spread = abs(float(jax.grad(value_of)(parameter))) * math.sqrt(2.0 / curvature) if curvature > 0 else math.inf
+    return float(value_of(parameter)), spread, float(jax.jit(chi2)(parameter))
 
 
 def box_edge(number, nu):
@@ -274,8 +298,12 @@ def run(out, quick=False):
                                          "error": route_error.tolist(), "hnc": bias.tolist(),
                                          **pulls(bias, route, route_error)[1]}
         if not quick:
-            best, spread, chi2 = fit_bridge_packing(nu, x, ratio, error)
-            entry["bridge_fit"] = {"packing": best, "error": spread, "chi2_per_point": chi2 / len(x)}
+            entry["bridge_fits"] = {}
+            for closure, (name, *_) in BRIDGE_FITS.items():
+                best, spread, chi2 = fit_bridge(closure, nu, x, ratio, error)
+                bound = at_bound(closure, best)
+                entry["bridge_fits"][closure] = {"parameter": name, "value": best, "at_bound": bound,
+                                                 "error": None if bound else spread, "chi2_per_point": chi2 / len(x)}
         numbers["densities"][str(nu)] = entry
     numbers["curve_x"] = curve_x.tolist()
     # Fig 4.14 with the HNC barrier (HNC: the closure solved at every x of the sweeps)
@@ -343,11 +371,6 @@ def plot_clustering(path, attractive):
     save_figure(fig, path)
 
 
-def _machine_line(machine):
-    cores = machine["cores_usable"]
-    return f"{machine['cpu']} ({machine['simd']}), {cores} core{'s' if cores > 1 else ''} used, jax {machine['jax']}"
-
-
 def _table(header, rows):
     """Markdown table lines: ``header`` cells, then one line per row of cells."""
     return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
@@ -366,7 +389,7 @@ def summary(numbers):
     closures = list(next(iter(densities.values()))["closures"])
     references = ["thesis eq 4.25/4.26", "Debye-Hueckel"]
     lines = ["# The barrier from the Ornstein-Zernike equation (beyond the thesis; eqs 4.19, 4.25-4.26)", "",
-             f"Mode: {'quick' if numbers['quick'] else 'full'}; {_machine_line(numbers['machine'])}; "
+             f"Mode: {'quick' if numbers['quick'] else 'full'}; {machine_line(numbers['machine'])}; "
              f"{numbers['wall_seconds']:.0f} s. Measured: the elastic sweep of experiments/barrier_sweep.py "
              "(full mode, N = 1000, its fitted points, f_E/f0_E with Poisson errors). Theory: granjax.theory.liquid, "
              "64 points a diameter to 32 diameters, no fitted parameter.", "",
@@ -389,13 +412,15 @@ def summary(numbers):
     lines += _table(["nu", "thesis delta, epsilon"] + closures,
                     [[nu, "{delta}, {epsilon}".format(**theory.THESIS_TABLE_4_2[float(nu)])]
                      + [predicted(e["closures"][c]) for c in closures] for nu, e in densities.items()])
-    if any("bridge_fit" in e for e in densities.values()):
-        lines += ["", "One closure parameter fitted through the differentiable solver (optax L-BFGS on chi^2): the "
-                  "packing of the RHNC hard-sphere bridge, against its zero-parameter value nu:", ""]
-        lines += _table(["nu", "fitted packing", "chi^2 per point (fitted)", "chi^2 per point (packing = nu)"],
-                        [[nu, f"{e['bridge_fit']['packing']:.3f} +- {e['bridge_fit']['error']:.3f}",
-                          f"{e['bridge_fit']['chi2_per_point']:.1f}", f"{e['closures']['rhnc']['chi2_per_point']:.1f}"]
-                         for nu, e in densities.items()])
+    if any("bridge_fits" in e for e in densities.values()):
+        lines += ["", "One closure parameter at a time fitted through the differentiable solver (optax L-BFGS on "
+                  "chi^2): the packing of the RHNC hard-sphere bridge (zero-parameter value nu) and the strength s "
+                  "of the BPGG Coulomb bridge (zero-parameter value 15/8; s = 1 is HNC, the fit kept in [1, 3]):", ""]
+        lines += _table(["nu", "closure", "fitted", "chi^2 per point (fitted)", "chi^2 per point (zero-parameter)"],
+                        [[nu, closure, f"{fit['parameter']} = {fit['value']:.3f} "
+                          + ("(at the edge of its range)" if fit["at_bound"] else f"+- {fit['error']:.3f}"),
+                          f"{fit['chi2_per_point']:.1f}", f"{e['closures'][closure]['chi2_per_point']:.1f}"]
+                         for nu, e in densities.items() for closure, fit in e.get("bridge_fits", {}).items()])
     if any("structural_route" in e for e in densities.values()):
         lines += ["", "Appendix C on the theory's g(r): the structural route of eq 4.23 (g(r) binned by 0.05 "
                   "diameters, a line through [1, 1.4] diameters, its value at contact) reads g_C(2a), not g(2a). "

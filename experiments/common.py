@@ -126,6 +126,13 @@ def stack_members(members, until=None):
     return granjax.Records(members[0].time[:length], members[0].step[:length], values, members[0].number)
 
 
+def machine_line(machine):
+    """One line for a summary: CPU, SIMD, cores used and the JAX version of a machine record
+    (:func:`granjax.runtime.host.machine`)."""
+    cores = machine["cores_usable"]
+    return f"{machine['cpu']} ({machine['simd']}), {cores} core{'s' if cores > 1 else ''} used, jax {machine['jax']}"
+
+
 def write_results(path, numbers, indent=2):
     """Write an experiment's numbers as JSON (atomically), headed by the machine line
     (:func:`granjax.runtime.host.machine`) of the host that computed them."""

@@ -42,6 +42,31 @@ def test_reference_hnc_hard_spheres_sit_near_carnahan_starling(eta):
     assert _contact(eta, "hnc") > _contact(eta, "rhnc") > _contact(eta, "py")
 
 
+@pytest.mark.parametrize("eta", [0.1, 0.2, 0.3, 0.4])
+def test_the_coulomb_bridge_is_its_published_hard_sphere_closure_at_zero_coupling(eta):
+    """At x = 0 the BPGG closure is the hard-sphere closure Ballone et al. built it as: at their
+    s = 15/8 contact values within ~0.5 % of Carnahan-Starling (itself within ~1 % of simulation
+    here), where Martynov-Sarkisov (s = 2) falls a few % below it at eta = 0.4 and HNC (s = 1)
+    overshoots by 24 %; s = 1 is HNC exactly."""
+    cs = (1 - eta / 2) / (1 - eta) ** 3
+    contact = {s: float(liquid.pair_correlation(eta, 0.0, closure="bpgg", bridge_strength=s, ramp=1).contact)
+               for s in (1.0, 15 / 8, 2.0)}
+    assert abs(contact[15 / 8] / cs - 1) < 0.005
+    assert contact[1.0] > contact[15 / 8] > contact[2.0]
+    assert contact[1.0] == pytest.approx(_contact(eta, "hnc"), rel=1e-12)
+
+
+def test_the_coulomb_bridge_holds_over_the_sweeps_states():
+    """With gamma* renormalised at the Wigner-Seitz radius the closure stays defined (1 + s gamma* > 0)
+    from the dilute gas to nu = 0.23 and x = 25: every state of the sweeps has a solution, and
+    its barrier lies within 5 % of HNC's (the bridge is a correction to HNC, of order gamma*^2)."""
+    volume_fractions = jnp.array([0.01, 0.076, 0.23])
+    for x in (9.0, 25.0):
+        bpgg = jax.vmap(lambda nu: liquid.barrier_ratio(nu, x, closure="bpgg"))(volume_fractions)
+        hnc = jax.vmap(lambda nu: liquid.barrier_ratio(nu, x))(volume_fractions)
+        np.testing.assert_allclose(np.asarray(bpgg), np.asarray(hnc), rtol=0.05)
+
+
 def _ocp_energy_mc(gamma):
     """The one-component plasma's excess energy per particle, beta U/N, from the Monte Carlo fit of
     Slattery, Doolen and DeWitt (Phys. Rev. A 26, 2255, 1982), valid for 1 <= Gamma <= 160."""
@@ -56,6 +81,16 @@ def test_hnc_one_component_plasma_energy_within_one_percent_of_monte_carlo(gamma
     result = liquid.pair_correlation(0.125, gamma, hard_core=False, ramp=12)
     energy = float(liquid.excess_energy(result, 0.125, gamma))
     assert abs(energy / _ocp_energy_mc(gamma) - 1) < 0.01
+
+
+@pytest.mark.parametrize("gamma", [1.0, 10.0, 100.0])
+def test_the_coulomb_bridge_brings_the_plasma_energy_closer_to_monte_carlo(gamma):
+    """The point plasma again: the BPGG bridge (s = 15/8 on Ng's renormalised gamma*) is a
+    correction to HNC that must not make the energy worse, and it stays within the same 1 %."""
+    energies = {c: float(liquid.excess_energy(liquid.pair_correlation(0.125, gamma, closure=c, hard_core=False,
+                                                                      ramp=12), 0.125, gamma)) for c in ("hnc", "bpgg")}
+    errors = {c: abs(e / _ocp_energy_mc(gamma) - 1) for c, e in energies.items()}
+    assert errors["bpgg"] < min(errors["hnc"], 0.01)
 
 
 @pytest.mark.parametrize("volume_fraction, coupling", [(0.076, 4.0), (0.152, 20.0)])
@@ -79,11 +114,13 @@ def test_the_contact_value_converges_with_the_grid_and_the_box():
     assert abs(wider / base - 1) < 1e-6
 
 
-def test_gradients_by_implicit_differentiation_match_finite_differences():
-    def contact(nu, x, packing):
-        return liquid.pair_correlation(nu, x, closure="rhnc", bridge_packing=packing).contact
+@pytest.mark.parametrize("closure, bridge, value", [("rhnc", "bridge_packing", 0.076),
+                                                    ("bpgg", "bridge_strength", 15 / 8)])
+def test_gradients_by_implicit_differentiation_match_finite_differences(closure, bridge, value):
+    def contact(nu, x, parameter):
+        return liquid.pair_correlation(nu, x, closure=closure, **{bridge: parameter}).contact
 
-    point = (0.076, 4.0, 0.076)
+    point = (0.076, 4.0, value)
     gradient = jax.grad(contact, argnums=(0, 1, 2))(*point)
     for k, analytic in enumerate(gradient):
         step = 1e-5 * point[k]
@@ -157,5 +194,7 @@ def test_bad_inputs_are_refused_with_the_parameter_named():
         liquid.pair_correlation(0.6, 1.0)
     with pytest.raises(ValueError, match="closure"):
         liquid.pair_correlation(0.076, 1.0, closure="msa")
+    with pytest.raises(ValueError, match="bridge_strength"):
+        liquid.pair_correlation(0.076, 1.0, closure="bpgg", bridge_strength=0.5)
     with pytest.raises(ValueError, match="max_coupling"):
         liquid.barrier_correction(0.076, max_coupling=0.0)

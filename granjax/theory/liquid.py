@@ -17,7 +17,14 @@ the bridge function):
 * ``"rhnc"``, the reference HNC with the hard-sphere bridge of Malijevsky and Labik (Mol. Phys.
   60, 663, 1987) at the packing ``bridge_packing`` (default: the gas's own volume fraction);
 * ``"verlet"``, Verlet's hard-sphere closure (Mol. Phys. 41, 183, 1980),
-  ``B = -(gamma*^2/2)/(1 + 0.8 gamma*)``, gamma* the short-range part of gamma.
+  ``B = -(gamma*^2/2)/(1 + 0.8 gamma*)``, gamma* the short-range part of gamma;
+* ``"bpgg"``, the Coulomb bridge of Ballone, Pastore, Galli and Gazzillo (Mol. Phys. 59, 275,
+  1986), ``B = (1 + s gamma*)^(1/s) - 1 - gamma*`` with the strength s = ``bridge_strength``
+  (default their 15/8; s = 1 is HNC, s = 2 the Martynov-Sarkisov closure), gamma* the indirect
+  correlation renormalised as Ng (J. Chem. Phys. 61, 2680, 1974) does for the one-component
+  plasma: ``gamma - x erf(r/a_ws)/r``, the Coulomb tail cut at the Wigner-Seitz radius
+  a_ws = (3/(4 pi rho))^(1/3), the scale of the correlation hole at any coupling (so gamma* stays
+  within [-0.13, 1.6] over nu = 0.01-0.23, x = 0-25, where the closure needs gamma* > -1/s).
 
 Lengths are in units of the diameter 2a. The Coulomb tail is split analytically with an error
 function, ``beta u_long = x erf(r)/r`` (its transform ``4 pi x exp(-k^2/4)/k^2`` known in closed
@@ -28,7 +35,7 @@ k -> 0, where c(k) diverges. Fourier-Bessel transforms are sine transforms on a 
 correlation there, which is continuous through contact. The fixed point is found by Anderson
 mixing after a ramp of x from 0, and differentiated implicitly (``jax.custom_vjp``: an adjoint
 GMRES solve at the converged solution), so ``jax.grad`` and ``jax.vmap`` reach the volume
-fraction, the coupling and the bridge packing (reverse mode; forward mode, and with it
+fraction, the coupling and the bridge parameters (reverse mode; forward mode, and with it
 ``jax.hessian``, is not defined).
 """
 
@@ -43,7 +50,8 @@ import numpy as np
 
 from granjax._validation import require_choice, require_in_range
 
-CLOSURES = ("hnc", "py", "rhnc", "verlet")
+CLOSURES = ("hnc", "py", "rhnc", "verlet", "bpgg")
+BPGG_STRENGTH = 15.0 / 8.0  # Ballone et al. 1986
 _SPLIT = 1.0  # alpha of the erf split, per diameter: erfc(alpha r)/r is 1.5e-12 at r = 5 diameters
 
 
@@ -119,13 +127,32 @@ def hard_sphere_bridge(r, packing):
     return jnp.where(s < 0.0, 0.0, -jnp.where(s < a4, near, far) ** 2)
 
 
+def coulomb_bridge(renormalised, strength):
+    """The bridge function of Ballone, Pastore, Galli and Gazzillo (1986),
+    ``B = (1 + s gamma*)^(1/s) - 1 - gamma*``, of the renormalised indirect correlation gamma*
+    at the strength s (dimensionless). Where ``1 + s gamma* <= 0`` the closure has no real value
+    and NaN is returned, so that a solve reaching it reports no solution."""
+    base = 1.0 + strength * renormalised
+    inside = base > 0.0
+    root = jnp.where(inside, base, 1.0) ** (1.0 / strength)
+    return jnp.where(inside, root - 1.0 - renormalised, jnp.nan)
+
+
+def _ion_sphere_tail(r, model):
+    """The Coulomb tail x erf(r/a_ws)/r cut at the Wigner-Seitz radius a_ws = (3/(4 pi rho))^(1/3)
+    (diameters), which the Coulomb bridge's gamma* leaves out."""
+    wigner_seitz = (3.0 / (4.0 * math.pi * model.density)) ** (1.0 / 3.0)
+    return model.coupling * jax.scipy.special.erf(r / wigner_seitz) / r
+
+
 class _Model(NamedTuple):
-    """The state point as array leaves: number density rho (per diameter^3), coupling x and the
-    bridge's packing."""
+    """The state point as array leaves: number density rho (per diameter^3), coupling x, the
+    hard-sphere bridge's packing and the Coulomb bridge's strength."""
 
     density: jax.Array
     coupling: jax.Array
     bridge_packing: jax.Array
+    bridge_strength: jax.Array
 
 
 def _potentials(grid, model, core):
@@ -151,6 +178,8 @@ def _closure_g(closure, model, gamma_s, potentials):
             bridge = hard_sphere_bridge(r, model.bridge_packing)
         elif closure == "verlet":
             bridge = -0.5 * gamma_s**2 / (1.0 + 0.8 * gamma_s)
+        elif closure == "bpgg":
+            bridge = coulomb_bridge(gamma_s + long - _ion_sphere_tail(r, model), model.bridge_strength)
         g = jnp.exp(-short + gamma_s + bridge)
     return jnp.where(outside, g, 0.0)
 
@@ -258,8 +287,8 @@ class PairCorrelation(NamedTuple):
 
 
 @partial(jax.jit, static_argnums=(0, 1, 2, 3))
-def _pair_correlation(closure, grid, core, ramp, density, coupling, bridge_packing):
-    model = _Model(jnp.asarray(density, float), jnp.asarray(coupling, float), jnp.asarray(bridge_packing, float))
+def _pair_correlation(closure, grid, core, ramp, density, coupling, bridge_packing, bridge_strength):
+    model = _Model(*(jnp.asarray(v, float) for v in (density, coupling, bridge_packing, bridge_strength)))
     gamma_s, left = _solve(closure, grid, core, model, ramp)
     potentials = _potentials(grid, model, core)
     r, _, long, long_k, _ = potentials
@@ -275,7 +304,7 @@ def _concrete(value):
     return not isinstance(value, jax.core.Tracer)
 
 
-def _check(volume_fraction, coupling, closure, bridge_packing):
+def _check(volume_fraction, coupling, closure, bridge_packing, bridge_strength):
     require_choice("closure", closure, set(CLOSURES))
     if _concrete(volume_fraction):
         require_in_range("volume_fraction", float(np.max(volume_fraction)), 0.0, 0.45, low_open=True)
@@ -287,6 +316,9 @@ def _check(volume_fraction, coupling, closure, bridge_packing):
         require_in_range("coupling", float(np.max(coupling)), 0.0, 200.0)
     if bridge_packing is not None and _concrete(bridge_packing):
         require_in_range("bridge_packing", float(np.max(bridge_packing)), 0.0, 0.5, low_open=True)
+    if bridge_strength is not None and _concrete(bridge_strength):
+        require_in_range("bridge_strength", float(np.min(bridge_strength)), 1.0, 3.0)
+        require_in_range("bridge_strength", float(np.max(bridge_strength)), 1.0, 3.0)
 
 
 def _require_converged(result, volume_fraction, coupling, closure, allowed="states where the iteration converges"):
@@ -303,8 +335,8 @@ def _require_converged(result, volume_fraction, coupling, closure, allowed="stat
                          f"allowed: {allowed}")
 
 
-def pair_correlation(volume_fraction, coupling, *, closure="hnc", bridge_packing=None, grid=RadialGrid(), ramp=8,
-                     hard_core=True):
+def pair_correlation(volume_fraction, coupling, *, closure="hnc", bridge_packing=None, bridge_strength=BPGG_STRENGTH,
+                     grid=RadialGrid(), ramp=8, hard_core=True):
     """The radial distribution function g(r) of charged hard spheres from the OZ equation.
 
     Args:
@@ -313,38 +345,39 @@ def pair_correlation(volume_fraction, coupling, *, closure="hnc", bridge_packing
         beta u(r) = x (2a)/r outside contact.
       closure: one of :data:`CLOSURES` (module doc).
       bridge_packing: the hard-sphere packing of the ``"rhnc"`` bridge (default ``volume_fraction``).
+      bridge_strength: the strength s of the ``"bpgg"`` bridge, in [1, 3] (default 15/8).
       grid: a :class:`RadialGrid` (static).
       ramp: stages of the coupling ramp before the final solve (static).
       hard_core: False drops the core (the point one-component plasma; lengths then in the
         units of x, and ``volume_fraction`` still sets rho = 6 nu/pi).
     Returns:
       :class:`PairCorrelation`. Arrays broadcast under ``jax.vmap``; ``jax.grad`` of any of its
-      fields reaches the volume fraction, the coupling and the bridge packing. A state point
+      fields reaches the volume fraction, the coupling and the bridge parameters. A state point
       whose iteration does not converge raises ValueError (concrete inputs) or carries its
       residual (traced inputs).
     """
-    _check(volume_fraction, coupling, closure, bridge_packing)
+    _check(volume_fraction, coupling, closure, bridge_packing, bridge_strength)
     packing = volume_fraction if bridge_packing is None else bridge_packing
     density = 6.0 * jnp.asarray(volume_fraction, float) / math.pi
-    result = _pair_correlation(closure, grid, bool(hard_core), int(ramp), density, coupling, packing)
+    result = _pair_correlation(closure, grid, bool(hard_core), int(ramp), density, coupling, packing, bridge_strength)
     _require_converged(result, volume_fraction, coupling, closure)
     return result
 
 
-def barrier_ratio(volume_fraction, coupling, *, closure="hnc", bridge_packing=None, grid=RadialGrid(), ramp=8):
+def barrier_ratio(volume_fraction, coupling, *, closure="hnc", bridge_packing=None, bridge_strength=BPGG_STRENGTH,
+                  grid=RadialGrid(), ramp=8):
     """g(2a)/g0(2a): the contact value at coupling x over the uncharged gas's, both from the same
     closure and grid (the thesis's correction for repulsion, eqs 4.19, 4.25; dimensionless).
 
-    Arguments as for :func:`pair_correlation`; differentiable in all three parameters."""
-    charged = pair_correlation(volume_fraction, coupling, closure=closure, bridge_packing=bridge_packing,
-                               grid=grid, ramp=ramp).contact
-    neutral = pair_correlation(volume_fraction, 0.0 * jnp.asarray(coupling, float), closure=closure,
-                               bridge_packing=bridge_packing, grid=grid, ramp=1).contact
+    Arguments as for :func:`pair_correlation`; differentiable in the state and the bridge parameters."""
+    bridge = dict(closure=closure, bridge_packing=bridge_packing, bridge_strength=bridge_strength, grid=grid)
+    charged = pair_correlation(volume_fraction, coupling, ramp=ramp, **bridge).contact
+    neutral = pair_correlation(volume_fraction, 0.0 * jnp.asarray(coupling, float), ramp=1, **bridge).contact
     return charged / neutral
 
 
 def barrier_correction(volume_fraction, *, closure="hnc", max_coupling=25.0, points=26, bridge_packing=None,
-                       grid=RadialGrid(), ramp=8):
+                       bridge_strength=BPGG_STRENGTH, grid=RadialGrid(), ramp=8):
     """The theory's correction factor for repulsion as a function of the coupling x, ready for
     :func:`granjax.theory.cooling_curve`: eq 4.18 with g(2a)/g0(2a) from the OZ equation in place
     of the fitted eqs 4.25-4.26 (the zero-parameter prediction of Fig 4.14).
@@ -360,9 +393,9 @@ def barrier_correction(volume_fraction, *, closure="hnc", max_coupling=25.0, poi
     require_in_range("max_coupling", float(max_coupling), 0.0, 200.0, low_open=True)
     require_in_range("points", int(points), 2, 10_000)
     table = float(max_coupling) * jnp.linspace(0.0, 1.0, int(points)) ** 2
-    charged = jax.vmap(lambda x: pair_correlation(volume_fraction, x, closure=closure, bridge_packing=bridge_packing,
-                                                  grid=grid, ramp=ramp))(table)
-    neutral = pair_correlation(volume_fraction, 0.0, closure=closure, bridge_packing=bridge_packing, grid=grid, ramp=1)
+    bridge = dict(closure=closure, bridge_packing=bridge_packing, bridge_strength=bridge_strength, grid=grid)
+    charged = jax.vmap(lambda x: pair_correlation(volume_fraction, x, ramp=ramp, **bridge))(table)
+    neutral = pair_correlation(volume_fraction, 0.0, ramp=1, **bridge)
     _require_converged(charged, volume_fraction, table, closure,
                        allowed=f"a max_coupling (now {max_coupling:g}) below the first coupling without a solution")
     log_ratio = jnp.log(charged.contact / neutral.contact)
@@ -407,5 +440,6 @@ def excess_energy(result, volume_fraction, coupling):
     return 0.5 * density * jnp.sum(integrand) * (r[1] - r[0])
 
 
-__all__ = ["CLOSURES", "PairCorrelation", "RadialGrid", "barrier_correction", "barrier_ratio", "clustering_threshold",
-           "excess_energy", "forward", "hard_sphere_bridge", "inverse", "pair_correlation"]
+__all__ = ["BPGG_STRENGTH", "CLOSURES", "PairCorrelation", "RadialGrid", "barrier_correction", "barrier_ratio",
+           "clustering_threshold", "coulomb_bridge", "excess_energy", "forward", "hard_sphere_bridge", "inverse",
+           "pair_correlation"]
