@@ -130,3 +130,24 @@ def test_ring_viscous_full_mode_pipeline(tmp_path):
     for suffix in ("md", "png", "h5"):
         assert (tmp_path / f"ring_viscous.{suffix}").exists()
     assert "machine" in json.loads((tmp_path / "ring_viscous.json").read_text())
+
+
+def test_pair_structure_quick(tmp_path):
+    """Fig 4.6's pipeline (quick: N = 216, nu = 0.076, x = 0 and 4, 8 snapshots): the measured g(r)
+    follows the OZ g(r) at the gas's measured x with no fitted parameter, chi^2 per bin below 2
+    over the 60 bins to 4 diameters for HNC and BPGG (the exact theory would give 1 +- 0.18, so
+    2 leaves room for the minimum-image sum against the theory's neutralising background), and
+    the repulsion lowers the contact value, measured and predicted alike."""
+    from experiments import pair_structure
+
+    numbers = pair_structure.run(tmp_path, quick=True)
+    neutral, charged = numbers["methods"]["direct"]["members"]
+    assert charged["x"] > 3.0 and neutral["x"] == 0.0
+    for member in numbers["methods"]["direct"]["members"]:
+        for closure in ("hnc", "bpgg"):
+            assert member["closures"][closure]["bins"] == 60
+            assert member["closures"][closure]["chi2_per_bin"] < 2.0
+    assert charged["contact_appendix_c"] < 0.5 * neutral["contact_appendix_c"]
+    assert charged["closures"]["hnc"]["contact"] < 0.5 * neutral["closures"]["hnc"]["contact"]
+    for name in ("pair_structure.h5", "pair_structure.json", "pair_structure.md", "pair_structure.png"):
+        assert (tmp_path / name).exists()
