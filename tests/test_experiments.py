@@ -151,3 +151,39 @@ def test_pair_structure_quick(tmp_path):
     assert charged["closures"]["hnc"]["contact"] < 0.5 * neutral["closures"]["hnc"]["contact"]
     for name in ("pair_structure.h5", "pair_structure.json", "pair_structure.md", "pair_structure.png"):
         assert (tmp_path / name).exists()
+
+
+def test_ring_gravity_quick(tmp_path):
+    """Figs 5.12-5.15's pipeline (quick: N = 600, 0.02 T_Kep). Every ring stays virialised within
+    the vis-viva bound of its start (0.5 -+ 0.02, as for the non-gravitating rings); the inelastic
+    rings lose energy; the elastic gravitating ring keeps it to the integrator's error (a 1e-9
+    bound on a drift of second order in dt); and kicking self-gravity every 24 steps moves
+    positions by far less than a diameter (the impulse splitting errs by O((K dt)^2) on a force
+    1e-5 of the tide: < 1e-6 diameters over the check)."""
+    from experiments import ring_gravity
+
+    numbers = ring_gravity.run(tmp_path, quick=True)
+    for name, run in numbers["runs"].items():
+        assert abs(run["virial_min"] - 0.5) < 0.02 and abs(run["virial_max"] - 0.5) < 0.02, name
+    assert numbers["runs"]["r0.6_ce0"]["energy_change"] < 0.0 and numbers["runs"]["r0.6_ce-2e5"]["energy_change"] < 0.0
+    assert abs(numbers["runs"]["r1.0_ce-2e8"]["energy_change"]) < 1e-9
+    assert numbers["kick_check"]["max_position_deviation_diameters"] < 1e-6
+    for name in ("ring_gravity.h5", "ring_gravity.md", "ring_gravity.png"):
+        assert (tmp_path / name).exists()
+
+
+def test_ring_methods_quick(tmp_path):
+    """Fig 5.5's pipeline (quick: N = 600, 0.01 T_Kep). Over so short a span two runs from one
+    state differ to second order in time by the force difference alone: HLC's relative force
+    error (7 % for m, 2 % for m+q) on a self-gravity ~1e-4 of the tide keeps m T_g/E_e within 1e-6
+    of the direct sum, and the quadrupoles closer than the monopoles alone at both strengths."""
+    from experiments import ring_methods
+
+    numbers = ring_methods.run(tmp_path, quick=True)
+    for strength in numbers["strengths"].values():
+        monopoles, quadrupoles = strength["methods"]["hlc m"], strength["methods"]["hlc m+q"]
+        assert monopoles["largest_deviation"] < 1e-6 and quadrupoles["largest_deviation"] < 1e-6
+        assert quadrupoles["largest_deviation"] < monopoles["largest_deviation"]
+        assert monopoles["parts_at_orbits"] is None and quadrupoles["parts_at_orbits"] is None
+    for name in ("ring_methods.h5", "ring_methods.md", "ring_methods.png"):
+        assert (tmp_path / name).exists()
