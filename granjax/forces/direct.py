@@ -36,6 +36,7 @@ from granjax.forces.kernel import (
 )
 from granjax.forces.term import LongRangeTerm
 from granjax.registry import DirectSettings
+from granjax.runtime import compiler
 
 IMAGES = ("open", "minimum_image", "sphere", "shifted", "cell_image")
 NEAREST_IMAGE = ("minimum_image", "sphere", "shifted")  # each pair through its nearest image
@@ -228,10 +229,7 @@ def direct(positions, charges, strength, *, box=None, periodic=False, images=Non
       images: override ("open", "minimum_image", "sphere", "shifted"); see the module doc.
       exponent: s of eq 2.1.
     """
-    _check(positions, charges, box, periodic)
-    images = images or ("minimum_image" if periodic else "open")
-    require_choice("images", images, set(IMAGES) - {"cell_image"})
-    return pair_sum(positions, charges, strength, box=box, images=images, exponent=exponent)[0]
+    return _public_sum(positions, charges, strength, box, periodic, images, exponent)[0]
 
 
 @dataclass(frozen=True)
@@ -263,10 +261,22 @@ class DirectTerm(LongRangeTerm):
 
 def direct_energy(positions, charges, strength, *, box=None, periodic=False, images=None, exponent=1.0):
     """Total long-range potential energy 1/2 sum_i sum_j phi_ij [J] of the same sum as :func:`direct`."""
+    return 0.5 * jnp.sum(_public_sum(positions, charges, strength, box, periodic, images, exponent)[1])
+
+
+_compiled_pair_sum = compiler.jit(pair_sum, static_argnames=("box", "images", "exponent"))
+
+
+def _public_sum(positions, charges, strength, box, periodic, images, exponent):
+    """:func:`pair_sum` for the public functions, checked, compiled once per shapes, box and images."""
     _check(positions, charges, box, periodic)
     images = images or ("minimum_image" if periodic else "open")
     require_choice("images", images, set(IMAGES) - {"cell_image"})
-    return 0.5 * jnp.sum(pair_sum(positions, charges, strength, box=box, images=images, exponent=exponent)[1])
+    if is_traced(*jax.tree_util.tree_leaves((positions, charges, strength, box))):
+        return pair_sum(positions, charges, strength, box=box, images=images, exponent=exponent)
+    if box is not None:
+        box = tuple(np.broadcast_to(np.asarray(box, dtype=float), (3,)).tolist())
+    return _compiled_pair_sum(positions, charges, strength, box=box, images=images, exponent=float(exponent))
 
 
 def direct_on(targets, positions, charges, strength, *, exponent=1.0, tile=16, box=None, screening=0.0):

@@ -49,6 +49,7 @@ from granjax.forces.cells import (
 )
 from granjax.forces.direct import _sum_rows
 from granjax.forces.kernel import (
+    KeptTerms,
     compiled_cache,
     in_precision,
     inverse_power,
@@ -555,10 +556,11 @@ def hlc(positions, charges, strength, *, box, periodic, levels=None, order="m+q"
     levels = choose_levels(len(positions), flat) if levels is None else int(levels)
     structure = HLC(tuple(box_array), levels, periodic, capacity=1, order=order, near_field=near_field,
                     cover=cover, background=background, flat=flat, exponent=exponent)
-    _, occupancy = structure.cell_table(jnp.asarray(positions))
-    structure = HLC(tuple(box_array), levels, periodic, capacity=max(1, int(occupancy)), order=order,
-                    near_field=near_field, cover=cover, background=background, flat=flat, exponent=exponent)
-    return compiled(structure)(jnp.asarray(positions), jnp.asarray(charges, dtype=float), strength)[0]
+
+    def build():
+        return HLCTerm(structure).with_capacity(headroom_capacity([int(structure.cell_table(jnp.asarray(positions))[1])]))
+
+    return kept.evaluate((len(positions), structure), build, positions, charges, strength)[0]
 
 
 @dataclass(frozen=True)
@@ -587,3 +589,6 @@ class HLCTerm(CellTerm):
 
 
 compiled = compiled_cache(64)
+kept = KeptTerms()  # the public hlc's terms, per shapes and options
+
+hlc.kept = kept  # hlc.kept.clear() makes the next call build afresh

@@ -1,6 +1,7 @@
 """The radial kernel shared by the long-range methods."""
 
 import math
+from collections import OrderedDict
 from functools import lru_cache
 
 import jax
@@ -20,6 +21,55 @@ def compiled_cache(maxsize):
         return compiler.jit(structure.__call__)
 
     return compiled
+
+
+@lru_cache(maxsize=16)
+def _compiled_term(term):
+    """The jitted call of a run term (:mod:`granjax.forces.term`), one per term."""
+    return compiler.jit(term.__call__)
+
+
+class KeptTerms:
+    """The run terms (:class:`granjax.forces.term.LongRangeTerm`) a public force function built,
+    each with the state a run would carry (P3M's and PME's short-range pair list), kept per call
+    signature (``key``: the shapes, box and settings that fix the term). A call repeated with
+    the same shapes evaluates the kept term, compiled once, exactly as a run's step does, and
+    costs what the step's evaluation costs. A kept term whose cells or list overflow at new
+    positions (the flag it returns) is built again for them: no pair is dropped.
+    """
+
+    def __init__(self, maxsize=8):
+        self.maxsize = maxsize
+        self._kept = OrderedDict()
+
+    def evaluate(self, key, build, positions, charges, strength):
+        """(forces [N, 3], potential energy [J]) of the term kept under ``key``, or of
+        ``build()`` (a new term for these positions) when none is kept or it overflows."""
+        positions = jnp.asarray(positions, dtype=float)
+        charges = jnp.asarray(charges, dtype=float)
+        if key in self._kept:
+            term, state = self._kept[key]
+            force, energy, overflow, state = _compiled_term(term)(positions, charges, strength, state)
+            if not bool(overflow):
+                self._kept[key] = (term, state)
+                self._kept.move_to_end(key)
+                return force, energy
+        term = build()
+        states = term.initial_state(positions[None])
+        state = None if states is None else jax.tree_util.tree_map(lambda leaf: leaf[0], states)
+        force, energy, _, state = _compiled_term(term)(positions, charges, strength, state)
+        self._kept[key] = (term, state)
+        while len(self._kept) > self.maxsize:
+            self._kept.popitem(last=False)
+        return force, energy
+
+    def terms(self):
+        """The kept terms, least recently used first."""
+        return [term for term, _ in self._kept.values()]
+
+    def clear(self):
+        """Forget every kept term (the next call builds afresh)."""
+        self._kept.clear()
 
 
 def floating(x, like=None):
@@ -154,5 +204,5 @@ def inverse_square(inverse, r2, exponent):
     return inverse if exponent == 2.0 else 1.0 / r2
 
 
-__all__ = ["erfc_from_gaussian", "floating", "gaussian", "in_precision", "inverse_power", "inverse_square", "reciprocal_sqrt",
+__all__ = ["KeptTerms", "compiled_cache", "erfc_from_gaussian", "floating", "gaussian", "in_precision", "inverse_power", "inverse_square", "reciprocal_sqrt",
            "screened_pair"]

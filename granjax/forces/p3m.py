@@ -27,6 +27,7 @@ candidate against the exact sum on a sample of targets (the direct sum, or the E
 """
 
 import dataclasses
+import hashlib
 import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
@@ -38,7 +39,7 @@ from jax import lax
 
 from granjax._validation import require_choice, require_in_range
 from granjax.constants import P3M_REACHABLE_TOLERANCE, PRECISIONS
-from granjax.forces.kernel import compiled_cache, in_precision
+from granjax.forces.kernel import KeptTerms, compiled_cache, in_precision
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import ScreenedTerm
 from granjax.registry import P3MSettings
@@ -571,6 +572,7 @@ class P3MTerm(ScreenedTerm):
 
 
 compiled = compiled_cache(8)  # each holds its mesh kernel (134 MB for the N = 1e5 ring): keep few
+kept = KeptTerms()  # the public p3m's terms, per shapes, charges and tolerance
 
 
 def p3m(positions, charges, strength, *, box, tolerance=1e-3, periodic=False, precision="float64"):
@@ -581,10 +583,26 @@ def p3m(positions, charges, strength, *, box, tolerance=1e-3, periodic=False, pr
     sum of the system with a uniform neutralising background (Ewald's, as
     :func:`granjax.forces.pme`), checked against the Ewald sum on sampled targets.
     ``precision="float32"`` evaluates in float32, checked against the same tolerance.
+
+    The parameters are chosen and their error checked on the first call for these charges,
+    this N, box, tolerance and precision; later calls with the same ones keep them (and their
+    compiled evaluation), as a run keeps them from step to step, choosing again only when a
+    short-range cell or pair list overflows. ``granjax.forces.p3m.kept.clear()`` (an attribute of this function) makes the next call
+    choose and check afresh.
     """
     from granjax.forces.direct import _check
 
     _check(positions, charges, box, periodic)
-    structure, _ = for_tolerance(positions, charges, strength, box=box, tolerance=tolerance, periodic=periodic,
-                                 precision=precision)
-    return compiled(structure)(jnp.asarray(positions, dtype=float), jnp.asarray(charges, dtype=float), strength)[0]
+    positions = np.asarray(positions, dtype=float)
+    charges = np.asarray(charges, dtype=float)
+    key = (len(positions), tuple(np.broadcast_to(np.asarray(box, dtype=float), (3,)).tolist()), float(tolerance),
+           bool(periodic), precision, hashlib.sha1(charges.tobytes()).hexdigest())
+
+    def build():
+        structure = for_tolerance(positions, charges, strength, box=box, tolerance=tolerance, periodic=periodic,
+                                  precision=precision)[0]
+        return P3MTerm.for_structure(structure, P3MSettings(), positions[None], periodic)
+
+    return kept.evaluate(key, build, positions, charges, strength)[0]
+
+p3m.kept = kept  # p3m.kept.clear() makes the next call build afresh

@@ -32,7 +32,7 @@ import numpy as np
 from granjax._jax_md import electrostatics
 from granjax._validation import require_in_range
 from granjax.forces.direct import _check
-from granjax.forces.kernel import compiled_cache
+from granjax.forces.kernel import KeptTerms, compiled_cache
 from granjax.forces.screened import ScreenedPairs
 from granjax.forces.term import ScreenedTerm
 from granjax.registry import PMESettings
@@ -224,15 +224,18 @@ _mesh_energy.defvjp(_mesh_energy_forward, _mesh_energy_backward)
 
 
 compiled = compiled_cache(8)
+kept = KeptTerms()  # the public pme's terms, per shapes and settings
 
 
 def pme_sum(positions, charges, strength, *, box, refinement=1, cells=None):
     """(forces [N, 3], total potential energy [J]) of the neutralised periodic 1/r sum, for host
     positions in [0, box) (the structure is chosen for them; jit :class:`PME` itself to trace)."""
     positions = np.asarray(positions, dtype=float)
-    structure = PME.for_positions(positions, box, refinement=refinement, cells=cells)
-    force, potentials, _ = compiled(structure)(jnp.asarray(positions), jnp.asarray(charges, dtype=float), strength)
-    return force, 0.5 * jnp.sum(potentials)
+    key = (len(positions), tuple(np.broadcast_to(np.asarray(box, dtype=float), (3,)).tolist()), refinement, cells)
+    return kept.evaluate(key, lambda: PMETerm.for_structure(PME.for_positions(positions, box, refinement=refinement,
+                                                                              cells=cells),
+                                                            PMESettings(), positions[None], periodic=True),
+                         positions, charges, strength)
 
 
 def pme(positions, charges, strength, *, box, refinement=1, cells=None):
@@ -260,3 +263,5 @@ class PMETerm(ScreenedTerm):
             raise ValueError("long_range.method = 'pme' needs a periodic boundary")
         positions = np.asarray(positions, dtype=float)
         return cls.for_structure(PME.for_positions(positions[0], box), settings, positions, periodic=True)
+
+pme.kept = kept  # pme.kept.clear() makes the next call build afresh
