@@ -65,8 +65,9 @@ def without_overlaps(key, draw, radius, boundary, *, max_sweeps=2000, partner=No
     search = ContactSearch(boundary, cutoff=diameter, skin=0.25 * diameter, brute_force=n < ALL_PAIRS_BELOW)
     displacement = jax.vmap(boundary.displacement_fn())
 
-    @compiler.jit
-    def sweep(key, position, neighbors):
+    def sweep(carry):
+        key, position, neighbors, _, done = carry
+        key, subkey = jax.random.split(key)
         neighbors = search.rebuild(position, neighbors)
         i, j = search.pairs(neighbors)
         valid = (i < n) & (j < n)
@@ -76,20 +77,34 @@ def without_overlaps(key, draw, radius, boundary, *, max_sweeps=2000, partner=No
         redraw = jax.ops.segment_max(overlapping.astype(jnp.int32), jnp.maximum(i, j), n) > 0
         if partner is not None:
             redraw = redraw | redraw[partner]
-        return jnp.where(redraw[:, None], draw(key), position), neighbors, jnp.sum(overlapping)
+        # an overflowed list may have missed overlaps: keep the positions, grow it and go on
+        redraw = redraw & ~jnp.any(neighbors.did_buffer_overflow)
+        return key, jnp.where(redraw[:, None], draw(subkey), position), neighbors, jnp.sum(overlapping, dtype=jnp.int32), done + 1
+
+    @compiler.jit
+    def sweeps(carry):
+        """Sweeps in one compiled loop until no overlap is left, the list overflows or
+        ``max_sweeps`` are spent (each sweep: one list rebuild, one redraw)."""
+        def unfinished(carry):
+            _, _, neighbors, overlaps, done = carry
+            return (overlaps != 0) & (done < max_sweeps) & ~jnp.any(neighbors.did_buffer_overflow)
+
+        return jax.lax.while_loop(unfinished, sweep, carry)
 
     key, first = jax.random.split(key)
     position = draw(first)
     neighbors = search.allocate(position)
-    for _ in range(max_sweeps):
-        key, subkey = jax.random.split(key)
-        candidate, neighbors, overlaps = sweep(subkey, position, neighbors)
-        if search.overflowed(neighbors):
-            neighbors = search.allocate(position, extra_capacity=2)
-            continue
-        if int(overlaps) == 0:
+    carry = (key, position, neighbors, jnp.asarray(-1, jnp.int32), jnp.asarray(0, jnp.int32))
+    while True:
+        key, position, neighbors, overlaps, done = sweeps(carry)
+        overflowed = search.overflowed(neighbors)
+        if int(overlaps) == 0 and not overflowed:
             return position
-        position = candidate
+        if int(done) >= max_sweeps:
+            break
+        if overflowed:
+            neighbors = search.allocate(position, extra_capacity=2)
+        carry = (key, position, neighbors, overlaps, done)
     raise RuntimeError(
         f"overlaps remain after {max_sweeps} sweeps of redrawing at volume fraction "
         f"{volume_fraction(radius, boundary):.3f} of the box; use placement 'cubic' or 'hcp' for dense packings, "
