@@ -58,7 +58,7 @@ def main(argv=None):
             start = time.perf_counter()
             public = jax.block_until_ready(call(positions, charges, box))
             first = time.perf_counter() - start
-            public_seconds, _ = median_time(lambda: call(positions, charges, box), args.repeats)
+            public_seconds, _ = median_time(lambda c=call, x=positions, q=charges, b=box: c(x, q, b), args.repeats)
             run_seconds, run_force = median_time(in_run(name, settings, positions, charges, box), args.repeats)
             difference = float(np.linalg.norm(np.asarray(public) - np.asarray(run_force)) / np.linalg.norm(run_force))
             row = {"N": number, "method": name, "first_call_seconds": first, "public_seconds": public_seconds,
