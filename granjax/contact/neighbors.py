@@ -24,6 +24,7 @@ import numpy as np
 
 from granjax._jax_md import dataclasses, partition
 from granjax.boundary import Boundary, squared_length
+from granjax.runtime import compiler
 from granjax.runtime.memory import contact_pairs_per_particle, require_memory, run_bytes
 
 SLOW_ALL_PAIRS = 1000  # N from which an all-pairs rebuild costs more than ~0.1 s on a 2-core CPU
@@ -125,15 +126,13 @@ class ContactSearch:
         ``extra_capacity`` pairs per particle), the pairs touching at ``positions`` and room
         for ``near_capacity`` pairs within reach of contact (default: a fraction of the
         candidate capacity)."""
-        from granjax.contact.spring_dashpot import touching
-
         first = self.allocate(positions[0], extra_capacity)
-        candidates = jax.vmap(self.rebuild)(positions, _broadcast(first, len(positions)))
+        candidates, flags = _members_candidates(self, jnp.asarray(positions), jnp.asarray(radius), first)
         capacity = candidates.idx.shape[-1]
         room = near_capacity or max(NEAR_MINIMUM, math.ceil(NEAR_FRACTION * capacity))
         return ContactList(
             candidates=candidates,
-            touching=touching(self.boundary.displacement_fn(), positions, radius, candidates.idx),
+            touching=flags,
             near=jnp.full((len(positions), room), capacity, jnp.int32),
             near_overflow=jnp.zeros(len(positions), bool),
         )
@@ -190,6 +189,19 @@ class ContactSearch:
             if not self.overflowed(grown.candidates) and (extra == 0 or self.capacity(grown) > self.capacity(contacts)):
                 return grown
             extra = 2 * max(extra, 1)
+
+
+def _members_candidates(search, positions, radius, first):
+    """Every member's candidate list, rebuilt from ``first`` at ``positions`` [M, N, 3], and
+    which candidates touch there (compiled once per search and shapes: done op by op, the
+    ensemble's set-up lowered ~200 small computations one at a time)."""
+    from granjax.contact.spring_dashpot import touching
+
+    candidates = jax.vmap(search.rebuild)(positions, _broadcast(first, positions.shape[0]))
+    return candidates, touching(search.boundary.displacement_fn(), positions, radius, candidates.idx)
+
+
+_members_candidates = compiler.jit(_members_candidates, static_argnums=0)
 
 
 def _broadcast(tree, members):
