@@ -8,7 +8,7 @@ import numpy as np
 
 from granjax._validation import require_in_range
 from granjax.analysis.observables import granular_temperature, momentum
-from granjax.contact.neighbors import ContactSearch
+from granjax.forces.cells import cell_index, cell_table, flat_cell_id
 from granjax.runtime import compiler
 
 RANDOM_CLOSE_PACKING = 0.64
@@ -57,59 +57,102 @@ def without_overlaps(key, draw, radius, boundary, *, max_sweeps=2000, partner=No
     (see :func:`random_gas`); raises RuntimeError if overlaps remain after ``max_sweeps``.
     ``partner`` [N] (indices) ties spheres whose draws are made together: one is redrawn with
     the other, so a symmetry that ``draw`` builds in survives.
-    Up to ``ALL_PAIRS_BELOW`` spheres every pair is checked: cheaper than a cell grid over a box
-    that is mostly empty, as a ring's is.
+    Up to ``ALL_PAIRS_BELOW`` spheres every pair is checked, above through cells a diameter
+    wide (:func:`_cell_overlaps`); the sweeps run in one compiled loop.
     """
     n = radius.shape[0]
     diameter = 2.0 * float(jnp.max(radius))
-    search = ContactSearch(boundary, cutoff=diameter, skin=0.25 * diameter, brute_force=n < ALL_PAIRS_BELOW)
-    displacement = jax.vmap(boundary.displacement_fn())
+    overlapping_pairs = (_all_pairs_overlaps if n < ALL_PAIRS_BELOW else _cell_overlaps)(radius, boundary, diameter)
 
-    def sweep(carry):
-        key, position, neighbors, _, done = carry
-        key, subkey = jax.random.split(key)
-        neighbors = search.rebuild(position, neighbors)
-        i, j = search.pairs(neighbors)
-        valid = (i < n) & (j < n)
-        i, j = jnp.where(valid, i, 0), jnp.where(valid, j, 0)
-        distance = jnp.linalg.norm(displacement(position[i], position[j]), axis=1)
-        overlapping = valid & (distance < radius[i] + radius[j])
-        redraw = jax.ops.segment_max(overlapping.astype(jnp.int32), jnp.maximum(i, j), n) > 0
+    def sweep(carry, capacity):
+        key, position, _, done, _ = carry
+        advanced, subkey = jax.random.split(key)
+        redraw, overlaps, fullest = overlapping_pairs(position, capacity)
         if partner is not None:
             redraw = redraw | redraw[partner]
-        # an overflowed list may have missed overlaps: keep the positions, grow it and go on
-        redraw = redraw & ~jnp.any(neighbors.did_buffer_overflow)
-        return key, jnp.where(redraw[:, None], draw(subkey), position), neighbors, jnp.sum(overlapping, dtype=jnp.int32), done + 1
+        # a full cell may hide overlaps: undo the sweep (key, positions, count), grow the cells
+        # and sweep again, so that the positions never depend on the capacity
+        fits = fullest <= capacity
+        return (jnp.where(fits, advanced, key), jnp.where((redraw & fits)[:, None], draw(subkey), position), overlaps,
+                done + fits.astype(jnp.int32), fullest)
 
-    @compiler.jit
-    def sweeps(carry):
-        """Sweeps in one compiled loop until no overlap is left, the list overflows or
-        ``max_sweeps`` are spent (each sweep: one list rebuild, one redraw)."""
+    def sweeps(carry, capacity):
+        """Sweeps in one compiled loop until no overlap is left, a cell of ``capacity`` slots
+        overflows or ``max_sweeps`` are spent (each sweep: one pass over the cells, one redraw)."""
         def unfinished(carry):
-            _, _, neighbors, overlaps, done = carry
-            return (overlaps != 0) & (done < max_sweeps) & ~jnp.any(neighbors.did_buffer_overflow)
+            _, _, overlaps, done, fullest = carry
+            return (overlaps != 0) & (done < max_sweeps) & (fullest <= capacity)
 
-        return jax.lax.while_loop(unfinished, sweep, carry)
+        return jax.lax.while_loop(unfinished, lambda carry: sweep(carry, capacity), carry)
 
+    sweeps = compiler.jit(sweeps, static_argnums=1)
     key, first = jax.random.split(key)
-    position = draw(first)
-    neighbors = search.allocate(position)
-    carry = (key, position, neighbors, jnp.asarray(-1, jnp.int32), jnp.asarray(0, jnp.int32))
+    capacity = 8  # slots per cell of one diameter: ~0.15 spheres on average at nu = 0.076, 0.7 at 0.35
+    carry = (key, draw(first), jnp.asarray(-1, jnp.int32), jnp.asarray(0, jnp.int32), jnp.asarray(0, jnp.int32))
     while True:
-        key, position, neighbors, overlaps, done = sweeps(carry)
-        overflowed = search.overflowed(neighbors)
+        key, position, overlaps, done, fullest = sweeps(carry, capacity)
+        overflowed = int(fullest) > capacity
         if int(overlaps) == 0 and not overflowed:
             return position
         if int(done) >= max_sweeps:
             break
-        if overflowed:
-            neighbors = search.allocate(position, extra_capacity=2)
-        carry = (key, position, neighbors, overlaps, done)
+        capacity = 2 * int(fullest) if overflowed else capacity
+        carry = (key, position, overlaps, done, jnp.asarray(0, jnp.int32))
     raise RuntimeError(
         f"overlaps remain after {max_sweeps} sweeps of redrawing at volume fraction "
         f"{volume_fraction(radius, boundary):.3f} of the box; use placement 'cubic' or 'hcp' for dense packings, "
         "or a wider ring"
     )
+
+
+def _all_pairs_overlaps(radius, boundary, diameter):
+    """``overlaps(position, capacity) -> (redraw [N], overlapping pairs, 0)``, every pair
+    checked: cheaper than a cell grid over a box that is mostly empty, as a ring's is."""
+    n = radius.shape[0]
+    displacement = boundary.displacement_fn()
+    i, j = np.triu_indices(n, 1)
+
+    def overlaps(position, capacity):
+        distance = jnp.linalg.norm(displacement(position[i], position[j]), axis=1)
+        overlapping = distance < radius[i] + radius[j]
+        redraw = jax.ops.segment_max(overlapping.astype(jnp.int32), jnp.asarray(j), n) > 0
+        return redraw, jnp.sum(overlapping, dtype=jnp.int32), jnp.asarray(0, jnp.int32)
+
+    return overlaps
+
+
+def _cell_overlaps(radius, boundary, diameter):
+    """``overlaps(position, capacity) -> (redraw [N], overlapping pairs, fullest cell)``: the
+    spheres that overlap one of lower index, found through cells at least a diameter wide
+    (``capacity`` slots each; the fullest cell's count says when that was too few). One sort of
+    the cell ids a sweep: a jax-md list rebuild cost ~20-90 ms at N = 1e4, this ~5x less."""
+    n = radius.shape[0]
+    box = np.asarray(boundary.box, dtype=float)
+    cells = np.maximum(1, np.floor(box / diameter)).astype(int)
+    width = box / cells
+    stencil = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    displacement = boundary.displacement_fn()
+    periodic = boundary.kind == "periodic"
+    index = jnp.arange(n)
+
+    def overlaps(position, capacity):
+        cell = cell_index(position, width, tuple(cells))
+        table, fullest = cell_table(flat_cell_id(cell, cells), int(np.prod(cells)), capacity)
+        around = cell[:, None, :] + stencil[None]  # [N, 27, 3]
+        inside = jnp.ones(around.shape[:2], bool)
+        if periodic:
+            around = around % cells
+        else:
+            inside = jnp.all((around >= 0) & (around < cells), axis=-1)
+            around = jnp.clip(around, 0, cells - 1)
+        others = jnp.where(inside[..., None], table[flat_cell_id(around, cells)], n).reshape(n, -1)
+        lower = others < index[:, None]  # each pair once, the higher index redrawn (padding n never lower)
+        partner = jnp.where(lower, others, 0)
+        distance = jnp.linalg.norm(displacement(position[:, None, :], position[partner]), axis=-1)
+        overlapping = lower & (distance < radius[:, None] + radius[partner])
+        return jnp.any(overlapping, axis=1), jnp.sum(overlapping, dtype=jnp.int32), fullest.astype(jnp.int32)
+
+    return overlaps
 
 
 def cubic_lattice(number, radius, boundary):
@@ -243,9 +286,9 @@ def keplerian_ring(key, radius, central, boundary, *, ring_radius, width, thickn
 
 __all__ = [
     "box_side",
-    "keplerian_ring",
     "cubic_lattice",
     "hcp_lattice",
+    "keplerian_ring",
     "maxwellian_velocities",
     "placement",
     "random_gas",
