@@ -29,6 +29,7 @@ import jax.numpy as jnp
 
 from granjax.boundary import Boundary
 from granjax.contact.neighbors import ContactSearch
+from granjax.runtime import compiler
 from granjax.runtime.sharding import member_by_member
 
 
@@ -86,7 +87,7 @@ class VelocityVerlet:
         """Fill ``force`` of an ensemble of states (leading axis = member) at their positions."""
         # room for every candidate: this one evaluation cannot overflow, so no caller has to check it
         roomy = contacts.set(near=jnp.zeros(contacts.touching.shape, jnp.int32), near_overflow=jnp.zeros_like(contacts.near_overflow))
-        result = self.force_fn(states, roomy, params, self.time_step)
+        result = _forces_of(self, states, roomy, params)
         states = states.set(force=result.force, elastic_energy=result.elastic_energy,
                             potential_energy=result.potential_energy, external_energy=result.external_energy,
                             overflow=states.overflow | result.overflow)
@@ -126,3 +127,12 @@ class VelocityVerlet:
                                          lambda s, _, l: (s, l), states, params, contacts.long_range)
             contacts = contacts.set(long_range=lists)
         return states, contacts
+
+
+def _forces_of(integrator, states, contacts, params):
+    """The force model's evaluation at the states' positions, compiled once per integrator and
+    shapes (op by op, a first evaluation at N = 1e4 lowered ~90 small computations one at a time)."""
+    return integrator.force_fn(states, contacts, params, integrator.time_step)
+
+
+_forces_of = compiler.jit(_forces_of, static_argnums=0)
