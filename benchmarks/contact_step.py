@@ -5,9 +5,14 @@ Peers, timed in the same process:
 - jax-md: what a jax-md user writes, ``partition.neighbor_list`` (Sparse, ``dr_threshold`` =
   skin), ``nbrs.update`` every step, a dashpot force from the half-step velocity, velocity Verlet;
 - LAMMPS (``--lammps``, the ``peers`` extra): pair gran/hooke with granjax's k and gamma, the same
-  positions and velocities, one MPI rank (benchmarks/lammps_peer.py). Its physics is checked
+  positions and velocities, one MPI rank (benchmarks/lammps_peer.py), timed without diagnostics
+  (the difference of two run lengths; the run with its per-step contact count beside it). Its
+  physics is checked
   against granjax's over the timed steps: collisions (LAMMPS's estimated from the contact time)
   and kinetic-energy loss, each with its Poisson error.
+Equal cores: run the whole benchmark under ``taskset -c 0`` and both use one core (the JSON's
+machine line says how many cores the process could use). A block should hold enough steps for
+the lists' rebuilds to take their share (~one every 100-200 steps here): ``--steps 2000``.
 Medians over repeats after jit warm-up; particle-steps per second and the ratios go to
 ``benchmarks/out/contact_step.json`` and a PNG.
 
@@ -60,7 +65,8 @@ def lammps_row(start, end, scene, steps, repeats):
     theirs = runs[0]
     collisions = int(end.collisions[0] - start.collisions[0])
     return {
-        "lammps_s_per_step": statistics.median(r["seconds"] for r in runs) / steps,
+        "lammps_s_per_step": statistics.median(r["seconds_per_step"] for r in runs),
+        "lammps_with_contact_count_s_per_step": statistics.median(r["seconds"] for r in runs) / steps,
         "granjax_collisions": collisions,
         "lammps_collisions_from_contact_time": theirs["collisions"],
         # Poisson error of the difference of two counts of about this size

@@ -30,8 +30,11 @@ def _lammps():
 
 def contact_run(position, velocity, *, box, radius, mass, stiffness, damping, time_step, skin, steps,
                 contact_time):
-    """Run ``steps`` steps in LAMMPS; returns a dict with the wall time of the run [s], the
-    kinetic energy before and after [J] and the collisions estimated from the contact time
+    """Run ``steps`` steps in LAMMPS; returns a dict with the cost of a step without diagnostics
+    [s] (``seconds_per_step``: runs of ``steps`` and ``2 steps`` more steps with no compute, no
+    fix ave/time and no thermo output, the cost from the difference of their wall times, so that
+    each run's set-up cancels), the wall time of the first run with its contact count [s], the
+    kinetic energy before and after it [J] and the collisions estimated from the contact time
     (LAMMPS counts no onsets): the sum over steps of the pairs in contact times dt, over
     t_c (1 - t_c / 2T). The factor is the edge of a run of length T that starts without
     contacts: a collision that begins within t_c of its end is counted as an onset but holds
@@ -64,8 +67,16 @@ def contact_run(position, velocity, *, box, radius, mass, stiffness, damping, ti
     seconds = time.perf_counter() - start
     after = lmp.get_thermo("ke")
     touching_pairs = 0.5 * lmp.extract_fix("mean", 0, 0)  # contact/atom counts each pair twice
+    for line in ["unfix mean", "uncompute pairs", "uncompute touching", "thermo_style custom step", "thermo 0"]:
+        lmp.command(line)
+    walls = []
+    for length in (steps, 2 * steps):
+        began = time.perf_counter()
+        lmp.command(f"run {length}")
+        walls.append(time.perf_counter() - began)
     lmp.close()
-    return {"seconds": seconds, "kinetic_energy_before": before, "kinetic_energy_after": after,
+    return {"seconds": seconds, "seconds_per_step": (walls[1] - walls[0]) / steps,
+            "kinetic_energy_before": before, "kinetic_energy_after": after,
             "collisions": touching_pairs * steps * time_step / (contact_time * (1.0 - contact_time / (2.0 * steps * time_step)))}
 
 

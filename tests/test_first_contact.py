@@ -141,7 +141,7 @@ def test_oversized_requests_are_refused_before_allocation():
 
 def test_memory_limit_is_the_one_given(monkeypatch):
     monkeypatch.setenv("GRANJAX_MEMORY_LIMIT", "1M")
-    with pytest.raises(MemoryLimitError, match=r"particles.number = 1000 x ensemble.members = 1 needs about 8.\d+ MB.*1.05 MB"):
+    with pytest.raises(MemoryLimitError, match=r"particles.number = 1000 x ensemble.members = 1 needs about 1.8\d MB.*1.05 MB"):
         granjax.demo_scene()
 
 

@@ -3,7 +3,6 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 import granjax
 from granjax import initial
@@ -74,30 +73,9 @@ def test_vmapped_members_match_single_runs():
         np.testing.assert_allclose(both["kinetic_energy"][member], alone["kinetic_energy"][0], rtol=1e-12)
 
 
-def test_a_box_too_thin_for_three_cells_is_named():
-    """jax-md silently drops its cell list when a side holds fewer than 3 cells of cutoff + skin
-    (the 4 mm ring box did: 1.5 s per rebuild at N = 4728 instead of 75 ms); we warn for large N."""
-    import warnings
-
-    from granjax import rings
-
-    diameter = 7.86e-4
-    positions = jax.random.uniform(jax.random.PRNGKey(0), (1000, 3)) * jnp.array([0.27, 0.27, 0.004])
-    thin = ContactSearch(Boundary("walls", (0.27, 0.27, 0.004)), cutoff=diameter, skin=diameter)
-    with pytest.warns(UserWarning, match="fewer than 3 contact cells"):
-        thin.allocate(positions)
-    scene = rings.thesis_ring()
-    ring = ContactSearch(Boundary("walls", (scene.box_side, scene.box_side, scene.box_height)), cutoff=diameter,
-                         skin=diameter)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        ring.allocate(positions * jnp.array([1.0, 1.0, scene.box_height / 0.004]))
-
-
 def test_a_search_first_used_inside_jit_still_allocates_outside():
-    """jax-md converts the box when the list functions are made: made first inside a trace (a
-    step's rebuild), they kept a traced box, and the next allocate outside jit (after an overflow,
-    on resume) raised UnexpectedTracerError."""
+    """A search whose first rebuild happens inside a trace (a step's) allocates outside jit
+    afterwards (after an overflow, on resume) to the same list: nothing traced is kept."""
     boundary = Boundary("periodic", (0.02, 0.02, 0.02))
     positions = jnp.asarray(np.random.default_rng(0).uniform(0, 0.02, (500, 3)))
     contacts = ContactSearch(boundary, 0.001, 0.0005).allocate(positions)

@@ -1,11 +1,12 @@
-"""Contact candidates from jax-md cell/neighbour lists, with a skin and overflow detection.
+"""Contact candidates from a cell list, with a skin and overflow detection.
 
-The candidate list holds every pair closer than ``cutoff + skin`` (OrderedSparse: each pair
-once). It is rebuilt inside jit when some particle has moved more than ``skin/2`` since the
-last build; the decision is taken once for a whole ensemble, so a vmapped run does not rebuild
-every member at every step (``lax.cond`` under ``vmap`` would). A rebuild that finds more
-pairs than the fixed capacity sets jax-md's overflow flag; :mod:`granjax.dynamics.simulation` then
-reallocates outside jit and redoes the block, so no contact is ever lost.
+The candidate list holds every pair closer than ``cutoff + skin``, each once
+(:mod:`granjax.contact.cell_list`). It is rebuilt inside jit when some particle has moved more
+than ``skin/2`` since the last build; the decision is taken once for a whole ensemble, so a
+vmapped run does not rebuild every member at every step (``lax.cond`` under ``vmap`` would). A
+rebuild that finds more pairs than the fixed capacity sets the overflow flag;
+:mod:`granjax.dynamics.simulation` then reallocates outside jit and redoes the block, so no
+contact is ever lost.
 
 A :class:`ContactList` is what the integrator carries: the candidates, which of them touched at
 the last force evaluation (an onset is a pair that touches now and did not then) and room for
@@ -14,7 +15,6 @@ evaluates the law on those only; more than the room sets the overflow flag too).
 """
 
 import math
-import warnings
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -22,12 +22,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from granjax._jax_md import dataclasses, partition
+from granjax._jax_md import dataclasses
 from granjax.boundary import Boundary, squared_length
+from granjax.contact import cell_list
 from granjax.runtime import compiler
 from granjax.runtime.memory import contact_pairs_per_particle, require_memory, run_bytes
 
-SLOW_ALL_PAIRS = 1000  # N from which an all-pairs rebuild costs more than ~0.1 s on a 2-core CPU
 # Room for candidates within reach of contact, as a fraction of the candidate capacity: in the
 # thesis's gases ~0.5 % of the candidates touch at a time (t_c times the collision rate, over
 # the ~2 neighbours a skin of half a diameter holds); clustering grows the room on overflow.
@@ -40,7 +40,8 @@ class ContactList:
     """What the integrator carries for the contacts of an ensemble (member axis first).
 
     Attributes:
-      candidates: jax-md's neighbour list of pairs within cutoff + skin (``idx`` [M, 2, P]).
+      candidates: the pairs within cutoff + skin, a :class:`~granjax.contact.cell_list.CandidateList`
+        (``idx`` [M, 2, P]).
       touching: [M, P] True where a candidate pair overlapped at the last force evaluation.
       near: [M, C] the candidates within reach of contact at the last evaluation (P pads); its
         length C is the room the contact law is evaluated in.
@@ -88,54 +89,61 @@ class ContactSearch:
     brute_force: bool = False
 
     @cached_property
-    def _fns(self):
-        # evaluated eagerly even when first asked for inside a trace (a step's rebuild under
-        # lax.cond): jax-md converts the box when the functions are made, and a traced box kept
-        # here leaked into the next allocate outside jit (UnexpectedTracerError after a resume)
-        with jax.ensure_compile_time_eval():
-            return partition.neighbor_list(
-                self.boundary.displacement_fn(),
-                np.asarray(self.boundary.box),
-                r_cutoff=self.cutoff + self.skin,
-                dr_threshold=0.0,  # always rebuild when asked: the skin test is ours (see module doc)
-                capacity_multiplier=self.capacity_multiplier,
-                disable_cell_list=self.brute_force,
-                format=partition.OrderedSparse,
-            )
+    def grid(self):
+        """The :class:`~granjax.contact.cell_list.CellGrid` of cells cutoff + skin wide."""
+        return cell_list.CellGrid.of(self.boundary.box, self.cutoff + self.skin, self.boundary.kind == "periodic")
 
     def allocate(self, position, extra_capacity=0):
-        """New list for ``position`` [N, 3] (outside jit); ``extra_capacity`` pairs per particle."""
-        if self.brute_force:
-            return _AllPairs.build(position.shape[0], position)
-        n = position.shape[0]
-        volume_fraction = n * math.pi / 6.0 * self.cutoff**3 / math.prod(self.boundary.box)
-        pairs = contact_pairs_per_particle(volume_fraction, 1.0 + self.skin / self.cutoff, self.capacity_multiplier)
-        require_memory(f"a contact list for N = {n} (cut-off + skin = {self.cutoff + self.skin:.3g} m)",
-                       run_bytes(n, 1, pairs + extra_capacity), "lower the number of particles or the skin")
-        if n >= SLOW_ALL_PAIRS and np.any(np.asarray(self.boundary.box) < 3.0 * (self.cutoff + self.skin)):
-            # jax-md then silently builds every list from all N^2 pairs
-            warnings.warn(
-                f"box {tuple(self.boundary.box)} holds fewer than 3 contact cells of cutoff + skin = "
-                f"{self.cutoff + self.skin:.3g} m along some axis: jax-md falls back to all N^2 pairs, "
-                f"slow to rebuild for N = {n}; make that side at least 3 (cutoff + skin)", stacklevel=2)
-        return self._fns.allocate(position, extra_capacity=extra_capacity)
+        """New candidate list for ``position`` [N, 3] (outside jit); ``extra_capacity`` pairs per particle."""
+        return jax.tree_util.tree_map(lambda x: x[0], self.allocate_ensemble(position[None], None, extra_capacity).candidates)
 
     def allocate_ensemble(self, positions, radius, extra_capacity=0, near_capacity=None):
-        """:class:`ContactList` of an ensemble at ``positions`` [M, N, 3] with radii [M, N] in [m]:
-        one candidate list per member, all with the largest capacity needed (plus
-        ``extra_capacity`` pairs per particle), the pairs touching at ``positions`` and room
-        for ``near_capacity`` pairs within reach of contact (default: a fraction of the
-        candidate capacity)."""
-        first = self.allocate(positions[0], extra_capacity)
-        candidates, flags = _members_candidates(self, jnp.asarray(positions), jnp.asarray(radius), first)
+        """:class:`ContactList` of an ensemble at ``positions`` [M, N, 3] with radii [M, N] in [m]
+        (None: no touching flags are needed): one candidate list per member, all with the
+        capacity the fullest member needs times ``capacity_multiplier`` (plus ``extra_capacity``
+        pairs per particle), the pairs touching at ``positions`` and room for ``near_capacity``
+        pairs within reach of contact (default: a fraction of the candidate capacity)."""
+        positions = jnp.asarray(positions)
+        members, n = positions.shape[:2]
+        radius = jnp.zeros(positions.shape[:2]) if radius is None else jnp.asarray(radius)
+        if self.brute_force:
+            first = _AllPairs.build(n, positions[0])
+            candidates, flags = _members_candidates(self, positions, radius, _broadcast(first, members))
+        else:
+            candidates, flags = self._sized_candidates(positions, radius, extra_capacity)
         capacity = candidates.idx.shape[-1]
         room = near_capacity or max(NEAR_MINIMUM, math.ceil(NEAR_FRACTION * capacity))
         return ContactList(
             candidates=candidates,
             touching=flags,
-            near=jnp.full((len(positions), room), capacity, jnp.int32),
-            near_overflow=jnp.zeros(len(positions), bool),
+            near=jnp.full((members, room), capacity, jnp.int32),
+            near_overflow=jnp.zeros(members, bool),
         )
+
+    def _sized_candidates(self, positions, radius, extra_capacity):
+        """Candidate lists of every member and their touching flags, with room for what the
+        fullest member holds times the multiplier (plus ``extra_capacity`` pairs a particle):
+        one build with a generous guess counts them, and the list is cut to size."""
+        members, n = positions.shape[:2]
+        volume_fraction = n * math.pi / 6.0 * self.cutoff**3 / math.prod(self.boundary.box)
+        reach = 1.0 + self.skin / self.cutoff
+        pairs = contact_pairs_per_particle(volume_fraction, reach, self.capacity_multiplier)
+        require_memory(f"a contact list for N = {n} (cut-off + skin = {self.cutoff + self.skin:.3g} m)",
+                       run_bytes(n, members, pairs + extra_capacity), "lower the number of particles or the skin")
+        # a particle examines the particles of its own cell and of the stencil's, per_cell each on average
+        per_cell = n * math.prod(self.grid.width) / math.prod(self.boundary.box)
+        capacity = math.ceil(2.0 * n * pairs) + extra_capacity * n + 16
+        slots = math.ceil(2.0 * n * per_cell * len(self.grid.offsets) * self.capacity_multiplier) + 16
+        while True:
+            candidates, flags, (examined, found) = _members_built(self, positions, radius, capacity, slots)
+            examined, found = int(np.max(examined)), int(np.max(found))
+            needed = math.ceil(found * self.capacity_multiplier) + extra_capacity * n + 1
+            needed_slots = math.ceil(examined * self.capacity_multiplier) + extra_capacity * n * len(self.grid.offsets) + 1
+            if examined <= slots and needed <= capacity:
+                break
+            capacity, slots = max(capacity, 2 * needed), max(slots, 2 * needed_slots)
+        candidates = candidates.set(idx=candidates.idx[..., :needed])
+        return dataclasses.replace(candidates, slots=max(needed_slots, 1)), flags[:, :needed]
 
     def refresh(self, contacts, position, previous_position, radius):
         """``contacts`` with candidates rebuilt at ``position`` [M, N, 3] and their touching flags
@@ -147,10 +155,13 @@ class ContactSearch:
         return contacts.set(candidates=candidates, touching=flags)
 
     def rebuild(self, position, neighbors):
-        """Rebuild ``neighbors`` at ``position`` with the same capacity (jit-able)."""
+        """Rebuild ``neighbors`` at ``position`` with the same capacity (jit-able); its overflow
+        flag stays set once raised, until the driver grows the list."""
         if self.brute_force:
             return neighbors.set(reference_position=position)
-        return self._fns.update(position, neighbors)
+        rebuilt, _ = cell_list.build(position, self.grid, self.cutoff + self.skin, self.boundary.displacement_fn(),
+                                     neighbors.idx.shape[-1], neighbors.slots)
+        return rebuilt.set(overflow=rebuilt.overflow | neighbors.overflow)
 
     def needs_rebuild(self, position, neighbors):
         """True if some particle moved more than skin/2 since ``neighbors`` was built."""
@@ -191,17 +202,31 @@ class ContactSearch:
             extra = 2 * max(extra, 1)
 
 
-def _members_candidates(search, positions, radius, first):
-    """Every member's candidate list, rebuilt from ``first`` at ``positions`` [M, N, 3], and
-    which candidates touch there (compiled once per search and shapes: done op by op, the
-    ensemble's set-up lowered ~200 small computations one at a time)."""
+def _members_candidates(search, positions, radius, lists):
+    """Every member's candidate list ``lists`` rebuilt at ``positions`` [M, N, 3], and which
+    candidates touch there (compiled once per search and shapes: done op by op, the ensemble's
+    set-up lowered ~200 small computations one at a time)."""
     from granjax.contact.spring_dashpot import touching
 
-    candidates = jax.vmap(search.rebuild)(positions, _broadcast(first, positions.shape[0]))
+    candidates = jax.vmap(search.rebuild)(positions, lists)
     return candidates, touching(search.boundary.displacement_fn(), positions, radius, candidates.idx)
 
 
 _members_candidates = compiler.jit(_members_candidates, static_argnums=0)
+
+
+def _members_built(search, positions, radius, capacity, slots):
+    """Every member's candidate list built afresh at ``positions`` [M, N, 3] with ``capacity``
+    pairs and ``slots`` candidates, which candidates touch, and per member (candidates
+    examined, pairs found)."""
+    from granjax.contact.spring_dashpot import touching
+
+    reach, displacement = search.cutoff + search.skin, search.boundary.displacement_fn()
+    candidates, counts = jax.vmap(lambda p: cell_list.build(p, search.grid, reach, displacement, capacity, slots))(positions)
+    return candidates, touching(displacement, positions, radius, candidates.idx), counts
+
+
+_members_built = compiler.jit(_members_built, static_argnums=(0, 3, 4))
 
 
 def _broadcast(tree, members):

@@ -36,6 +36,7 @@ import jax.numpy as jnp
 from granjax._jax_md import dataclasses
 from granjax._validation import require_in_range
 from granjax.boundary import dot, length, squared_length
+from granjax.contact.cell_list import running_sum
 
 # Within |zeta - 1| < _EDGE both branches lose precision (0/0); there the first-order expansions
 # r: -ln r = 2 + (4/3)(zeta - 1) and w0 t_c = 2 - (2/3)(zeta - 1) are exact to ~1e-8.
@@ -215,21 +216,6 @@ def touching(displacement_fn, position, radius, pairs):
     return valid & (squared < contact_distance**2)
 
 
-def _running_count(mask, block=16):
-    """Inclusive running count of ``mask`` [M, P] along its last axis (int32).
-
-    ``jnp.cumsum`` lowers to a reduce-window cascade of a dozen kernels that costs ~5 ns an
-    element on a CPU. Here the count inside blocks of 16 is one small matrix product with a
-    triangular matrix of ones (exact: integers below 2^53) and the running count covers only
-    the block totals."""
-    members, length = mask.shape
-    blocks = jnp.pad(mask.astype(float), ((0, 0), (0, (-length) % block))).reshape(members, -1, block)
-    inside = (blocks @ jnp.triu(jnp.ones((block, block)))).astype(jnp.int32)
-    totals = inside[..., -1]
-    before = jnp.cumsum(totals, axis=1, dtype=jnp.int32) - totals
-    return (inside + before[..., None]).reshape(members, -1)[:, :length]
-
-
 def contact_forces(law, displacement_fn, position, velocity, mass, radius, contacts, time_step):
     """Spring-dashpot forces of an ensemble over its :class:`~granjax.contact.neighbors.ContactList`.
 
@@ -275,7 +261,7 @@ def contact_forces(law, displacement_fn, position, velocity, mass, radius, conta
         within = valid & (squared < reach**2)
     with jax.named_scope("compaction"):
         # the k-th candidate within reach of member m goes to slot m C + k - 1
-        count = _running_count(within)
+        count = running_sum(within)
         member = jnp.arange(members, dtype=jnp.int32)[:, None]
         target = jnp.where(within & (count <= room), member * room + count - 1, members * room).ravel()
         listed = (member * capacity + jnp.arange(capacity, dtype=jnp.int32)).ravel()

@@ -254,7 +254,7 @@ class ScreenedPairs:
         triangular matrices of ones (within a cell, then across the 27 cells; exact in float32,
         the counts are small integers), and output slot m reads the partner of rank m, found by
         counting the cells and then the slots whose ranks lie below m. The contact search's
-        :func:`granjax.contact._running_count` is the same device; called here (float64 products
+        :func:`granjax.contact.cell_list.running_sum` is the same device; called here (float64 products
         and a cumsum over the block totals) the build took 1.3x as long at N = 5832. The same lists as the
         cumsum and scatter, 2.2-2.8x faster at N = 5832 (15-20 against 37-55 ms, one process)."""
         table, occupancy = self.cell_table(positions)

@@ -26,8 +26,7 @@ def save_checkpoint(path, *, states, neighbors, meta):
     arrays = {f"state/{k}": np.asarray(v) for k, v in _fields(states).items()}
     arrays["neighbors/idx"] = np.asarray(neighbors.idx)
     arrays["neighbors/reference_position"] = np.asarray(neighbors.reference_position)
-    candidates = neighbors.candidates
-    arrays["neighbors/cell_list_capacity"] = np.asarray(-1 if getattr(candidates, "cell_list_capacity", None) is None else candidates.cell_list_capacity)
+    arrays["neighbors/slots"] = np.asarray(getattr(neighbors.candidates, "slots", -1))
     arrays["neighbors/touching"] = np.asarray(neighbors.touching)
     arrays["neighbors/near"] = np.asarray(neighbors.near)
     if neighbors.long_range is not None:  # a long-range term's state: a dataclass of arrays
@@ -110,14 +109,11 @@ def restore_run(path, search, identity):
                                          near_capacity=int(arrays["near"].shape[-1]))
     candidates = neighbors.candidates
     if not search.brute_force:
-        capacity = int(arrays["cell_list_capacity"])
-        candidates = dataclasses.replace(
-            candidates,
-            idx=jnp.asarray(arrays["idx"]),
-            reference_position=jnp.asarray(arrays["reference_position"]),
-            max_occupancy=int(arrays["idx"].shape[-1]),
-            cell_list_capacity=None if capacity < 0 else capacity,
-        )
+        # a checkpoint from before the cell lists of granjax.contact.cell_list holds no slots: the
+        # fresh allocation's serve (they bound the candidates a rebuild examines, not its result)
+        slots = int(arrays["slots"]) if "slots" in arrays else candidates.slots
+        candidates = dataclasses.replace(candidates, idx=jnp.asarray(arrays["idx"]),
+                                         reference_position=jnp.asarray(arrays["reference_position"]), slots=slots)
     neighbors = neighbors.set(candidates=candidates, touching=jnp.asarray(arrays["touching"]),
                               near=jnp.asarray(arrays["near"]))
     carried = {k.split("/", 1)[1]: jnp.asarray(v) for k, v in arrays.items() if k.startswith("long_range/")}

@@ -20,12 +20,13 @@ FLOAT = 8          # float64 bytes
 INDEX = 4          # int32 bytes
 ENVIRONMENT = "GRANJAX_MEMORY_LIMIT"
 
-# bytes a run holds per particle (state, the integrator's copies, forces, jax-md's cell list)
-# and per contact-list pair (indices and gathered pair operands). XLA's memory analysis of the
-# compiled step block (arguments + outputs + temporaries) of the demo gas measured 8.1 kB per
-# particle at N = 8000 and 27000 (nu = 0.076 and 0.152, 1.1-2.5 pairs per particle), 5.5 kB at
-# N = 1000 and 4.9 kB at nu = 0.010: these constants bound all of them within a factor 1.7.
-PER_PARTICLE = 8000
+# bytes a run holds per particle (state, the integrator's copies, forces, the cell list's
+# per-particle ranges) and per contact-list pair (indices, gathered pair operands and the
+# rebuild's candidate slots, ~8 a pair). XLA's memory analysis of the compiled step block
+# (arguments + outputs + temporaries) of the demo gas measured 1.20-1.25 kB per particle at
+# N = 1000 and 8000 (nu = 0.076, 1.1 pairs per particle), 1.40 kB at N = 27000 (nu = 0.152, 2.5
+# pairs) and 1.19 kB at nu = 0.010: these constants bound all of them within a factor 1.6.
+PER_PARTICLE = 1300
 PER_PAIR = 200
 
 
