@@ -28,10 +28,10 @@ from granjax.contact import cell_list
 from granjax.runtime import compiler
 from granjax.runtime.memory import contact_pairs_per_particle, require_memory, run_bytes
 
-# Room for candidates within reach of contact, as a fraction of the candidate capacity: in the
-# thesis's gases ~0.5 % of the candidates touch at a time (t_c times the collision rate, over
-# the ~2 neighbours a skin of half a diameter holds); clustering grows the room on overflow.
-NEAR_FRACTION = 1 / 32
+# Room for the near candidates, as a fraction of the candidate capacity: in the demo gas
+# (nu = 0.076, skin d/2) 2.4-3.2 % of the candidates are within NEAR_STEPS steps of contact
+# (N = 1e3-1e4, measured); clustering grows the room on overflow.
+NEAR_FRACTION = 1 / 16
 NEAR_MINIMUM = 8
 
 
@@ -42,10 +42,14 @@ class ContactList:
     Attributes:
       candidates: the pairs within cutoff + skin, a :class:`~granjax.contact.cell_list.CandidateList`
         (``idx`` [M, 2, P]).
-      touching: [M, P] True where a candidate pair overlapped at the last force evaluation.
-      near: [M, C] the candidates within reach of contact at the last evaluation (P pads); its
-        length C is the room the contact law is evaluated in.
-      near_overflow: [M] True once more than C candidates were within reach at a step.
+      touching: [M, P] True where a candidate pair overlapped at the last pass over all
+        candidates, or at the last force evaluation for the pairs outside ``near``.
+      near: [M, C] the candidates within reach of contact at the last pass over all of them (P
+        pads); its length C is the room the contact law is evaluated in.
+      near_touching: [M, C] True where a near pair overlapped at the last force evaluation.
+      reach_left: [M] how much closer spheres outside ``near`` may come before the next pass
+        over all candidates [m]; negative asks for one at the next evaluation.
+      near_overflow: [M] True once more than C candidates were within reach at a pass.
       long_range: the long-range term's pair lists [M, ...] (a
         :class:`granjax.forces.screened.PairList`), or None for a term that keeps none; they
         ride here because they are neighbour lists too, carried and checkpointed with these.
@@ -54,6 +58,8 @@ class ContactList:
     candidates: object
     touching: jax.Array
     near: jax.Array
+    near_touching: jax.Array
+    reach_left: jax.Array
     near_overflow: jax.Array
     long_range: object = None
 
@@ -117,6 +123,8 @@ class ContactSearch:
             candidates=candidates,
             touching=flags,
             near=jnp.full((members, room), capacity, jnp.int32),
+            near_touching=jnp.zeros((members, room), bool),
+            reach_left=jnp.full(members, -1.0),
             near_overflow=jnp.zeros(members, bool),
         )
 
@@ -147,12 +155,15 @@ class ContactSearch:
 
     def refresh(self, contacts, position, previous_position, radius):
         """``contacts`` with candidates rebuilt at ``position`` [M, N, 3] and their touching flags
-        evaluated at ``previous_position``, where the last force evaluation was (jit-able)."""
+        evaluated at ``previous_position``, where the last force evaluation was (jit-able); the
+        near pairs, indices into the old list, are dropped and the next evaluation passes over
+        all candidates."""
         from granjax.contact.spring_dashpot import touching
 
         candidates = jax.vmap(self.rebuild)(position, contacts.candidates)
         flags = touching(self.boundary.displacement_fn(), previous_position, radius, candidates.idx)
-        return contacts.set(candidates=candidates, touching=flags)
+        return contacts.set(candidates=candidates, touching=flags, near=jnp.full_like(contacts.near, flags.shape[-1]),
+                            reach_left=jnp.full_like(contacts.reach_left, -1.0))
 
     def rebuild(self, position, neighbors):
         """Rebuild ``neighbors`` at ``position`` with the same capacity (jit-able); its overflow

@@ -180,8 +180,12 @@ class ContactResult(NamedTuple):
     force: [M, N, 3] contact force on each particle [N].
     onsets: [M] number of pairs that came into contact since the last evaluation (collisions, eq 4.13).
     elastic_energy: [M] sum of 1/2 k overlap^2 over overlapping pairs [J].
-    touching: [M, P] True where a candidate pair overlaps now.
+    touching: [M, P] which candidates touched at the last pass over all of them, the near
+      pairs' flags left out (they are in ``near_touching``).
     near: [M, C] the candidates within reach of contact (P pads).
+    near_touching: [M, C] True where a near pair overlaps now.
+    reach_left: [M] how much closer than at the last pass over all candidates two spheres
+      outside ``near`` may still come before one could touch [m].
     near_overflow: [M] True where more than C candidates were within reach.
     """
 
@@ -190,6 +194,8 @@ class ContactResult(NamedTuple):
     elastic_energy: jax.Array
     touching: jax.Array
     near: jax.Array
+    near_touching: jax.Array
+    reach_left: jax.Array
     near_overflow: jax.Array
 
 
@@ -216,6 +222,12 @@ def touching(displacement_fn, position, radius, pairs):
     return valid & (squared < contact_distance**2)
 
 
+# Steps of today's fastest approach a pass over all candidates looks ahead: the near pairs are
+# then the ones within that many steps of contact, and the next pass comes about that many
+# steps later (measured best at 8-16 in the demo gas, see docs/performance.md).
+NEAR_STEPS = 12
+
+
 def contact_forces(law, displacement_fn, position, velocity, mass, radius, contacts, time_step):
     """Spring-dashpot forces of an ensemble over its :class:`~granjax.contact.neighbors.ContactList`.
 
@@ -224,24 +236,28 @@ def contact_forces(law, displacement_fn, position, velocity, mass, radius, conta
     gather and one scatter whatever the ensemble size, where ``vmap`` would make every gather
     and scatter a batched one, slower per element on a CPU.
 
-    Two passes. All P candidates: their squared distances, which touch (onsets are the touching
-    pairs that did not touch at the last evaluation, so collisions are counted exactly) and
-    which are within reach, ``|r_ij| < a_i + a_j + 2 v_max dt``: the window-averaged force of
-    :meth:`SpringDashpot.normal_force` acts from ``overlap > -|rate| dt / 2`` and
-    ``|rate| <= 2 v_max``, the largest speed in the member (a factor 2 to spare). Then the law on
-    those only, compacted into C slots, and one scatter of their forces. A gas with ~1
-    candidate and ~0.01 contacts per particle thus pays the law, the velocity gathers and the
-    force scatter on a few percent of its pairs. Each particle's force is summed in the order
-    of its member's candidate list, exactly as a member stepped alone; more than C pairs within
-    reach sets ``near_overflow`` (the driver grows the room and redoes the block).
+    Two levels. Now and then, a pass over all P candidates: their squared distances, and which
+    are *near*, ``|r_ij| < a_i + a_j + margin`` with ``margin = NEAR_STEPS x 2 v_max dt`` (v_max
+    the largest speed in the member, 2 v_max dt the most a gap can close in a step), compacted
+    into C slots. At every step the law, the velocity gathers and the force scatter act on the
+    near pairs only. The window-averaged force of :meth:`SpringDashpot.normal_force` acts from
+    ``overlap > -|rate| dt / 2`` with ``|rate| <= 2 v_max``; each step takes the closing it
+    allows, 2 v_max dt at the step's own v_max, from ``reach_left``, and a new pass over all
+    candidates comes when less than twice that is left, so no pair outside the near ones can
+    reach a force (a factor 2 to spare). A gas with ~1 candidate and ~0.01 contacts per
+    particle thus pays for most steps only a few percent of its pairs. Collisions are counted
+    exactly: the onsets are the near pairs touching now that did not at the last step. Each
+    particle's force is summed in the order of its member's candidate list, exactly as a
+    member stepped alone; more than C near pairs sets ``near_overflow`` (the driver grows the
+    room and redoes the block).
 
     Args:
       law: a :class:`SpringDashpot` with leaves [M] (one law per member).
       displacement_fn: ``displacement_fn(Ra, Rb) -> Ra - Rb`` under the boundary's metric.
       position, velocity: [M, N, 3] at the time the force acts [m, m/s].
       mass, radius: [M, N] in [kg, m].
-      contacts: the ensemble's :class:`~granjax.contact.neighbors.ContactList` (its ``touching`` is the
-        previous evaluation's).
+      contacts: the ensemble's :class:`~granjax.contact.neighbors.ContactList` (its flags are
+        the previous evaluation's).
       time_step: the integrator's dt [s] (see :meth:`SpringDashpot.normal_force`).
     """
     members, n = position.shape[:2]
@@ -249,51 +265,67 @@ def contact_forces(law, displacement_fn, position, velocity, mass, radius, conta
     if capacity == 0:  # a lone particle: no pair to gather from
         nothing = jnp.zeros(members)
         return ContactResult(jnp.zeros_like(position), nothing.astype(int), nothing, contacts.touching,
-                             contacts.near, contacts.near_overflow)
-    # the scopes name the phases in a profile (benchmarks/profile_step.py)
-    with jax.named_scope("candidates"):
-        i, j, valid, squared, contact_distance, places = _candidate_geometry(displacement_fn, position, radius,
-                                                                            contacts.idx)
-        now = valid & (squared < contact_distance**2)
-        onsets = jnp.sum(now & ~contacts.touching, axis=1)
-        fastest = jnp.sqrt(jnp.max(squared_length(velocity), axis=1))
-        reach = contact_distance + 2.0 * time_step * jax.lax.stop_gradient(fastest)[:, None]
-        within = valid & (squared < reach**2)
-    with jax.named_scope("compaction"):
-        # the k-th candidate within reach of member m goes to slot m C + k - 1
-        count = running_sum(within)
-        member = jnp.arange(members, dtype=jnp.int32)[:, None]
-        target = jnp.where(within & (count <= room), member * room + count - 1, members * room).ravel()
-        listed = (member * capacity + jnp.arange(capacity, dtype=jnp.int32)).ravel()
-        slot = jnp.full(members * room, members * capacity, jnp.int32).at[target].set(listed, mode="drop")
-        occupied = slot < members * capacity
-        slot = jnp.where(occupied, slot, 0)
-        a, b = i[slot], j[slot]
+                             contacts.near, contacts.near_touching, contacts.reach_left, contacts.near_overflow)
+    member = jnp.arange(members, dtype=jnp.int32)[:, None]
+    closing = 2.0 * time_step * jax.lax.stop_gradient(jnp.sqrt(jnp.max(squared_length(velocity), axis=1)))
+
+    def over_all_candidates(contacts):
+        """(touching [M, P], near [M, C], whether each touched at the last step, reach left,
+        near overflow) from a pass over every candidate."""
+        # the flags as of the last step: the near pairs' are the current ones
+        touched = contacts.touching.at[member, contacts.near].set(contacts.near_touching, mode="drop")
+        # the scopes name the phases in a profile (benchmarks/profile_step.py)
+        with jax.named_scope("candidates"):
+            _, _, valid, squared, contact_distance, _ = _candidate_geometry(displacement_fn, position, radius,
+                                                                           contacts.idx)
+            margin = NEAR_STEPS * closing
+            within = valid & (squared < (contact_distance + margin[:, None]) ** 2)
+        with jax.named_scope("compaction"):
+            # the k-th near candidate of member m goes to slot m C + k - 1
+            count = running_sum(within)
+            target = jnp.where(within & (count <= room), member * room + count - 1, members * room).ravel()
+            listed = jnp.broadcast_to(jnp.arange(capacity, dtype=jnp.int32), (members, capacity)).ravel()
+            near = jnp.full(members * room, capacity, jnp.int32).at[target].set(listed, mode="drop").reshape(members, room)
+        before = jnp.take_along_axis(touched, jnp.minimum(near, capacity - 1), axis=1) & (near < capacity)
+        return touched, near, before, margin, count[:, -1] > room
+
+    def near_ones(contacts):
+        return contacts.touching, contacts.near, contacts.near_touching, contacts.reach_left, jnp.zeros(members, bool)
+
+    touching_list, near, before, reach_left, overflow = jax.lax.cond(
+        jnp.any(contacts.reach_left < 2.0 * closing), over_all_candidates, near_ones, contacts)
+    occupied = (near < capacity).ravel()
+    slot = jnp.where(occupied, (member * capacity + near).ravel(), 0)
     with jax.named_scope("law"):
         # only C rows are gathered here: separate gathers beat packing all N rows first
+        i, j = contacts.idx[:, 0], contacts.idx[:, 1]
+        first = n * member
+        a, b = (i + first).ravel()[slot], (j + first).ravel()[slot]
+        a, b = jnp.where(occupied, a, 0), jnp.where(occupied, b, 0)
+        position, radius = position.reshape(-1, 3), radius.ravel()
         velocity, mass = velocity.reshape(-1, 3), mass.ravel()
-        place_a, place_b = places[a], places[b]
         per_slot = jax.tree_util.tree_map(lambda x: jnp.repeat(x, room, total_repeat_length=occupied.size), law)
-        separation = displacement_fn(place_a[:, :3], place_b[:, :3])
+        separation = displacement_fn(position[a], position[b])
         distance = length(separation)
         safe_distance = jnp.where(occupied & (distance > 0.0), distance, 1.0)
         normal = separation / safe_distance[:, None]
-        overlap = jnp.where(occupied, place_a[:, 3] + place_b[:, 3] - distance, -1.0)
+        overlap = jnp.where(occupied, radius[a] + radius[b] - distance, -1.0)
         overlap_rate = -dot(velocity[a] - velocity[b], normal)
         reduced_mass = mass[a] * mass[b] / (mass[a] + mass[b])
         magnitude = per_slot.normal_force(overlap, overlap_rate, reduced_mass, time_step)
         pair_force = magnitude[:, None] * normal
         elastic = jnp.where(overlap > 0.0, per_slot.stiffness(reduced_mass) * overlap**2, 0.0)
+        now = (overlap > 0.0).reshape(members, room)
     with jax.named_scope("scatter"):
         # one scatter for both ends: each particle's i-role terms in list order, then its j-role terms
         force = jax.ops.segment_sum(jnp.concatenate([pair_force, -pair_force]), jnp.concatenate([a, b]), members * n)
-    # the slots as member-local candidate indices, P where empty
-    near = jnp.where(occupied.reshape(members, room), slot.reshape(members, room) - member * capacity, capacity)
     return ContactResult(
         force=force.reshape(members, n, 3),
-        onsets=onsets,
+        onsets=jnp.sum(now & ~before, axis=1),
         elastic_energy=0.5 * jnp.sum(elastic.reshape(members, room), axis=1),
-        touching=now,
+        touching=touching_list,
         near=near,
-        near_overflow=count[:, -1] > room,
+        near_touching=now,
+        reach_left=reach_left - closing,
+        near_overflow=overflow,
     )

@@ -86,7 +86,11 @@ class VelocityVerlet:
     def initialize(self, states, contacts, params):
         """Fill ``force`` of an ensemble of states (leading axis = member) at their positions."""
         # room for every candidate: this one evaluation cannot overflow, so no caller has to check it
-        roomy = contacts.set(near=jnp.zeros(contacts.touching.shape, jnp.int32), near_overflow=jnp.zeros_like(contacts.near_overflow))
+        capacity = contacts.touching.shape[-1]
+        roomy = contacts.set(near=jnp.full(contacts.touching.shape, capacity, jnp.int32),
+                             near_touching=jnp.zeros(contacts.touching.shape, bool),
+                             reach_left=jnp.full_like(contacts.reach_left, -1.0),
+                             near_overflow=jnp.zeros_like(contacts.near_overflow))
         result = _forces_of(self, states, roomy, params)
         states = states.set(force=result.force, elastic_energy=result.elastic_energy,
                             potential_energy=result.potential_energy, external_energy=result.external_energy,

@@ -102,7 +102,8 @@ class ForceModel:
                 states, params)
             force, external, elastic = force + body.force, body.potential_energy, elastic + body.elastic_energy
         # the overflow flag accumulates: one step without room spoils the block it is in
-        contacts = contacts.set(touching=contact.touching, near=contact.near,
+        contacts = contacts.set(touching=contact.touching, near=contact.near, near_touching=contact.near_touching,
+                                reach_left=contact.reach_left,
                                 near_overflow=contacts.near_overflow | contact.near_overflow, long_range=lists)
         return ForceResult(force, contact.onsets, elastic, potential, external, overflow, contacts)
 

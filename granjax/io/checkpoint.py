@@ -29,6 +29,8 @@ def save_checkpoint(path, *, states, neighbors, meta):
     arrays["neighbors/slots"] = np.asarray(getattr(neighbors.candidates, "slots", -1))
     arrays["neighbors/touching"] = np.asarray(neighbors.touching)
     arrays["neighbors/near"] = np.asarray(neighbors.near)
+    arrays["neighbors/near_touching"] = np.asarray(neighbors.near_touching)
+    arrays["neighbors/reach_left"] = np.asarray(neighbors.reach_left)
     if neighbors.long_range is not None:  # a long-range term's state: a dataclass of arrays
         kind = type(neighbors.long_range)
         arrays["meta/long_range_state_type"] = np.asarray(f"{kind.__module__}:{kind.__qualname__}")
@@ -114,8 +116,11 @@ def restore_run(path, search, identity):
         slots = int(arrays["slots"]) if "slots" in arrays else candidates.slots
         candidates = dataclasses.replace(candidates, idx=jnp.asarray(arrays["idx"]),
                                          reference_position=jnp.asarray(arrays["reference_position"]), slots=slots)
-    neighbors = neighbors.set(candidates=candidates, touching=jnp.asarray(arrays["touching"]),
-                              near=jnp.asarray(arrays["near"]))
+    neighbors = neighbors.set(candidates=candidates, touching=jnp.asarray(arrays["touching"]))
+    if "reach_left" in arrays:
+        neighbors = neighbors.set(near=jnp.asarray(arrays["near"]), near_touching=jnp.asarray(arrays["near_touching"]),
+                                  reach_left=jnp.asarray(arrays["reach_left"]))
+    # an older checkpoint's touching flags are complete: its next evaluation passes over all candidates
     carried = {k.split("/", 1)[1]: jnp.asarray(v) for k, v in arrays.items() if k.startswith("long_range/")}
     # checkpoints that name no type came from P3M and PME, whose state is their pair list
     kind = meta.pop("long_range_state_type", "granjax.forces.screened:PairList")
