@@ -138,8 +138,7 @@ def build(position, grid, reach, displacement, capacity, slots):
     beginning_here = jnp.zeros(slots, jnp.int32).at[begins].add(1, mode="drop")
     slot = jnp.arange(slots, dtype=jnp.int32)
     used = slot < examined
-    # kept in memory: fused into each of its users, the running sum was computed four times over
-    which = jax.lax.optimization_barrier(jnp.where(used, running_sum(beginning_here) - 1, 0))
+    which = jnp.where(used, running_sum(beginning_here) - 1, 0)
     a = which // around_count
     b = jnp.where(used, first[which] + slot - begins[which], 0)
     if not grid.half:
@@ -149,10 +148,7 @@ def build(position, grid, reach, displacement, capacity, slots):
 
     found = running_sum(within)
     place = jnp.where(within, found - 1, capacity)
-    # one scatter of both ends packed in an int64 (a scatter along the pair axis of [2, P] was slower)
-    packed = order[a].astype(jnp.int64) * (n + 1) + order[b]
-    packed = jnp.full(capacity, n * (n + 1) + n, jnp.int64).at[place].set(packed, mode="drop")
-    idx = jnp.stack([packed // (n + 1), packed % (n + 1)]).astype(jnp.int32)
+    idx = jnp.full((2, capacity), n, jnp.int32).at[:, place].set(jnp.stack([order[a], order[b]]), mode="drop")
     pairs = found[-1] if slots else jnp.asarray(0, jnp.int32)
     overflow = (examined > slots) | (pairs > capacity)
     return CandidateList(idx=idx, reference_position=position, overflow=overflow, slots=slots), (examined, pairs)
