@@ -5,14 +5,13 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
+from scipy.spatial import cKDTree
 
 from granjax._validation import require_in_range
 from granjax.analysis.observables import granular_temperature, momentum
-from granjax.forces.cells import cell_index, cell_table, flat_cell_id
 from granjax.runtime import compiler
 
 RANDOM_CLOSE_PACKING = 0.64
-ALL_PAIRS_BELOW = 1024
 
 
 def box_side(number, radius, volume_fraction):
@@ -33,19 +32,19 @@ def random_gas(key, radius, boundary, *, max_sweeps=2000):
     sphere of every overlapping pair is drawn again, until no overlap is left. The result is the
     uniform distribution conditioned on no overlap, without the pile-up of exactly touching
     pairs that pushing overlaps apart would leave (those would all collide at t = 0). Each sweep
-    is O(N) through the cell list, so N = 1e5 takes seconds at the thesis's densities; above
-    nu ~ 0.35 redrawing stalls and the lattices are the way to go.
+    searches only around the spheres it redrew, so N = 1e5 takes about a second at the thesis's
+    densities; above nu ~ 0.35 redrawing stalls and the lattices are the way to go.
     """
-    radius = jnp.asarray(radius, dtype=float)
+    radius = np.asarray(radius, dtype=float)
     nu = volume_fraction(radius, boundary)
     require_in_range("volume_fraction", nu, 0.0, RANDOM_CLOSE_PACKING, low_open=True, high_open=True)
     n = radius.shape[0]
-    box = boundary.box_array
-    low = radius[:, None] if boundary.kind == "walls" else jnp.zeros((n, 1))
-    high = box - radius[:, None] if boundary.kind == "walls" else jnp.broadcast_to(box, (n, 3))
+    box = np.asarray(boundary.box, dtype=float)
+    low = radius[:, None] if boundary.kind == "walls" else np.zeros(1)
+    span = box - 2.0 * low if boundary.kind == "walls" else box
 
     def draw(key):
-        return low + jax.random.uniform(key, (n, 3), dtype=float) * (high - low)
+        return low + jax.random.uniform(key, (n, 3), dtype=float) * span
 
     return without_overlaps(key, draw, radius, boundary, max_sweeps=max_sweeps)
 
@@ -53,51 +52,36 @@ def random_gas(key, radius, boundary, *, max_sweeps=2000):
 def without_overlaps(key, draw, radius, boundary, *, max_sweeps=2000, partner=None):
     """Positions from ``draw(key) -> [N, 3]``, conditioned on no two spheres overlapping.
 
-    Sweep after sweep, one sphere of every overlapping pair takes its position from a fresh draw
-    (see :func:`random_gas`); raises RuntimeError if overlaps remain after ``max_sweeps``.
-    ``partner`` [N] (indices) ties spheres whose draws are made together: one is redrawn with
-    the other, so a symmetry that ``draw`` builds in survives.
-    Up to ``ALL_PAIRS_BELOW`` spheres every pair is checked, above through cells a diameter
-    wide (:func:`_cell_overlaps`); the sweeps run in one compiled loop.
+    Sweep after sweep, one sphere of every overlapping pair (the higher index) takes its
+    position from a fresh draw (see :func:`random_gas`); raises RuntimeError if overlaps remain
+    after ``max_sweeps``. ``partner`` [N] (indices) ties spheres whose draws are made together:
+    one is redrawn with the other, so a symmetry that ``draw`` builds in survives.
+    The overlaps are found on the host with a k-d tree (:class:`scipy.spatial.cKDTree`, exact
+    distances, periodic images through its ``boxsize``); after the first sweep only around the
+    spheres just redrawn, as a pair of two that stayed was already free of overlap. Nothing here
+    is compiled but the draw, so placement costs no compilation of its own.
     """
-    n = radius.shape[0]
-    diameter = 2.0 * float(jnp.max(radius))
-    overlapping_pairs = (_all_pairs_overlaps if n < ALL_PAIRS_BELOW else _cell_overlaps)(radius, boundary, diameter)
+    radii = np.asarray(radius, dtype=float)
+    reach = 2.0 * float(np.max(radii))
+    box = np.asarray(boundary.box, dtype=float) if boundary.kind == "periodic" else None
 
-    def sweep(carry, capacity):
-        key, position, _, done, _ = carry
-        advanced, subkey = jax.random.split(key)
-        redraw, overlaps, fullest = overlapping_pairs(position, capacity)
+    @compiler.jit
+    def redrawn(key, position, redraw):
+        key, subkey = jax.random.split(key)
+        return key, jnp.where(redraw[:, None], draw(subkey), position)
+
+    moved = np.ones(len(radii), bool)
+    key, position = redrawn(key, np.zeros((len(radii), 3)), moved)  # the first draw: every sphere
+    for sweep in range(max_sweeps + 1):
+        redraw = _overlapping(np.asarray(position), moved, radii, reach, box)
         if partner is not None:
-            redraw = redraw | redraw[partner]
-        # a full cell may hide overlaps: undo the sweep (key, positions, count), grow the cells
-        # and sweep again, so that the positions never depend on the capacity
-        fits = fullest <= capacity
-        return (jnp.where(fits, advanced, key), jnp.where((redraw & fits)[:, None], draw(subkey), position), overlaps,
-                done + fits.astype(jnp.int32), fullest)
-
-    def sweeps(carry, capacity):
-        """Sweeps in one compiled loop until no overlap is left, a cell of ``capacity`` slots
-        overflows or ``max_sweeps`` are spent (each sweep: one pass over the cells, one redraw)."""
-        def unfinished(carry):
-            _, _, overlaps, done, fullest = carry
-            return (overlaps != 0) & (done < max_sweeps) & (fullest <= capacity)
-
-        return jax.lax.while_loop(unfinished, lambda carry: sweep(carry, capacity), carry)
-
-    sweeps = compiler.jit(sweeps, static_argnums=1)
-    key, first = jax.random.split(key)
-    capacity = 8  # slots per cell of one diameter: ~0.15 spheres on average at nu = 0.076, 0.7 at 0.35
-    carry = (key, draw(first), jnp.asarray(-1, jnp.int32), jnp.asarray(0, jnp.int32), jnp.asarray(0, jnp.int32))
-    while True:
-        key, position, overlaps, done, fullest = sweeps(carry, capacity)
-        overflowed = int(fullest) > capacity
-        if int(overlaps) == 0 and not overflowed:
+            redraw |= redraw[np.asarray(partner)]
+        if not redraw.any():
             return position
-        if int(done) >= max_sweeps:
+        if sweep == max_sweeps:
             break
-        capacity = 2 * int(fullest) if overflowed else capacity
-        carry = (key, position, overlaps, done, jnp.asarray(0, jnp.int32))
+        key, position = redrawn(key, position, jnp.asarray(redraw))
+        moved = redraw
     raise RuntimeError(
         f"overlaps remain after {max_sweeps} sweeps of redrawing at volume fraction "
         f"{volume_fraction(radius, boundary):.3f} of the box; use placement 'cubic' or 'hcp' for dense packings, "
@@ -105,54 +89,21 @@ def without_overlaps(key, draw, radius, boundary, *, max_sweeps=2000, partner=No
     )
 
 
-def _all_pairs_overlaps(radius, boundary, diameter):
-    """``overlaps(position, capacity) -> (redraw [N], overlapping pairs, 0)``, every pair
-    checked: cheaper than a cell grid over a box that is mostly empty, as a ring's is."""
-    n = radius.shape[0]
-    displacement = boundary.displacement_fn()
-    i, j = np.triu_indices(n, 1)
-
-    def overlaps(position, capacity):
-        distance = jnp.linalg.norm(displacement(position[i], position[j]), axis=1)
-        overlapping = distance < radius[i] + radius[j]
-        redraw = jax.ops.segment_max(overlapping.astype(jnp.int32), jnp.asarray(j), n) > 0
-        return redraw, jnp.sum(overlapping, dtype=jnp.int32), jnp.asarray(0, jnp.int32)
-
-    return overlaps
-
-
-def _cell_overlaps(radius, boundary, diameter):
-    """``overlaps(position, capacity) -> (redraw [N], overlapping pairs, fullest cell)``: the
-    spheres that overlap one of lower index, found through cells at least a diameter wide
-    (``capacity`` slots each; the fullest cell's count says when that was too few). One sort of
-    the cell ids a sweep: a jax-md list rebuild cost ~20-90 ms at N = 1e4, this ~5x less."""
-    n = radius.shape[0]
-    box = np.asarray(boundary.box, dtype=float)
-    cells = np.maximum(1, np.floor(box / diameter)).astype(int)
-    width = box / cells
-    stencil = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
-    displacement = boundary.displacement_fn()
-    periodic = boundary.kind == "periodic"
-    index = jnp.arange(n)
-
-    def overlaps(position, capacity):
-        cell = cell_index(position, width, tuple(cells))
-        table, fullest = cell_table(flat_cell_id(cell, cells), int(np.prod(cells)), capacity)
-        around = cell[:, None, :] + stencil[None]  # [N, 27, 3]
-        inside = jnp.ones(around.shape[:2], bool)
-        if periodic:
-            around = around % cells
-        else:
-            inside = jnp.all((around >= 0) & (around < cells), axis=-1)
-            around = jnp.clip(around, 0, cells - 1)
-        others = jnp.where(inside[..., None], table[flat_cell_id(around, cells)], n).reshape(n, -1)
-        lower = others < index[:, None]  # each pair once, the higher index redrawn (padding n never lower)
-        partner = jnp.where(lower, others, 0)
-        distance = jnp.linalg.norm(displacement(position[:, None, :], position[partner]), axis=-1)
-        overlapping = lower & (distance < radius[:, None] + radius[partner])
-        return jnp.any(overlapping, axis=1), jnp.sum(overlapping, dtype=jnp.int32), fullest.astype(jnp.int32)
-
-    return overlaps
+def _overlapping(position, moved, radius, reach, box):
+    """[N] bool: the higher index of every overlapping pair with at least one sphere in
+    ``moved`` (positions [N, 3] [m], ``reach`` >= every sum of radii, ``box`` the periodic
+    edges or None)."""
+    if box is not None:  # the tree wants [0, L): wrap, and a coordinate that rounds to L is 0
+        position = np.mod(position, box)
+        position[position >= box] = 0.0
+    everyone = cKDTree(position, boxsize=box)
+    movers = np.flatnonzero(moved)
+    near = cKDTree(position[movers], boxsize=box).sparse_distance_matrix(everyone, reach, output_type="ndarray")
+    first, second = movers[near["i"]], near["j"]
+    overlapping = (first != second) & (near["v"] < radius[first] + radius[second])
+    redraw = np.zeros(len(radius), bool)
+    redraw[np.maximum(first, second)[overlapping]] = True
+    return redraw
 
 
 def cubic_lattice(number, radius, boundary):
@@ -208,7 +159,11 @@ def maxwellian_velocities(key, mass, temperature):
     <m>/m_i (equipartition), then the mean flow is removed and the set rescaled.
     """
     require_in_range("temperature", temperature, 0.0)
-    mass = jnp.asarray(mass, dtype=float)
+    return _maxwellian(key, jnp.asarray(mass, dtype=float), jnp.asarray(temperature, dtype=float))
+
+
+@compiler.jit
+def _maxwellian(key, mass, temperature):
     velocity = jax.random.normal(key, (mass.shape[0], 3), dtype=float) * jnp.sqrt(jnp.mean(mass) / mass)[:, None]
     velocity = velocity - momentum(velocity, mass) / jnp.sum(mass)
     return velocity * jnp.sqrt(temperature / granular_temperature(velocity, mass))

@@ -85,21 +85,19 @@ def test_dense_request_is_rejected():
 
 
 @pytest.mark.parametrize("kind", ["periodic", "walls"])
-def test_cell_search_and_all_pairs_place_the_same_spheres(kind, monkeypatch):
-    """Both overlap searches are exact, so the redrawing gives the same positions bit for bit;
-    ten large spheres make cells of their diameter hold dozens of small ones, so the cells
-    overflow their first capacity and are grown (no overlap may hide in a full cell)."""
+def test_mixed_radii_are_placed_without_overlap(kind):
+    """Ten large spheres among 1500 small ones: the search reaches a large diameter, so the
+    small spheres' overlaps are judged by their own radii; every pair is then checked here by
+    brute force in numpy, periodic images included."""
     number = 1500
     radius = np.full(number, 1.5e-4)
     radius[:10] = 1.2e-3
     side = 0.014
     boundary = Boundary(kind, (side,) * 3)
-    key = jax.random.PRNGKey(11)
-    by_cells = np.asarray(initial.random_gas(key, jnp.asarray(radius), boundary))
-    monkeypatch.setattr(initial, "ALL_PAIRS_BELOW", number + 1)
-    by_pairs = np.asarray(initial.random_gas(key, jnp.asarray(radius), boundary))
-    np.testing.assert_array_equal(by_cells, by_pairs)
-    d = by_cells[:, None] - by_cells[None]
+    placed = np.asarray(initial.random_gas(jax.random.PRNGKey(11), jnp.asarray(radius), boundary))
+    if kind == "walls":
+        assert np.all(placed >= radius[:, None]) and np.all(placed <= side - radius[:, None])
+    d = placed[:, None] - placed[None]
     if kind == "periodic":
         d -= side * np.round(d / side)
     gap = np.linalg.norm(d, axis=-1) - (radius[:, None] + radius[None]) + 1e9 * np.eye(number)

@@ -28,6 +28,7 @@ collision gives exactly the restitution and contact duration the user asked for.
 gets ``k = m_red w0^2`` and ``gamma = 2 m_red zeta w0``.
 """
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -37,6 +38,7 @@ from granjax._jax_md import dataclasses
 from granjax._validation import require_in_range
 from granjax.boundary import dot, length, squared_length
 from granjax.contact.cell_list import running_sum
+from granjax.runtime import compiler
 
 # Within |zeta - 1| < _EDGE both branches lose precision (0/0); there the first-order expansions
 # r: -ln r = 2 + (4/3)(zeta - 1) and w0 t_c = 2 - (2/3)(zeta - 1) are exact to ~1e-8.
@@ -90,6 +92,18 @@ def damping_ratio(restitution):
     return zeta - (residual - exponent) / slope
 
 
+@functools.partial(compiler.jit, static_argnums=2)
+def _law(restitution, contact_time, clamp_calibrated):
+    """(w0 [1/s], zeta) of :meth:`SpringDashpot.from_restitution`, compiled as one program (a
+    scene's set-up would otherwise run its bisection and formulas op by op)."""
+    if clamp_calibrated:
+        zeta = damping_ratio(restitution)
+        return _scaled_contact_duration(zeta) / contact_time, zeta
+    mu = -jnp.log(restitution) / contact_time
+    omega0 = jnp.sqrt((jnp.pi / contact_time) ** 2 + mu**2)
+    return omega0, mu / omega0
+
+
 @dataclasses.dataclass
 class SpringDashpot:
     """Linear spring-dashpot normal contact, per unit reduced mass (array leaves: vmap/grad work).
@@ -112,16 +126,8 @@ class SpringDashpot:
         """
         require_in_range("restitution", restitution, 0.0, 1.0, low_open=True)
         require_in_range("contact_time", contact_time, 0.0, low_open=True)
-        restitution = jnp.asarray(restitution, dtype=float)
-        contact_time = jnp.asarray(contact_time, dtype=float)
-        if clamp_calibrated:
-            zeta = damping_ratio(restitution)
-            omega0 = _scaled_contact_duration(zeta) / contact_time
-        else:
-            mu = -jnp.log(restitution) / contact_time
-            omega = jnp.pi / contact_time
-            omega0 = jnp.sqrt(omega**2 + mu**2)
-            zeta = mu / omega0
+        omega0, zeta = _law(jnp.asarray(restitution, dtype=float), jnp.asarray(contact_time, dtype=float),
+                            clamp_calibrated)
         return cls(natural_frequency=omega0, damping_ratio=zeta)
 
     @classmethod
