@@ -5,18 +5,20 @@ Peers, timed in the same process:
 - jax-md: what a jax-md user writes, ``partition.neighbor_list`` (Sparse, ``dr_threshold`` =
   skin), ``nbrs.update`` every step, a dashpot force from the half-step velocity, velocity Verlet;
 - LAMMPS (``--lammps``, the ``peers`` extra): pair gran/hooke with granjax's k and gamma, the same
-  positions and velocities, one MPI rank (benchmarks/lammps_peer.py), timed without diagnostics
+  positions and velocities, ``--lammps-ranks`` MPI ranks (benchmarks/lammps_peer.py), timed without diagnostics
   (the difference of two run lengths; the run with its per-step contact count beside it). Its
   physics is checked
   against granjax's over the timed steps: collisions (LAMMPS's estimated from the contact time)
   and kinetic-energy loss, each with its Poisson error.
-Equal cores: run the whole benchmark under ``taskset -c 0`` and both use one core (the JSON's
-machine line says how many cores the process could use). A block should hold enough steps for
+Equal cores: run the whole benchmark under ``taskset -c 0`` and both use one core, or on two
+cores with ``--lammps-ranks 2`` (the JSON's machine line says how many cores the process could
+use). A block should hold enough steps for
 the lists' rebuilds to take their share (~one every 100-200 steps here): ``--steps 2000``.
 Medians over repeats after jit warm-up; particle-steps per second and the ratios go to
 ``benchmarks/out/contact_step.json`` and a PNG.
 
     python -m benchmarks.contact_step [--sizes 1000 10000 100000] [--steps 200] [--repeats 5] [--lammps]
+                                      [--lammps-ranks 1]
 """
 
 import argparse
@@ -47,7 +49,7 @@ def law_coefficients(scene):
     return float(law.stiffness(p.mass / 2)), float(law.damping(p.mass / 2))
 
 
-def lammps_row(start, end, scene, steps, repeats):
+def lammps_row(start, end, scene, steps, repeats, ranks=1):
     """LAMMPS's seconds per step (median of ``repeats`` runs from granjax's start) and the
     physics of both over the timed steps."""
     import statistics
@@ -59,12 +61,13 @@ def lammps_row(start, end, scene, steps, repeats):
     runs = [lammps_peer.contact_run(start.position[0], start.velocity[0], box=p.box_side, radius=p.radius,
                                     mass=p.mass, stiffness=stiffness, damping=damping, time_step=scene.time_step,
                                     skin=scene.integration.skin * 2 * p.radius, steps=steps,
-                                    contact_time=scene.contact.contact_time) for _ in range(repeats)]
+                                    contact_time=scene.contact.contact_time, ranks=ranks) for _ in range(repeats)]
     ours_before = float(granjax.analysis.observables.kinetic_energy(start.velocity[0], start.mass[0]))
     ours_after = float(granjax.analysis.observables.kinetic_energy(end.velocity[0], end.mass[0]))
     theirs = runs[0]
     collisions = int(end.collisions[0] - start.collisions[0])
     return {
+        "lammps_ranks": ranks,
         "lammps_s_per_step": statistics.median(r["seconds_per_step"] for r in runs),
         "lammps_with_contact_count_s_per_step": statistics.median(r["seconds"] for r in runs) / steps,
         "granjax_collisions": collisions,
@@ -127,6 +130,7 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--out", default="benchmarks/out")
     parser.add_argument("--lammps", action="store_true", help="time LAMMPS too (the peers extra)")
+    parser.add_argument("--lammps-ranks", type=int, default=1, help="MPI ranks LAMMPS runs on (as many as our cores)")
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -138,7 +142,7 @@ def main(argv=None):
                "granjax_particle_steps_per_s": number / ours, "jax_md_particle_steps_per_s": number / base,
                "speedup_vs_jax_md": base / ours, "jax_md_overflowed": overflow}
         if args.lammps:
-            row.update(lammps_row(start, end, scene, args.steps, args.repeats))
+            row.update(lammps_row(start, end, scene, args.steps, args.repeats, args.lammps_ranks))
             row["lammps_particle_steps_per_s"] = number / row["lammps_s_per_step"]
             row["speed_vs_lammps"] = row["lammps_s_per_step"] / ours
         rows.append(row)
@@ -155,7 +159,7 @@ def main(argv=None):
     plt.loglog(n, [r["granjax_particle_steps_per_s"] for r in rows], "o-", label="granjax")
     plt.loglog(n, [r["jax_md_particle_steps_per_s"] for r in rows], "s--", label="plain jax-md step")
     if args.lammps:
-        plt.loglog(n, [r["lammps_particle_steps_per_s"] for r in rows], "^:", label="LAMMPS gran/hooke, 1 rank")
+        plt.loglog(n, [r["lammps_particle_steps_per_s"] for r in rows], "^:", label=f"LAMMPS gran/hooke, {args.lammps_ranks} rank(s)")
     plt.xlabel("N")
     plt.ylabel("particle-steps / s")
     plt.legend()

@@ -1,9 +1,11 @@
-"""LAMMPS as a peer: the contact step (pair gran/hooke) and the periodic long-range sum
-(``kspace_style pppm`` with ``pair_style coul/long``), one MPI rank, on granjax's configurations.
+"""LAMMPS as a peer: the contact step (pair gran/hooke, on one or more MPI ranks) and the
+periodic long-range sum (``kspace_style pppm`` with ``pair_style coul/long``, one rank), on
+granjax's configurations.
 
 The ``lammps`` wheel (with GRANULAR) needs MPICH's ``libmpi.so.12``, which the ``mpich`` wheel
-puts in the environment's ``lib/``; it is loaded here before LAMMPS, so no ``LD_LIBRARY_PATH`` is
-needed. Both come with granjax's ``peers`` extra.
+puts in the environment's ``lib/``; it is loaded here before LAMMPS in this process, so no
+``LD_LIBRARY_PATH`` is needed. The contact runs go through the wheel's ``lmp`` under MPICH's
+``mpirun`` instead, so that they can use several ranks. Both come with granjax's ``peers`` extra.
 
 The configuration is granjax's: SI units, a periodic cube, spheres of one diameter and mass,
 the same positions and velocities, the normal spring k and dashpot gamma of granjax's
@@ -28,54 +30,73 @@ def _lammps():
     return lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
 
 
+def run_script(script, ranks=1, files=()):
+    """Screen output of the LAMMPS input ``script`` run by the environment's ``lmp`` on
+    ``ranks`` MPI ranks (MPICH's ``mpirun``, one OpenMP thread a rank) in a scratch folder that
+    holds ``files`` ({name: text}); a failed run raises with LAMMPS's last lines."""
+    import os
+    import pathlib
+    import subprocess
+    import tempfile
+
+    binaries = pathlib.Path(sys.prefix) / "bin"
+    with tempfile.TemporaryDirectory() as folder:
+        for name, text in {**dict(files), "in.granjax": script}.items():
+            (pathlib.Path(folder) / name).write_text(text)
+        done = subprocess.run([str(binaries / "mpirun"), "-np", str(ranks), str(binaries / "lmp"), "-in", "in.granjax",
+                               "-log", "none", "-nocite"], cwd=folder, capture_output=True, text=True,
+                              env={**os.environ, "OMP_NUM_THREADS": "1"})
+    if done.returncode:
+        raise RuntimeError(f"LAMMPS on {ranks} rank(s) failed: {(done.stdout + done.stderr)[-2000:]}")
+    return done.stdout
+
+
+def _printed(output, name):
+    """The numbers LAMMPS printed on lines ``granjax <name> <value>``, in order."""
+    return [float(line.split()[2]) for line in output.splitlines() if line.startswith(f"granjax {name} ")]
+
+
 def contact_run(position, velocity, *, box, radius, mass, stiffness, damping, time_step, skin, steps,
-                contact_time):
-    """Run ``steps`` steps in LAMMPS; returns a dict with the cost of a step without diagnostics
-    [s] (``seconds_per_step``: runs of ``steps`` and ``2 steps`` more steps with no compute, no
-    fix ave/time and no thermo output, the cost from the difference of their wall times, so that
-    each run's set-up cancels), the wall time of the first run with its contact count [s], the
-    kinetic energy before and after it [J] and the collisions estimated from the contact time
-    (LAMMPS counts no onsets): the sum over steps of the pairs in contact times dt, over
-    t_c (1 - t_c / 2T). The factor is the edge of a run of length T that starts without
-    contacts: a collision that begins within t_c of its end is counted as an onset but holds
-    only part of its t_c inside the run (at a steady rate, on average t_c^2 / 2 of the T t_c)."""
+                contact_time, ranks=1):
+    """Run ``steps`` steps in LAMMPS on ``ranks`` MPI ranks; returns a dict with the cost of a
+    step without diagnostics [s] (``seconds_per_step``: runs of ``steps`` and ``2 steps`` more
+    steps with no compute, no fix ave/time and no thermo output, the cost from the difference of
+    their loop times, so that what does not scale with the steps cancels), the loop time of the
+    first run with its contact count [s], the kinetic energy before and after it [J] and the
+    collisions estimated from the contact time (LAMMPS counts no onsets): the sum over steps of
+    the pairs in contact times dt, over t_c (1 - t_c / 2T). The factor is the edge of a run of
+    length T that starts without contacts: a collision that begins within t_c of its end is
+    counted as an onset but holds only part of its t_c inside the run (at a steady rate, on
+    average t_c^2 / 2 of the T t_c)."""
     import numpy as np
 
     position, velocity = np.asarray(position, float), np.asarray(velocity, float)
     n = len(position)
-    lmp = _lammps()
     density = mass / (4.0 / 3.0 * np.pi * radius**3)
-    for line in [
-        "units si", "atom_style sphere", "boundary p p p", "comm_modify vel yes",
-        f"region box block 0 {box} 0 {box} 0 {box}", "create_box 1 box",
-    ]:
-        lmp.command(line)
-    lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, position.ravel().tolist(), velocity.ravel().tolist())
-    for line in [
-        f"set group all diameter {2 * radius!r}", f"set group all density {density!r}",
-        f"pair_style gran/hooke {stiffness!r} 0.0 {damping / (0.5 * mass)!r} 0.0 0.0 0",
-        "pair_coeff * *", f"neighbor {skin!r} bin", "neigh_modify delay 0 every 1 check yes",
-        "fix integrate all nve/sphere", f"timestep {time_step!r}",
+    ids = np.arange(1, n + 1)
+    atoms = "\n".join(f"{i} 1 {2 * radius:.17g} {density:.17g} {x:.17g} {y:.17g} {z:.17g}"
+                      for i, (x, y, z) in zip(ids, position))
+    speeds = "\n".join(f"{i} {x:.17g} {y:.17g} {z:.17g} 0 0 0" for i, (x, y, z) in zip(ids, velocity))
+    data = (f"granjax configuration\n\n{n} atoms\n1 atom types\n0 {box:.17g} xlo xhi\n0 {box:.17g} ylo yhi\n"
+            f"0 {box:.17g} zlo zhi\n\nAtoms # sphere\n\n{atoms}\n\nVelocities\n\n{speeds}\n")
+    script = "\n".join([
+        "units si", "atom_style sphere", "boundary p p p", "comm_modify vel yes", "read_data granjax.data",
+        f"pair_style gran/hooke {stiffness:.17g} 0.0 {damping / (0.5 * mass):.17g} 0.0 0.0 0",
+        "pair_coeff * *", f"neighbor {skin:.17g} bin", "neigh_modify delay 0 every 1 check yes",
+        "fix integrate all nve/sphere", f"timestep {time_step:.17g}",
         "compute touching all contact/atom", "compute pairs all reduce sum c_touching",
         f"fix mean all ave/time 1 {steps} {steps} c_pairs", "thermo_style custom step ke f_mean",
-        f"thermo {steps}", "run 0",
-    ]:
-        lmp.command(line)
-    before = lmp.get_thermo("ke")
-    start = time.perf_counter()
-    lmp.command(f"run {steps}")
-    seconds = time.perf_counter() - start
-    after = lmp.get_thermo("ke")
-    touching_pairs = 0.5 * lmp.extract_fix("mean", 0, 0)  # contact/atom counts each pair twice
-    for line in ["unfix mean", "uncompute pairs", "uncompute touching", "thermo_style custom step", "thermo 0"]:
-        lmp.command(line)
-    walls = []
-    for length in (steps, 2 * steps):
-        began = time.perf_counter()
-        lmp.command(f"run {length}")
-        walls.append(time.perf_counter() - began)
-    lmp.close()
-    return {"seconds": seconds, "seconds_per_step": (walls[1] - walls[0]) / steps,
+        f"thermo {steps}", "run 0", 'print "granjax kinetic $(ke:%.17g)"',
+        f"run {steps}", 'print "granjax kinetic $(ke:%.17g)"', 'print "granjax pairs $(f_mean:%.17g)"',
+        "unfix mean", "uncompute pairs", "uncompute touching", "thermo_style custom step", "thermo 0",
+        f"run {steps}", f"run {2 * steps}", "",
+    ])
+    output = run_script(script, ranks, {"granjax.data": data})
+    before, after = _printed(output, "kinetic")
+    touching_pairs = 0.5 * _printed(output, "pairs")[0]  # contact/atom counts each pair twice
+    loops = [float(line.split()[3]) for line in output.splitlines() if line.startswith("Loop time of")]
+    with_count, single, double = loops[1:]  # loops[0] is the run 0
+    return {"seconds": with_count, "seconds_per_step": (double - single) / steps, "ranks": ranks,
             "kinetic_energy_before": before, "kinetic_energy_after": after,
             "collisions": touching_pairs * steps * time_step / (contact_time * (1.0 - contact_time / (2.0 * steps * time_step)))}
 
