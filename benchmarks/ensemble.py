@@ -6,7 +6,9 @@ spread over the CPU's cores (granjax makes each core a JAX device; each steps it
 ``shard_map``). Baseline (timed in the same process): M single-member runs in sequence, each its
 own jitted block of the same scene. Figure: particle-steps per second of the ensemble over the
 sequence, for M = 16 and 64 members, N = 200 and 1000, contacts only (the demo scene); the same
-ratio with every member on one device is reported beside it, to show what the cores add.
+ratio with every member on one device is reported beside it, to show what the cores add, and
+one system of all the members' particles (M N at the same density), the speed batching can
+approach on one device.
 Medians over repeats after jit warm-up; JSON and a PNG go to ``benchmarks/out/``.
 
     python -m benchmarks.ensemble [--members 16 64] [--sizes 200 1000] [--steps 200] [--repeats 5]
@@ -27,10 +29,14 @@ def measure(number, members, single, steps, repeats):
     scene = granjax.demo_scene().replace(particles={"number": number}, ensemble={"members": members})
     ensemble, _ = scene_step_time(scene, steps, repeats)
     one_device, _ = scene_step_time(scene, steps, repeats, spread=False)
+    # what batching can approach: one system of all the members' particles at the same density
+    merged, _ = scene_step_time(granjax.demo_scene().replace(particles={"number": members * number}), steps, repeats)
     sequential = members * single  # the members run one after another, each at the single-member speed
     return {"number": number, "members": members, "seconds_per_step_single": single,
             "seconds_per_step_ensemble": ensemble, "seconds_per_step_ensemble_one_device": one_device,
-            "throughput_ratio": sequential / ensemble, "throughput_ratio_one_device": sequential / one_device}
+            "throughput_ratio": sequential / ensemble, "throughput_ratio_one_device": sequential / one_device,
+            "seconds_per_step_one_system": merged, "one_system_over_ensemble_one_device": merged / one_device,
+            "throughput_ratio_one_system": sequential / merged}
 
 
 def main(argv=None):
