@@ -43,11 +43,15 @@ def test_sharded_sweep_equals_unsharded():
     plain, sharded = out["False"], out["True"]
     assert plain["devices_used"] == 1 and sharded["devices_used"] == 2
     # the one- and two-member programs may add a member's sums in different orders (granjax's
-    # fast math, granjax.runtime.compiler): last-bit differences, grown through the collisions to 7e-15
-    # in the positions (6e-16 with the options off; measured); a sharding error would show at
-    # the size of the forces
-    for name in ("kinetic_energy", "potential_energy", "collisions", "position"):
+    # fast math, granjax.runtime.compiler): last-bit differences, grown through the collisions to
+    # ~1e-14 of the coordinates' scale (measured); a sharding error would show at the size of the
+    # forces. A coordinate's rounding is relative to the box it wraps in, not to its own value
+    # (one near the origin is as uncertain as one near the far wall), so positions are compared
+    # on the box's scale
+    for name in ("kinetic_energy", "potential_energy", "collisions"):
         np.testing.assert_allclose(sharded[name], plain[name], rtol=1e-13, atol=0)
+    scale = np.max(np.abs(plain["position"]))
+    np.testing.assert_allclose(sharded["position"], plain["position"], rtol=0, atol=1e-13 * scale)
     assert np.any(np.asarray(plain["collisions"])[:, -1] > 0)  # the comparison covers contacts too
 
 
