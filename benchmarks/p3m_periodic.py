@@ -11,11 +11,20 @@ scenes: the net force is a small residue of the neutralised sum) and mixed charg
 * ``speed``: at each N, seconds per force evaluation of the minimum-image direct sum (the
   baseline, timed in the same process), PME (:func:`granjax.forces.pme`) and P3M at tolerances
   1e-2, 1e-3, 1e-4 (the structure ``for_tolerance`` chose), each with its error against the
-  Ewald sum on 1024 sampled targets over the RMS force of all particles. With ``--lammps``,
-  LAMMPS's PPPM (one MPI rank) beside them at each tolerance: of a grid of real-space cutoffs
-  and PPPM accuracy settings, the fastest whose measured error meets the tolerance.
+  Ewald sum on 1024 sampled targets over the RMS force of all particles. ``p3m tol=... pair
+  list`` is the same structure as a run evaluates it: the short range reads the run's pair list
+  (skin 0.1 r_c) and the call includes the check whether the list must be rebuilt; the list's
+  build (``list_build_seconds``) comes every few tens of steps in a run and is not in the time.
+  With ``--lammps``, LAMMPS's PPPM beside them at each tolerance, on ``--lammps-ranks`` MPI
+  ranks: of a grid of real-space cutoffs and PPPM accuracy settings, the fastest whose measured
+  error meets the tolerance. LAMMPS's atoms do not move, so it too reads one neighbour list,
+  built before the timed runs.
+
+Equal cores: run the whole benchmark under ``taskset -c 0`` (JAX then has one CPU device and
+LAMMPS one rank), or on two cores with ``--lammps-ranks 2``.
 
     python -m benchmarks.p3m_periodic [--sizes 5832 10000 100000] [--repeats 3] [--skip-settings] [--lammps]
+                                      [--lammps-ranks 1]
 """
 
 import dataclasses
@@ -29,10 +38,11 @@ from benchmarks.timing import arguments, machine, median_time
 from granjax.boundary import Boundary
 from granjax.forces.direct import pair_sum
 from granjax.forces.ewald import ewald_on
-from granjax.forces.p3m import P3M, PERIODIC_SETTINGS, compiled, for_tolerance
+from granjax.forces.p3m import P3M, PERIODIC_SETTINGS, P3MTerm, compiled, for_tolerance
 from granjax.forces.pme import PME
 from granjax.forces.pme import compiled as pme_compiled
 from granjax.initial import box_side, random_gas
+from granjax.registry import P3MSettings
 from granjax.runtime import compiler
 from granjax.runtime.host import configure_cpu
 
@@ -77,7 +87,7 @@ def settings_map(sizes=(1000, 5832), cells=(3, 5, 8, 12)):
     return rows
 
 
-def lammps_rows(positions, charges, side, targets, exact, baseline):
+def lammps_rows(positions, charges, side, targets, exact, baseline, ranks):
     """LAMMPS PPPM at each tolerance: for each cutoff, the accuracy setting is lowered from the
     tolerance until the measured error meets it; the fastest of those is reported."""
     from benchmarks.lammps_peer import pppm_forces
@@ -89,7 +99,7 @@ def lammps_rows(positions, charges, side, targets, exact, baseline):
             cutoff = spacings * side / len(positions) ** (1.0 / 3.0)
             for accuracy in tolerance * np.array([1.0, 0.3, 0.1, 0.03, 0.01]):
                 seconds, force = pppm_forces(positions, charges, box=side, cutoff=cutoff,
-                                             accuracy=float(accuracy), evaluations=3)
+                                             accuracy=float(accuracy), evaluations=3, ranks=ranks)
                 error = relative_error(force, targets, exact)
                 if error <= tolerance:
                     if best is None or seconds < best["seconds"]:
@@ -100,7 +110,16 @@ def lammps_rows(positions, charges, side, targets, exact, baseline):
     return rows
 
 
-def speed(sizes, repeats, lammps=False):
+def with_pair_list(structure, positions, x, c, repeats):
+    """(seconds per evaluation as a run step makes it, forces, seconds to build the list)."""
+    term = P3MTerm.for_structure(structure, P3MSettings(), positions[None], True)
+    build, state = median_time(lambda: term.structure.pairs.pair_list(x), repeats)
+    evaluate = compiler.jit(term.__call__)
+    seconds, result = median_time(lambda: evaluate(x, c, 1.0, state), repeats)
+    return seconds, result[0], build
+
+
+def speed(sizes, repeats, lammps=False, ranks=1):
     rows = []
     for number in sizes:
         positions, charges, side = gas(number, mixed=False)
@@ -123,9 +142,13 @@ def speed(sizes, repeats, lammps=False):
                 "seconds": seconds, "ratio_to_direct": seconds / baseline, "sampled_error": sampled,
                 "error": relative_error(result[0], targets, exact), "order": structure.order,
                 "cells": structure.cells[0], "mesh": structure.fft_shape[0], "capacity": structure.capacity}
+            seconds, force, build = with_pair_list(structure, positions, x, c, repeats)
+            row[f"p3m tol={tolerance:g} pair list"] = {
+                "seconds": seconds, "ratio_to_direct": seconds / baseline, "error": relative_error(force, targets, exact),
+                "list_build_seconds": build}
         if lammps:
             # LAMMPS's coul/long repels like charges: its forces are those of k = -1, ours of k = 1 negated
-            row.update(lammps_rows(positions, charges, side, targets, -exact, baseline))
+            row.update(lammps_rows(positions, charges, side, targets, -exact, baseline, ranks))
         rows.append(row)
         print(json.dumps(row), flush=True)
         compiled.cache_clear()
@@ -139,16 +162,18 @@ def plot(rows, path):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
+    kinds = (("granjax, one evaluation", "o-", lambda k: k.startswith("p3m") and not k.endswith("pair list")),
+             ("granjax, run step (pair list)", "d-.", lambda k: k.startswith("p3m") and k.endswith("pair list")),
+             ("LAMMPS PPPM", "s--", lambda k: k.startswith("lammps")))
     for index, row in enumerate(rows):
-        for peer, marker in ((False, "o-"), (True, "s--")):
-            names = [k for k in row if k not in ("N", "direct") and row[k] and k.startswith("lammps") == peer]
+        for label, marker, chosen in kinds:
+            names = [k for k in row if chosen(k) and row[k]]
             if not names:
                 continue
             ax.plot([row[k]["ratio_to_direct"] for k in names], [row[k]["error"] for k in names], marker,
-                    color=f"C{index}", label=f"{'LAMMPS PPPM' if peer else 'granjax'}, N = {row['N']}")
+                    color=f"C{index}", label=f"{label}, N = {row['N']}")
             for k in names:
-                ax.annotate(k.replace("p3m ", "").replace("lammps pppm ", ""),
-                            (row[k]["ratio_to_direct"], row[k]["error"]), fontsize=7)
+                ax.annotate(k.split("tol=")[1].split()[0], (row[k]["ratio_to_direct"], row[k]["error"]), fontsize=7)
     ax.set(xscale="log", yscale="log", xlabel="time / minimum-image direct sum (same process)",
            ylabel="relative RMS force error vs Ewald", title="periodic hard-sphere gas, nu = 0.076")
     ax.legend()
@@ -160,12 +185,13 @@ def main(argv=None):
     def extra(parser):
         parser.add_argument("--skip-settings", action="store_true")
         parser.add_argument("--lammps", action="store_true", help="LAMMPS PPPM beside (needs the peers extra)")
+        parser.add_argument("--lammps-ranks", type=int, default=1, help="MPI ranks LAMMPS runs on (as many as our cores)")
 
     args, out = arguments(__doc__, [5832, 10000], argv, extra=extra)
-    report = {"machine": machine()}
+    report = {"machine": {**machine(), "devices": len(jax.devices())}, "lammps_ranks": args.lammps_ranks}
     if not args.skip_settings:
         report["settings"] = settings_map()
-    report["speed"] = speed(args.sizes, args.repeats, lammps=args.lammps)
+    report["speed"] = speed(args.sizes, args.repeats, lammps=args.lammps, ranks=args.lammps_ranks)
     (out / "p3m_periodic.json").write_text(json.dumps(report, indent=2))
     plot(report["speed"], out / "p3m_periodic.png")
 

@@ -32,8 +32,9 @@ def random_gas(key, radius, boundary, *, max_sweeps=2000):
     sphere of every overlapping pair is drawn again, until no overlap is left. The result is the
     uniform distribution conditioned on no overlap, without the pile-up of exactly touching
     pairs that pushing overlaps apart would leave (those would all collide at t = 0). Each sweep
-    searches only around the spheres it redrew, so N = 1e5 takes about a second at the thesis's
-    densities; above nu ~ 0.35 redrawing stalls and the lattices are the way to go.
+    searches only around the spheres it redrew: on one core N = 1e4 takes ~0.15 s and N = 1e5
+    ~2 s at nu = 0.076 (the first call of a process ~0.9 s more, compiling the draw); above
+    nu ~ 0.35 redrawing stalls and the lattices are the way to go.
     """
     radius = np.asarray(radius, dtype=float)
     nu = volume_fraction(radius, boundary)
@@ -58,17 +59,17 @@ def without_overlaps(key, draw, radius, boundary, *, max_sweeps=2000, partner=No
     one is redrawn with the other, so a symmetry that ``draw`` builds in survives.
     The overlaps are found on the host with a k-d tree (:class:`scipy.spatial.cKDTree`, exact
     distances, periodic images through its ``boxsize``); after the first sweep only around the
-    spheres just redrawn, as a pair of two that stayed was already free of overlap. Nothing here
-    is compiled but the draw, so placement costs no compilation of its own.
+    spheres just redrawn, as a pair of two that stayed was already free of overlap. The draw runs
+    op by op (JAX compiles each random primitive once per shape), so a new ``draw`` per call, as
+    every ensemble member makes, compiles nothing again.
     """
     radii = np.asarray(radius, dtype=float)
     reach = 2.0 * float(np.max(radii))
     box = np.asarray(boundary.box, dtype=float) if boundary.kind == "periodic" else None
 
-    @compiler.jit
     def redrawn(key, position, redraw):
         key, subkey = jax.random.split(key)
-        return key, jnp.where(redraw[:, None], draw(subkey), position)
+        return key, np.where(redraw[:, None], np.asarray(draw(subkey)), position)
 
     moved = np.ones(len(radii), bool)
     key, position = redrawn(key, np.zeros((len(radii), 3)), moved)  # the first draw: every sphere
@@ -77,10 +78,10 @@ def without_overlaps(key, draw, radius, boundary, *, max_sweeps=2000, partner=No
         if partner is not None:
             redraw |= redraw[np.asarray(partner)]
         if not redraw.any():
-            return position
+            return jnp.asarray(position)
         if sweep == max_sweeps:
             break
-        key, position = redrawn(key, position, jnp.asarray(redraw))
+        key, position = redrawn(key, position, redraw)
         moved = redraw
     raise RuntimeError(
         f"overlaps remain after {max_sweeps} sweeps of redrawing at volume fraction "

@@ -86,14 +86,19 @@ def _assignment(delta, order):
 
 
 def _autocorrelation(weight, slope):
-    """A(o) = sum_j w_j w_(j+o) for o = -(p-1) .. p-1 and its derivative, over the last axis."""
+    """The cloud's autocorrelation folded onto o >= 0 and its derivative, over the last axis:
+    ``A(0)`` and ``2 A(o)`` for o = 1 .. p-1, with A(o) = sum_j w_j w_(j+o).
+
+    A(-o) = A(o), and the mesh's self interaction S is even along each axis (its kernel is even
+    in every wave-vector component), so ``sum_o S(o) A_x A_y A_z`` over the (2p-1)^3 offsets is
+    the sum over the p^3 non-negative ones of S times the folded A's."""
     order = weight.shape[-1]
     values, slopes = [], []
-    for o in range(-(order - 1), order):
-        low, high = max(0, -o), min(order, order - o)
-        a, b = weight[..., low:high], weight[..., low + o:high + o]
-        values.append(jnp.sum(a * b, axis=-1))
-        slopes.append(jnp.sum(slope[..., low:high] * b + a * slope[..., low + o:high + o], axis=-1))
+    for o in range(order):
+        a, b = weight[..., :order - o], weight[..., o:]
+        fold = 1.0 if o == 0 else 2.0
+        values.append(fold * jnp.sum(a * b, axis=-1))
+        slopes.append(fold * jnp.sum(slope[..., :order - o] * b + a * slope[..., o:], axis=-1))
     return jnp.stack(values, axis=-1), jnp.stack(slopes, axis=-1)
 
 
@@ -102,6 +107,8 @@ def _autocorrelation(weight, slope):
 _SCATTER_WINDOW = lax.ScatterDimensionNumbers(update_window_dims=(1, 2, 3), inserted_window_dims=(),
                                               scatter_dims_to_operand_dims=(0, 1, 2))
 _GATHER_WINDOW = lax.GatherDimensionNumbers(offset_dims=(1, 2, 3), collapsed_slice_dims=(), start_index_map=(0, 1, 2))
+# periodic corners are wrapped onto the mesh, whose padding holds every cloud: no bounds checks
+_IN_BOUNDS = lax.GatherScatterMode.PROMISE_IN_BOUNDS
 
 
 def _fold(grid, half, order):
@@ -303,10 +310,11 @@ class P3M:
 
     @cached_property
     def self_kernel(self):
-        """[2p-1]^3 mesh interaction between two nodes of one particle's cloud, by their offset."""
+        """[p]^3 mesh interaction between two nodes of one particle's cloud, by their offset
+        0 .. p-1 along each axis (even along each: see :func:`_autocorrelation`)."""
         with jax.ensure_compile_time_eval():
             local = np.asarray(jnp.fft.irfftn(jnp.asarray(self.kernel), s=self.fft_shape))
-        offsets = np.arange(-(self.order - 1), self.order)
+        offsets = np.arange(self.order)
         return local[np.ix_(offsets, offsets, offsets)]
 
     # short range ------------------------------------------------------------------------------
@@ -352,7 +360,7 @@ class P3M:
         window = (self.order,) * 3
         if self.periodic:
             grid = lax.scatter_add(jnp.zeros(tuple(g + self.order - 1 for g in self.nodes), dtype), corner, cloud,
-                                   _SCATTER_WINDOW, mode="clip")
+                                   _SCATTER_WINDOW, mode=_IN_BOUNDS)
             density = _fold(grid, half, self.order)
         else:
             density = lax.scatter_add(jnp.zeros(self.fft_shape, dtype), corner, cloud, _SCATTER_WINDOW,
@@ -360,14 +368,16 @@ class P3M:
         potential_grid = jnp.fft.irfftn(jnp.fft.rfftn(density) * jnp.asarray(self.kernel, dtype), s=self.fft_shape)
         if self.periodic:
             potential_grid = jnp.pad(potential_grid, [(half, self.order - 1 - half)] * 3, mode="wrap")
-        at_cloud = lax.gather(potential_grid, corner, _GATHER_WINDOW, slice_sizes=window, mode="clip")
+        at_cloud = lax.gather(potential_grid, corner, _GATHER_WINDOW, slice_sizes=window,
+                              mode=_IN_BOUNDS if self.periodic else "clip")
         interpolated, field = _separable(at_cloud, weight, slope)
         # a particle's own cloud acts on it through the mesh (a position-dependent self-force and
         # self-energy, ~0.3 % of 1/r_s^2 at r_s = h for TSC: as large as the pair force at 8 r_s);
         # removed exactly. Its energy c^T S c = sum_o S(o) A_x(o_x) A_y(o_y) A_z(o_z) goes through the
         # separable autocorrelations A(o) = sum_j w_j w_(j+o) of the cloud weights: O(p^3) per
-        # particle where the [p^3, p^3] product cost O(p^6) (26 ms of 125 at order 5, N = 5832).
-        own, own_slope = _autocorrelation(weight, slope)  # [N, axis, 2p - 1]
+        # particle where the [p^3, p^3] product cost O(p^6) (26 ms of 125 at order 5, N = 5832),
+        # folded onto o >= 0 by symmetry (p^3 offsets, not (2p-1)^3: 4.1 ms -> ms at N = 5832)
+        own, own_slope = _autocorrelation(weight, slope)  # [N, axis, p]
         self_energy, self_gradient = _separable(jnp.asarray(self.self_kernel, dtype), own, own_slope)
         field = field - 0.5 * charges[:, None] * self_gradient
         interpolated = interpolated - charges * self_energy
