@@ -10,13 +10,18 @@ flips between two speeds ~1.5-2x apart, and rows timed one after another had com
 speeds. Each row gives the median over rounds, and its ratios to the contact-only step and to
 the direct step as medians of the ratios taken within each round.
 
-    python -m benchmarks.thesis_step [--steps 20] [--repeats 3] [--rounds 3]
+The row ``auto tol=1e-3`` leaves the method and the multiple-time-stepping factor to granjax
+(``method = "auto"``, ``every = 0``): what it chose is in the row.
+
+    python -m benchmarks.thesis_step [--steps 50] [--repeats 3] [--rounds 3]
 """
 
 import argparse
 import json
 import pathlib
 import statistics
+
+import numpy as np
 
 import granjax
 from benchmarks.timing import interleaved_step_times, machine, median_ratio
@@ -25,9 +30,18 @@ from granjax.runtime.host import configure_cpu
 THESIS_SECONDS = {"direct": 2.26, "hlc H=2": 1.59, "hlc H=3": 0.25}
 
 
+def resolved_on_start(scene):
+    """The scene as a run resolves it on its first positions (:mod:`granjax.scenes.choice`)."""
+    from granjax import runner
+    from granjax.scenes import choice
+
+    states = runner.initial_states(scene)
+    return choice.resolved(scene, np.asarray(states.position[0]), np.asarray(states.mass[0]))
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--steps", type=int, default=50, help="steps a block (a multiple of the auto row's K = 50)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--out", default="benchmarks/out")
@@ -58,14 +72,20 @@ def main(argv=None):
                                                          "precision": "float32"}),
         "p3m tol=1e-4 float32": base.replace(long_range={"method": "p3m", "thesis_c": 2e8, "tolerance": 1e-4,
                                                          "precision": "float32"}),
+        # method and outer step left to granjax (granjax.scenes.choice): P3M at 1e-3 kicked every K steps
+        "auto tol=1e-3": base.replace(long_range={"method": "auto", "thesis_c": 2e8, "tolerance": 1e-3, "every": 0}),
     }
     per_step = interleaved_step_times(variants, args.steps, args.repeats, args.rounds)
+    chosen = {name: resolved_on_start(scene).long_range.chosen for name, scene in variants.items()
+              if scene.long_range.method == "auto"}
     rows = {}
     for name, samples in per_step.items():
         rows[name] = {"seconds_per_step": statistics.median(samples), "seconds_per_step_rounds": samples,
                       "ratio_to_contacts_only": median_ratio(samples, per_step["contacts only"]),
                       "direct_over_this": median_ratio(per_step["direct"], samples),
                       "thesis_seconds": THESIS_SECONDS.get(name)}
+        if variants[name].long_range.method == "auto":
+            rows[name]["chosen"] = chosen[name]
         if rows[name]["thesis_seconds"]:
             rows[name]["days_for_9e6_steps"] = rows[name]["seconds_per_step"] * 9e6 / 86400
         print(name, json.dumps(rows[name]), flush=True)

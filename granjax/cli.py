@@ -93,7 +93,7 @@ def main(argv=None):
     except (ValueError, OSError, FloatingPointError, EnergyRunaway) as error:
         print(f"granjax: error: {error}", file=sys.stderr)
         return 2
-    print(summary(scene, result.records, result.snapshots))
+    print(summary(result.final.scene, result.records, result.snapshots))
     print(f"wall time {time.perf_counter() - start:.1f} s; output {output}")
     return 0
 

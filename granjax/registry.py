@@ -95,6 +95,18 @@ class P3MSettings(NoSettings):
 
 
 @dataclass(frozen=True)
+class AutoSettings(NoSettings):
+    """``method = "auto"``: granjax picks the method for the box (:mod:`granjax.scenes.choice`)."""
+
+    tolerance: float = 1e-3            # relative RMS force error the chosen method must meet
+    precision: str = "float64"         # "float64" | "float32"
+
+    def validate(self):
+        require_in_range("long_range.tolerance", self.tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
+        require_choice("long_range.precision", self.precision, set(PRECISIONS))
+
+
+@dataclass(frozen=True)
 class PMESettings(NoSettings):
     skin: float = 0.1                  # real-space pair-list skin in cut-offs r_c; 0: the cells each step
 
@@ -116,6 +128,9 @@ class LongRangeMethod:
 
     def term_class(self):
         """The :class:`~granjax.forces.term.LongRangeTerm` subclass (imported if named)."""
+        if self.term is None:
+            raise ValueError("long_range.method = 'auto' has no term of its own: a run first resolves it "
+                             "(granjax.scenes.choice.resolved)")
         if isinstance(self.term, str):
             module, name = self.term.split(":")
             return getattr(importlib.import_module(module), name)
@@ -130,6 +145,7 @@ class LongRangeMethod:
 
 
 _METHODS = {
+    "auto": LongRangeMethod(None, AutoSettings),  # resolved to one of the others before a run
     "direct": LongRangeMethod("granjax.forces.direct:DirectTerm", DirectSettings),
     "pme": LongRangeMethod("granjax.forces.pme:PMETerm", PMESettings),
     "hlc": LongRangeMethod("granjax.forces.hlc:HLCTerm", HLCSettings),
@@ -182,5 +198,5 @@ def long_range_method(name):
     return _METHODS[name]
 
 
-__all__ = ["DirectSettings", "HLCSettings", "LongRangeMethod", "NoSettings", "P3MSettings", "PMESettings",
+__all__ = ["AutoSettings", "DirectSettings", "HLCSettings", "LongRangeMethod", "NoSettings", "P3MSettings", "PMESettings",
            "long_range_method", "long_range_methods", "register_long_range"]

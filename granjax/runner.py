@@ -34,10 +34,11 @@ from granjax.dynamics.integrator import VelocityVerlet
 from granjax.dynamics.simulation import EnergyWatchdog, Progress, simulate
 from granjax.forces.model import ForceModel, Parameters
 from granjax.io.checkpoint import CheckpointError, restore_run, save_run
-from granjax.io.h5md import H5MDWriter, read_observable, read_records, read_snapshots
+from granjax.io.h5md import H5MDWriter, read_observable, read_records, read_scene, read_snapshots
 from granjax.io.outputs import OutputError, claim_output, expected_output_bytes, writing
 from granjax.registry import long_range_method
 from granjax.runtime.sharding import spread_members
+from granjax.scenes import choice
 from granjax.state import ParticleState
 
 
@@ -72,12 +73,14 @@ def build(scene, positions, masses=None, *, check_time_step=True, checkpoint_sta
     ``masses`` [N] are the long-range charges (c_i = m_i; default the scene's N equal masses).
     ``check_time_step`` runs :meth:`Scene.advise` (False reproduces an unsafe run on purpose).
     ``checkpoint_state`` (a checkpoint's meta) gives the long-range term back as it was saved.
+    A method or outer step left to granjax is chosen on the first member's positions.
     """
     p = scene.particles
     boundary = boundary_of(scene)
     search = contact_search(scene)
-    time_step = scene.advise() if check_time_step else scene.time_step
     masses = np.full(np.shape(positions)[1], p.mass) if masses is None else np.asarray(masses)
+    scene = choice.resolved(scene, np.asarray(positions)[0], masses)
+    time_step = scene.advise() if check_time_step else scene.time_step
     forces = ForceModel(boundary, long_range_term(scene, positions, masses, checkpoint_state), scene.central_body,
                         long_range_every=scene.long_range.every)
     return VelocityVerlet(boundary, search, forces, time_step)
@@ -184,9 +187,12 @@ def prepare(scene, *, extra=None, check_time_step=True):
     """Phase 1: place, build, equilibrate, reset the clocks and fill in the production forces.
 
     ``extra`` adds particles (:func:`initial_states`); ``check_time_step=False`` skips the
-    time-step advisor (:func:`build`).
+    time-step advisor (:func:`build`). A long-range method or outer step left to granjax is
+    chosen on the first member's positions (:func:`granjax.scenes.choice.resolved`); the
+    returned run holds the resolved scene.
     """
     states = initial_states(scene, extra)
+    scene = choice.resolved(scene, np.asarray(states.position[0]), np.asarray(states.mass[0]))
     integrator = build(scene, states.position, np.asarray(states.mass[0]), check_time_step=check_time_step)
     members = scene.ensemble.members
     neighbors = integrator.allocate(states)
@@ -208,6 +214,8 @@ def resume_from(scene, output):
     if checkpoint is None or not os.path.exists(checkpoint):
         raise OutputError(f"resume: no checkpoint {checkpoint!r} to resume from ({output!r} is left as it is); "
                           "start again with --overwrite (overwrite=True), or choose another output")
+    if choice.needs_choice(scene):  # keep what the first sitting chose, on its first positions
+        scene = scene.replace(long_range=read_scene(output).long_range.to_values())
     try:
         states, neighbors, meta = restore_run(checkpoint, contact_search(scene), identity(scene))
     except CheckpointError as damaged:
@@ -401,8 +409,10 @@ def summary(scene, records, snapshots=None):
     ]
     if scene.long_range.method != "none":
         energy = records.mean("potential_energy")
-        lines.append(f"long range ({scene.long_range.method}, k = {scene.long_range.coupling:.4g}): "
-                     f"potential energy {energy[0]:.4g} J -> {energy[-1]:.4g} J")
+        lines.append(f"long range ({scene.long_range.method}, k = {scene.long_range.coupling:.4g}, every "
+                     f"{scene.long_range.every} step(s)): potential energy {energy[0]:.4g} J -> {energy[-1]:.4g} J")
+        if scene.long_range.chosen:
+            lines.append(f"chosen by granjax: {scene.long_range.chosen}")
     return "\n".join(lines)
 
 

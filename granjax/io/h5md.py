@@ -133,6 +133,15 @@ def read_observable(path, name):
         return group["step"][:], group["time"][:], group["value"][:]
 
 
+def read_scene(path):
+    """The :class:`~granjax.scenes.scene.Scene` an H5MD file written by granjax was run with
+    (``/parameters``' JSON: the resolved scene, long-range choices filled in)."""
+    from granjax.scenes.scene import Scene
+
+    with h5py.File(path, "r") as f:
+        return Scene.from_dict(json.loads(f["parameters"].attrs["scene_json"]))
+
+
 def read_records(path, number):
     """All observables of an H5MD file written by granjax, as :class:`~granjax.analysis.records.Records`
     (values member first)."""

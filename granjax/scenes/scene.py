@@ -109,11 +109,12 @@ class LongRangeSection:
     keys in ``settings`` (its settings class from :mod:`granjax.registry`; in TOML they sit in
     the same table, e.g. ``method = "hlc"`` with ``levels = 3``)."""
 
-    method: str = "none"               # "none" | "direct" | "pme" (periodic) | "hlc" | "p3m" | a registered one
+    method: str = "none"               # "none" | "auto" | "direct" | "pme" (periodic) | "hlc" | "p3m" | a registered one
     strength: float = 0.0              # k of eq 2.1 [m^3 kg^-1 s^-2]; k > 0 attracts (c_i = m_i)
     thesis_c: float = 0.0              # alternative: k = -c G (c_b > 0 repulsive, c_e < 0 attractive)
-    every: int = 1                     # steps between long-range kicks (impulse multiple time stepping)
+    every: int = 1                     # steps between long-range kicks (impulse multiple time stepping); 0: chosen
     during_equilibration: bool = False # thesis ch 4: long-range forces start with dissipation
+    chosen: str = ""                   # filled in by granjax: what it chose for method = "auto" or every = 0
     settings: object = None            # the method's own keys (built by from_values)
 
     @classmethod
@@ -143,7 +144,8 @@ class LongRangeSection:
         if self.strength != 0.0 and self.thesis_c != 0.0:
             raise ValueError("long_range: give strength or thesis_c, not both "
                              f"(strength = {self.strength!r}, thesis_c = {self.thesis_c!r})")
-        require_in_range("long_range.every", self.every, 1)
+        require_in_range("long_range.every", self.every, 0)
+        require_type("long_range.chosen", self.chosen, str)
 
     @property
     def coupling(self):
@@ -211,7 +213,7 @@ class Scene:
             getattr(self, section).validate()
         p, lr = self.particles, self.long_range
         getattr(lr.settings, "check", lambda scene: None)(self)
-        if self.integration.record_every % lr.every:
+        if lr.every and self.integration.record_every % lr.every:
             raise ValueError(f"integration.record_every = {self.integration.record_every} must be a multiple of "
                              f"long_range.every = {lr.every} (records fall on outer steps)")
         for key in ("record_every", "records_per_block"):
@@ -288,7 +290,7 @@ class Scene:
         central body (eq 5.9, :func:`granjax.advise_time_step`), and, around a central body, the
         long-range outer step K dt against a quarter contact and eq 5.9 at contact."""
         from granjax.contact.spring_dashpot import SpringDashpot
-        from granjax.dynamics.timestep import advise_time_step, time_step_limits
+        from granjax.dynamics.timestep import advise_time_step
 
         p, c, lr = self.particles, self.contact, self.long_range
         encounters = {}
@@ -302,16 +304,25 @@ class Scene:
                               start_distance=start)
         time_step = advise_time_step(c.contact_time, self.time_step, **encounters)
         if lr.every > 1 and "strength" in encounters and central is not None:
-            # in a ring, where gravity holds grains in contact, the contact's spring must not
-            # resonate with the kicks (half period = t_c); a gas without a body has no such state
-            limits = time_step_limits(c.contact_time, particle_mass=p.mass, radius=p.radius, strength=lr.coupling)
-            limit = min(0.25 * c.contact_time, limits["self_gravity"])
+            limit = self.outer_step_limit()
             if lr.every * time_step > limit * (1.0 + 1e-9):
                 raise ValueError(
                     f"long_range.every = {lr.every} makes the long-range step {lr.every * time_step:g} s, longer "
                     f"than {limit:g} s (a quarter contact time and eq 5.9 at contact); allowed: long_range.every "
                     f"<= {max(1, int(limit / time_step))}")
         return time_step
+
+    def outer_step_limit(self):
+        """The longest long-range outer step K dt [s] around a central body: a quarter contact
+        time and eq 5.9 at contact. In a ring, where gravity holds grains in contact, the
+        contact's spring must not resonate with the kicks (half period = t_c); a gas without a
+        body has no such state."""
+        from granjax.dynamics.timestep import time_step_limits
+
+        p, c = self.particles, self.contact
+        limits = time_step_limits(c.contact_time, particle_mass=p.mass, radius=p.radius,
+                                  strength=self.long_range.coupling)
+        return min(0.25 * c.contact_time, limits["self_gravity"])
 
     @classmethod
     def from_dict(cls, data, name="scene"):

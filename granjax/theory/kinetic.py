@@ -45,14 +45,19 @@ def haff_time_scale(initial_frequency, restitution):
     return 6.0 / ((1.0 - restitution**2) * initial_frequency)
 
 
+def _haff_rate(initial_frequency, restitution):
+    """1/tau [1/s], which an elastic gas (r = 1, tau infinite) makes 0 rather than a division by zero."""
+    return (1.0 - restitution**2) * initial_frequency / 6.0
+
+
 def haff_energy(time, initial_energy, initial_frequency, restitution):
     """Kinetic energy of the homogeneous cooling state, Haff's law (eq 4.14, with tau above) [J]."""
-    return initial_energy / (1.0 + time / haff_time_scale(initial_frequency, restitution)) ** 2
+    return initial_energy / (1.0 + time * _haff_rate(initial_frequency, restitution)) ** 2
 
 
 def haff_frequency(time, initial_frequency, restitution):
     """Collision frequency of the homogeneous cooling state (eq 4.15, with tau above) [1/s]."""
-    return initial_frequency / (1.0 + time / haff_time_scale(initial_frequency, restitution))
+    return initial_frequency / (1.0 + time * _haff_rate(initial_frequency, restitution))
 
 
 def dimensionless_dissipation(rate, number, number_density, radius, g_contact, mass, energy):
