@@ -11,9 +11,11 @@ speeds. Each row gives the median over rounds, and its ratios to the contact-onl
 the direct step as medians of the ratios taken within each round.
 
 The row ``auto tol=1e-3`` leaves the method and the multiple-time-stepping factor to granjax
-(``method = "auto"``, ``every = 0``): what it chose is in the row.
+(``method = "auto"``, ``every = 0``): what it chose is in the row. It is timed over blocks of
+1000 steps (20 outer steps), long enough for the fastest particles to leave the short-range pair
+list's skin, so the list's rebuilds are part of its cost.
 
-    python -m benchmarks.thesis_step [--steps 50] [--repeats 3] [--rounds 3]
+    python -m benchmarks.thesis_step [--steps 20] [--repeats 3] [--rounds 3]
 """
 
 import argparse
@@ -41,7 +43,7 @@ def resolved_on_start(scene):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=50, help="steps a block (a multiple of the auto row's K = 50)")
+    parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--out", default="benchmarks/out")
@@ -75,7 +77,11 @@ def main(argv=None):
         # method and outer step left to granjax (granjax.scenes.choice): P3M at 1e-3 kicked every K steps
         "auto tol=1e-3": base.replace(long_range={"method": "auto", "thesis_c": 2e8, "tolerance": 1e-3, "every": 0}),
     }
-    per_step = interleaved_step_times(variants, args.steps, args.repeats, args.rounds)
+    # a row kicked every K steps runs blocks of 20 outer steps: over 1000 steps the fastest
+    # particles leave their short-range pair list's skin, so its rebuilds are in the figure
+    steps = {name: args.steps if scene.long_range.method != "auto" else max(args.steps, 1000)
+             for name, scene in variants.items()}
+    per_step = interleaved_step_times(variants, steps, args.repeats, args.rounds)
     chosen = {name: resolved_on_start(scene).long_range.chosen for name, scene in variants.items()
               if scene.long_range.method == "auto"}
     rows = {}
@@ -91,7 +97,8 @@ def main(argv=None):
         print(name, json.dumps(rows[name]), flush=True)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    report = {"machine": machine(), "steps": args.steps, "repeats": args.repeats, "rounds": args.rounds, "rows": rows}
+    report = {"machine": machine(), "steps": args.steps, "steps_auto": steps.get("auto tol=1e-3"),
+              "repeats": args.repeats, "rounds": args.rounds, "rows": rows}
     (out / "thesis_step.json").write_text(json.dumps(report, indent=2))
 
 

@@ -93,13 +93,15 @@ def interleaved_times(calls, repeats, rounds):
 
 def interleaved_step_times(scenes, steps, repeats, rounds):
     """Seconds per step, one figure a round, of each scene's jitted block of ``steps`` steps
-    (name -> scene): every block compiled first (:func:`prepared_block`), then all timed by
-    :func:`interleaved_times`."""
+    (name -> scene; ``steps`` an int, or name -> int): every block compiled first
+    (:func:`prepared_block`), then all timed by :func:`interleaved_times`."""
+    steps = steps if isinstance(steps, dict) else dict.fromkeys(scenes, steps)
     calls = {}
     for name, scene in scenes.items():
-        calls[name] = prepared_block(scene, steps)[0]
+        calls[name] = prepared_block(scene, steps[name])[0]
         print("compiled", name, flush=True)
-    return {name: [t / steps for t in samples] for name, samples in interleaved_times(calls, repeats, rounds).items()}
+    return {name: [t / steps[name] for t in samples]
+            for name, samples in interleaved_times(calls, repeats, rounds).items()}
 
 
 def median_ratio(samples, baseline):
