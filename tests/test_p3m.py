@@ -91,3 +91,23 @@ def test_elastic_walled_gas_with_p3m_conserves_energy():
     # forces are the gradient of its energy, so the same Verlet bound applies up to the force jump
     # at r_c (measured: 1.5e-6 over these 500 steps)
     assert np.max(np.abs(energy / energy[0] - 1)) < 2e-5
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_a_mesh_past_the_caches_takes_the_particles_in_mesh_order_with_the_same_forces(periodic):
+    """On a mesh of 2^20 nodes or more the clouds go in mesh order (a sort and its inverse):
+    the forces and potentials equal the run-order evaluation to summation round-off."""
+    from granjax.forces.p3m import _SORTED_MESH_POINTS
+
+    rng = np.random.default_rng(3)
+    box = 1.0
+    positions = jnp.asarray(rng.uniform(0.05, 0.95, (300, 3)))
+    charges = jnp.asarray(rng.choice([-1.0, 1.0], 300))
+    spacing = box / (128 if periodic else 64)
+    structure = P3M((box,) * 3, spacing, spacing, 0.1, capacity=40, periodic=periodic, order=5)
+    assert np.prod(structure.fft_shape) >= _SORTED_MESH_POINTS
+    force, potential = jax.jit(lambda x, c: structure._mesh(x, c, 1.0))(positions, charges)
+    in_order, potential_in_order = jax.jit(lambda x, c: structure._mesh_in_order(x, c, 1.0))(positions, charges)
+    scale = float(jnp.max(jnp.abs(in_order)))
+    assert float(jnp.max(jnp.abs(force - in_order))) < 1e-12 * scale
+    assert float(jnp.max(jnp.abs(potential - potential_in_order))) < 1e-12 * float(jnp.max(jnp.abs(potential_in_order)))

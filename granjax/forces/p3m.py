@@ -334,7 +334,33 @@ class P3M:
 
     # long range -------------------------------------------------------------------------------
     def _mesh(self, positions, charges, strength):
-        """Mesh forces [N, 3] and potentials [N] of the smooth erf part (self term removed).
+        """Mesh forces [N, 3] and potentials [N] of the smooth erf part (self term removed),
+        particles taken in mesh order on a mesh of ``_SORTED_MESH_POINTS`` or more nodes.
+
+        The clouds' scatter and gather touch the grid where the particles are; in the run's own
+        order (random in space) they miss the caches once the grid outgrows them. Sorted by
+        node, one evaluation at N = 1e5 (one core, AVX2) took 245 against 327 ms at 1e-3 (160^3),
+        185 against 235 ms at 1e-2 and 0.69-0.81 against 1.2 s at 1e-4 (order 7, 200^3); at
+        N = 1e4 (75^3) and below the sort gains nothing.
+        """
+        if math.prod(self.fft_shape) < _SORTED_MESH_POINTS:
+            return self._mesh_in_order(positions, charges, strength)
+        node = jnp.clip(jnp.floor(self._node_coordinates(positions)).astype(jnp.int32), 0,
+                        jnp.asarray(self.fft_shape) - 1)
+        order = jnp.argsort((node[:, 0] * self.fft_shape[1] + node[:, 1]) * self.fft_shape[2] + node[:, 2])
+        force, potential = self._mesh_in_order(positions[order], charges[order], strength)
+        return jnp.zeros_like(force).at[order].set(force), jnp.zeros_like(potential).at[order].set(potential)
+
+    def _node_coordinates(self, positions):
+        """Positions [N, 3] in node units: node j at j when periodic, the centre node at the box centre when open."""
+        h = jnp.asarray(self.node_spacing, positions.dtype)
+        if self.periodic:
+            return positions / h
+        return ((positions - 0.5 * jnp.asarray(self.box, positions.dtype)) / h
+                + jnp.asarray([(g - 1) // 2 for g in self.nodes], positions.dtype))
+
+    def _mesh_in_order(self, positions, charges, strength):
+        """:meth:`_mesh` with the particles in the order given.
 
         Each particle's cloud is one p x p x p window of the grid: scattered and gathered as a
         block at its corner node (on a grid padded by p - 1 nodes when periodic, folded back
@@ -342,10 +368,7 @@ class P3M:
         """
         dtype = positions.dtype
         h = jnp.asarray(self.node_spacing, dtype)
-        if self.periodic:
-            u = positions / h  # node j at j h
-        else:
-            u = (positions - 0.5 * jnp.asarray(self.box, dtype)) / h + jnp.asarray([(g - 1) // 2 for g in self.nodes], dtype)
+        u = self._node_coordinates(positions)
         nearest = jnp.round(u).astype(jnp.int32)
         delta = u - nearest
         # node j of the cloud sits at x = nearest + j: its weight is W(delta - j), d/dx W'(delta - j)/h
@@ -442,6 +465,7 @@ _MESH_SECONDS = 27e-9
 _FFT_SECONDS = 46e-9
 _CLOUD_SECONDS = 18e-9
 _MAX_MESH_POINTS = 2**25
+_SORTED_MESH_POINTS = 2**20  # ~100^3: 8 MB of float64 grid, past this host's caches (see P3M._mesh)
 
 
 def _modelled_seconds(structure, n):
