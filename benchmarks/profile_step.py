@@ -18,20 +18,14 @@ touching flag) over the memory bandwidth measured here (a large a*x + y, read 2,
 """
 
 import argparse
-import collections
-import glob
-import gzip
 import json
 import pathlib
-import re
-import shutil
-import tempfile
 
 import jax
 import jax.numpy as jnp
 
 import granjax
-from benchmarks.timing import median_time, scene_step_run
+from benchmarks.timing import median_time, scene_step_run, traced_phases
 from granjax.runtime import compiler
 from granjax.runtime.host import configure_cpu, machine
 
@@ -49,15 +43,6 @@ def bandwidth(repeats=5):
     return 3 * x.nbytes / seconds
 
 
-def phase_of(op_name):
-    """The innermost of granjax's named scopes in a kernel's ``op_name`` ("loop" if none)."""
-    parts = op_name.split("/")
-    for phase in INNERMOST_FIRST:
-        if phase in parts:
-            return phase
-    return "loop"
-
-
 def profile(members, number, steps):
     scene = granjax.demo_scene().replace(particles={"number": number}, ensemble={"members": members})
     seconds, states, _, integrator = scene_step_run(scene, steps, 3)
@@ -68,26 +53,7 @@ def profile(members, number, steps):
     neighbors = integrator.allocate(states)
     params = runner.parameters(scene)
     block = simulation._block_fn(integrator, steps, 1, member_mesh_of(states))
-    jax.block_until_ready(block(states, neighbors, params))
-    folder = tempfile.mkdtemp(prefix="granjax-profile-")
-    with jax.profiler.trace(folder, create_perfetto_trace=True):
-        jax.block_until_ready(block(states, neighbors, params))
-    trace = json.load(gzip.open(sorted(glob.glob(f"{folder}/**/*perfetto_trace.json.gz", recursive=True))[-1]))
-    shutil.rmtree(folder, ignore_errors=True)
-    events = trace["traceEvents"] if isinstance(trace, dict) else trace
-    names = {}
-    for line in block.lower(states, neighbors, params).compile().as_text().splitlines():
-        found = re.match(r'\s*(?:ROOT )?%([\w.\-]+) = .*?op_name="([^"]*)"', line)
-        if found:
-            names[found.group(1)] = found.group(2)
-    by_phase = collections.Counter()
-    kernels = 0
-    for event in events:
-        name = event.get("name", "")
-        if event.get("ph") != "X" or name.startswith(("$", "Thunk", "Pjit", "end: ", "CommonPjRt")):
-            continue
-        by_phase[phase_of(names.get(name, ""))] += event.get("dur", 0)
-        kernels += 1
+    by_phase, kernels = traced_phases(block, (states, neighbors, params), INNERMOST_FIRST, "loop")
     total = sum(by_phase.values())
     particles = members * number
     pairs = integrator.search.capacity(neighbors) * members

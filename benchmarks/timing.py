@@ -114,3 +114,42 @@ def scene_step_time(scene, steps, repeats, spread=True):
     initial positions of member 0."""
     seconds, states, _, _ = scene_step_run(scene, steps, repeats, spread)
     return seconds, states.position[0]
+
+
+def traced_phases(fn, args, innermost_first, rest, calls=1):
+    """Where a jitted ``fn(*args)``'s time goes: ({phase: microseconds of its XLA kernels per
+    call}, kernels per call) from a ``jax.profiler`` trace (Perfetto, no TensorBoard needed) of
+    ``calls`` calls after a warm-up. A kernel belongs to the first name of ``innermost_first``
+    among the ``jax.named_scope``s in its op name, else to ``rest``. The tracer adds a fixed
+    cost to every kernel, so compare shares, and time untraced."""
+    import collections
+    import glob
+    import gzip
+    import json
+    import re
+    import shutil
+    import tempfile
+
+    jax.block_until_ready(fn(*args))
+    folder = tempfile.mkdtemp(prefix="granjax-profile-")
+    with jax.profiler.trace(folder, create_perfetto_trace=True):
+        for _ in range(calls):
+            jax.block_until_ready(fn(*args))
+    trace = json.load(gzip.open(sorted(glob.glob(f"{folder}/**/*perfetto_trace.json.gz", recursive=True))[-1]))
+    shutil.rmtree(folder, ignore_errors=True)
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    scopes = {}
+    for line in fn.lower(*args).compile().as_text().splitlines():
+        found = re.match(r'\s*(?:ROOT )?%([\w.\-]+) = .*?op_name="([^"]*)"', line)
+        if found:
+            parts = found.group(2).split("/")
+            scopes[found.group(1)] = next((phase for phase in innermost_first if phase in parts), rest)
+    by_phase = collections.Counter()
+    kernels = 0
+    for event in events:
+        name = event.get("name", "")
+        if event.get("ph") != "X" or name.startswith(("$", "Thunk", "Pjit", "end: ", "CommonPjRt")):
+            continue
+        by_phase[scopes.get(name, rest)] += event.get("dur", 0) / calls
+        kernels += 1
+    return by_phase, kernels / calls

@@ -345,11 +345,13 @@ class P3M:
         """
         if math.prod(self.fft_shape) < _SORTED_MESH_POINTS:
             return self._mesh_in_order(positions, charges, strength)
-        node = jnp.clip(jnp.floor(self._node_coordinates(positions)).astype(jnp.int32), 0,
-                        jnp.asarray(self.fft_shape) - 1)
-        order = jnp.argsort((node[:, 0] * self.fft_shape[1] + node[:, 1]) * self.fft_shape[2] + node[:, 2])
+        with jax.named_scope("mesh_order"):
+            node = jnp.clip(jnp.floor(self._node_coordinates(positions)).astype(jnp.int32), 0,
+                            jnp.asarray(self.fft_shape) - 1)
+            order = jnp.argsort((node[:, 0] * self.fft_shape[1] + node[:, 1]) * self.fft_shape[2] + node[:, 2])
         force, potential = self._mesh_in_order(positions[order], charges[order], strength)
-        return jnp.zeros_like(force).at[order].set(force), jnp.zeros_like(potential).at[order].set(potential)
+        with jax.named_scope("mesh_order"):
+            return jnp.zeros_like(force).at[order].set(force), jnp.zeros_like(potential).at[order].set(potential)
 
     def _node_coordinates(self, positions):
         """Positions [N, 3] in node units: node j at j when periodic, the centre node at the box centre when open."""
@@ -368,42 +370,47 @@ class P3M:
         """
         dtype = positions.dtype
         h = jnp.asarray(self.node_spacing, dtype)
-        u = self._node_coordinates(positions)
-        nearest = jnp.round(u).astype(jnp.int32)
-        delta = u - nearest
-        # node j of the cloud sits at x = nearest + j: its weight is W(delta - j), d/dx W'(delta - j)/h
-        weight, slope = _assignment(delta, self.order)  # [N, axis, stencil]
-        slope = slope / h[:, None]
         half = (self.order - 1) // 2
-        # the window's corner: node nearest - half, at padded index nearest (periodic) -- the
-        # padding holds the half nodes on either side of the mesh
-        corner = jnp.mod(nearest, jnp.asarray(self.nodes)) if self.periodic else nearest - half
-        wx, wy, wz = weight[:, 0], weight[:, 1], weight[:, 2]
-        cloud = (charges[:, None, None, None] * wx[:, :, None, None] * wy[:, None, :, None] * wz[:, None, None, :])
         window = (self.order,) * 3
-        if self.periodic:
-            grid = lax.scatter_add(jnp.zeros(tuple(g + self.order - 1 for g in self.nodes), dtype), corner, cloud,
-                                   _SCATTER_WINDOW, mode=_IN_BOUNDS)
-            density = _fold(grid, half, self.order)
-        else:
-            density = lax.scatter_add(jnp.zeros(self.fft_shape, dtype), corner, cloud, _SCATTER_WINDOW,
-                                      mode="clip")
-        potential_grid = jnp.fft.irfftn(jnp.fft.rfftn(density) * jnp.asarray(self.kernel, dtype), s=self.fft_shape)
-        if self.periodic:
-            potential_grid = jnp.pad(potential_grid, [(half, self.order - 1 - half)] * 3, mode="wrap")
-        at_cloud = lax.gather(potential_grid, corner, _GATHER_WINDOW, slice_sizes=window,
-                              mode=_IN_BOUNDS if self.periodic else "clip")
-        interpolated, field = _separable(at_cloud, weight, slope)
+        with jax.named_scope("weights"):
+            u = self._node_coordinates(positions)
+            nearest = jnp.round(u).astype(jnp.int32)
+            delta = u - nearest
+            # node j of the cloud sits at x = nearest + j: its weight is W(delta - j), d/dx W'(delta - j)/h
+            weight, slope = _assignment(delta, self.order)  # [N, axis, stencil]
+            slope = slope / h[:, None]
+            # the window's corner: node nearest - half, at padded index nearest (periodic) -- the
+            # padding holds the half nodes on either side of the mesh
+            corner = jnp.mod(nearest, jnp.asarray(self.nodes)) if self.periodic else nearest - half
+        with jax.named_scope("assignment"):
+            wx, wy, wz = weight[:, 0], weight[:, 1], weight[:, 2]
+            cloud = (charges[:, None, None, None] * wx[:, :, None, None] * wy[:, None, :, None] * wz[:, None, None, :])
+            if self.periodic:
+                grid = lax.scatter_add(jnp.zeros(tuple(g + self.order - 1 for g in self.nodes), dtype), corner, cloud,
+                                       _SCATTER_WINDOW, mode=_IN_BOUNDS)
+                density = _fold(grid, half, self.order)
+            else:
+                density = lax.scatter_add(jnp.zeros(self.fft_shape, dtype), corner, cloud, _SCATTER_WINDOW,
+                                          mode="clip")
+        with jax.named_scope("fft"):
+            potential_grid = jnp.fft.irfftn(jnp.fft.rfftn(density) * jnp.asarray(self.kernel, dtype), s=self.fft_shape)
+        with jax.named_scope("interpolation"):
+            if self.periodic:
+                potential_grid = jnp.pad(potential_grid, [(half, self.order - 1 - half)] * 3, mode="wrap")
+            at_cloud = lax.gather(potential_grid, corner, _GATHER_WINDOW, slice_sizes=window,
+                                  mode=_IN_BOUNDS if self.periodic else "clip")
+            interpolated, field = _separable(at_cloud, weight, slope)
         # a particle's own cloud acts on it through the mesh (a position-dependent self-force and
         # self-energy, ~0.3 % of 1/r_s^2 at r_s = h for TSC: as large as the pair force at 8 r_s);
         # removed exactly. Its energy c^T S c = sum_o S(o) A_x(o_x) A_y(o_y) A_z(o_z) goes through the
         # separable autocorrelations A(o) = sum_j w_j w_(j+o) of the cloud weights: O(p^3) per
         # particle where the [p^3, p^3] product cost O(p^6) (26 ms of 125 at order 5, N = 5832),
-        # folded onto o >= 0 by symmetry (p^3 offsets, not (2p-1)^3: 4.1 ms -> ms at N = 5832)
-        own, own_slope = _autocorrelation(weight, slope)  # [N, axis, p]
-        self_energy, self_gradient = _separable(jnp.asarray(self.self_kernel, dtype), own, own_slope)
-        field = field - 0.5 * charges[:, None] * self_gradient
-        interpolated = interpolated - charges * self_energy
+        # folded onto o >= 0 by symmetry (p^3 offsets, not (2p-1)^3)
+        with jax.named_scope("self_terms"):
+            own, own_slope = _autocorrelation(weight, slope)  # [N, axis, p]
+            self_energy, self_gradient = _separable(jnp.asarray(self.self_kernel, dtype), own, own_slope)
+            field = field - 0.5 * charges[:, None] * self_gradient
+            interpolated = interpolated - charges * self_energy
         if self.periodic:
             # Ewald's self and background terms: -alpha/sqrt(pi) sum c^2 - pi Q^2/(2 V alpha^2)
             # with alpha = 1/(2 r_s), shared out per particle (the energy is half the sum)
@@ -419,7 +426,8 @@ class P3M:
                             strength)
 
     def _evaluate(self, positions, charges, strength, neighbours=None):
-        short_force, short_potential, overflow = self.pairs(positions, charges, strength, neighbours)
+        with jax.named_scope("short_range"):
+            short_force, short_potential, overflow = self.pairs(positions, charges, strength, neighbours)
         mesh_force, mesh_potential = self._mesh(positions, charges, strength)
         return short_force + mesh_force, short_potential + mesh_potential, overflow
 

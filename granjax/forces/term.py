@@ -137,7 +137,8 @@ class ScreenedTerm(CellTerm):
     def __call__(self, positions, charges, strength, state=None):
         if state is None:
             return super().__call__(positions, charges, strength)
-        state = self.structure.pairs.refreshed(state, positions)
+        with jax.named_scope("pair_list"):
+            state = self.structure.pairs.refreshed(state, positions)
         force, potentials, _ = self.structure(positions, charges, strength, state.neighbours)
         return force, 0.5 * jnp.sum(potentials), state.overflow, state
 
