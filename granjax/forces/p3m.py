@@ -446,9 +446,10 @@ SETTINGS = (
 # Periodic boxes (order p, a, kappa, error): charge assignment of order 5 and 7 with the optimal
 # influence function, the worse relative RMS force error of two hard-sphere gases at nu = 0.076
 # (N = 1000 and 5832, like and mixed charges, 3 .. 12 cells per axis) against the Ewald sum
-# (benchmarks/p3m_periodic.py). TSC reached only 6e-3 at a = 1 and 8e-4 at a = 3: its mesh error
-# falls like a^-2, order 5's like a^-4.5. The first row is the worst over N = 1000, 5832 and 1e4
-# at the spacings the cost model picks (15 .. 30 cells per axis): (5, 0.75, 4) listed 5.4e-3
+# (benchmarks/p3m_periodic.py; benchmarks/results/p3m_periodic_settings.json). TSC reached only
+# 6e-3 at a = 1 and 8e-4 at a = 3: its mesh error falls like a^-2, order 5's like a^-4.5. The
+# first row is the worst over N = 1000, 5832 and 1e4 at the spacings the cost model picks
+# (15 .. 30 cells per axis): (5, 0.75, 4) listed 5.4e-3
 # from 3 .. 12 cells and reached 1.4e-2 there, so a tolerance of 1e-2 fell through to 1e-3 work.
 PERIODIC_SETTINGS = (
     (5, 0.9, 4.5, 4.0e-3),
