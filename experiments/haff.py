@@ -1,11 +1,13 @@
 """Homogeneous cooling without long-range forces: thesis Figs 4.3-4.5 (Haff's law, Enskog frequency).
 
-N = 1000 spheres, nu = 0.076, periodic, t_c = 1e-3 s, dt = t_c/50, m T_g(0) = 1e-10 J; elastic
-equilibration, then dissipation (r = 0.9, and r = 0.75, 0.99 for the restitution panel of
-Fig 4.4); an ensemble of seeds, run to f0_E(0) t = 50. Writes one H5MD file per restitution,
-``haff.png`` and ``haff.md`` into the output folder.
+N = 5832 spheres (the thesis's, Fig 4.3), nu = 0.076, periodic, t_c = 1e-3 s, dt = t_c/50,
+m T_g(0) = 1e-10 J; elastic equilibration, then dissipation (r = 0.9, and r = 0.75, 0.99 for the
+restitution panel of Fig 4.4); an ensemble of 4 seeds, run to f0_E(0) t = 50. Writes one H5MD
+file per restitution, ``haff.png``, ``haff.md`` and ``haff.json`` into the output folder.
 
     python -m experiments.haff [--quick] [--out experiments/out/haff]
+
+Quick: N = 1000 (the embedded demo scene), r = 0.9, 2 members, f0_E(0) t = 8.
 """
 
 import argparse
@@ -18,12 +20,15 @@ import numpy as np
 import granjax
 from granjax import theory
 from granjax.analysis.observables import haff_comparison
-from experiments.common import write_results
-from granjax.runtime.host import configure_cpu
+from experiments.common import machine_line, write_results
+from granjax.runtime.host import configure_cpu, machine
+
+THESIS_NUMBER = 5832  # Fig 4.3
 
 
-def scene_for(restitution, members, collision_times, quick):
-    base = granjax.demo_scene()
+def scene_for(restitution, members, collision_times, quick, number=THESIS_NUMBER):
+    """The demo scene (nu = 0.076) with ``number`` grains, run to ``collision_times`` / f0_E(0)."""
+    base = granjax.demo_scene().replace(particles={"number": number})
     p = base.particles
     # f0_E(0) at the initial temperature sets the duration in collision times
     f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, p.temperature, p.volume_fraction))
@@ -42,28 +47,30 @@ def run(out, quick=False):
     restitutions = [0.9] if quick else [0.9, 0.75, 0.99]
     members = 2 if quick else 4
     horizon = 8.0 if quick else 50.0
+    number = 1000 if quick else THESIS_NUMBER
     results = {}
     for r in restitutions:
-        scene, _ = scene_for(r, members, horizon, quick)
+        scene, _ = scene_for(r, members, horizon, quick, number)
         start = time.perf_counter()
         records = granjax.run(scene, str(out / f"haff_r{r:.2f}.h5"), progress=not quick, overwrite=True)
         a = haff_comparison(scene, records)
         a["wall_seconds"] = time.perf_counter() - start
         a["members"] = members
+        a["number"] = number
         results[r] = a
-    summary = summarize(results, quick)
+    summary = summarize(results, quick, number, machine())
     (out / "haff.md").write_text(summary["markdown"])
     write_results(out / "haff.json", summary["numbers"])
     plot(results, out / "haff.png")
     return summary["numbers"]
 
 
-def summarize(results, quick):
-    numbers = {}
+def summarize(results, quick, number, host):
+    numbers = {"machine": host}
     lines = [
         "# Homogeneous cooling: Haff's law and the Enskog collision frequency (thesis Figs 4.3-4.5)",
         "",
-        f"Mode: {'quick (CI)' if quick else 'full'}. N = 1000, nu = 0.076, periodic, t_c = 1e-3 s, dt = t_c/50, "
+        f"Mode: {'quick (CI)' if quick else 'full'}; {machine_line(host)}. N = {number} (the thesis's Fig 4.3: 5832), nu = 0.076, periodic, t_c = 1e-3 s, dt = t_c/50, "
         "m T_g(0) = 1e-10 J after 0.25 s of elastic equilibration; contacts only (no long-range forces).",
         "",
         "| r | members | f0_E(0) t reached | max abs(E/E_Haff - 1) | E/E0 at end (sim / Haff / eq 4.14 as printed) "
@@ -74,7 +81,7 @@ def summarize(results, quick):
         energy_error = float(np.max(np.abs(a["energy_ratio"] / a["haff_ratio"] - 1)))
         ratio = a["frequency"] / a["enskog"]
         numbers[f"{r:.2f}"] = {
-            "members": a["members"], "collision_times": float(a["collision_times"][-1]),
+            "members": a["members"], "number": a["number"], "collision_times": float(a["collision_times"][-1]),
             "max_energy_error": energy_error, "frequency_ratio_mean": float(ratio.mean()),
             "frequency_ratio_max_deviation": float(np.max(np.abs(ratio - 1))), "wall_seconds": a["wall_seconds"],
             "final_energy_ratio": float(a["energy_ratio"][-1]), "final_haff_ratio": float(a["haff_ratio"][-1]),
@@ -127,7 +134,7 @@ def plot(results, path):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="CI size: r = 0.9, 2 members, f0 t = 8")
+    parser.add_argument("--quick", action="store_true", help="CI size: N = 1000, r = 0.9, 2 members, f0 t = 8")
     parser.add_argument("--out", default="experiments/out/haff")
     args = parser.parse_args(argv)
     numbers = run(args.out, quick=args.quick)

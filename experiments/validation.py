@@ -105,8 +105,8 @@ def haff_rows(results):
 
     rows = []
     for r, d in ((r, d) for r, d in data.items() if r != "machine"):
-        _, f0 = scene_for(float(r), d["members"], d["collision_times"], False)
-        common = dict(N=1000, thesis_N=5832, thesis_duration_s=None, script="python -m experiments.haff",
+        _, f0 = scene_for(float(r), d["members"], d["collision_times"], False, d["number"])
+        common = dict(N=d["number"], thesis_N=5832, thesis_duration_s=None, script="python -m experiments.haff",
                       wall_s=d["wall_seconds"], duration_s=d["collision_times"] / f0)
         # the ratio of counted to Enskog collisions is a Poisson count over the members
         error = math.sqrt(d["collisions_total"]) / d["collisions_total"] * d["collision_ratio"]

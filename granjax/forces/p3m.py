@@ -555,6 +555,28 @@ def sampled_error(structure, positions, charges, strength, samples=1024, seed=0,
     return float(np.sqrt(np.mean(np.sum((force[targets] - exact) ** 2, axis=1)) / np.mean(np.sum(force**2, axis=1))))
 
 
+def _tolerance_pool(positions, box, tolerance, periodic, precision):
+    """The (modelled seconds, structure) candidates :func:`for_tolerance` checks, cheapest first."""
+    settings = PERIODIC_SETTINGS if periodic else tuple((3, *row) for row in SETTINGS)
+    # tabulated errors are the worst of many configurations: settings up to 3x the tolerance are
+    # tried too (the check decides), which at N = 1e5 in the open gas halved the time at 1e-3
+    # (0.64 s at 4.9e-4 against 1.08 s at 1.8e-4, a 5x overshoot)
+    first = next((k for k, row in enumerate(settings) if row[-1] <= 3.0 * tolerance), len(settings) - 1)
+    return sorted((c for order, a, kappa, _ in settings[first:]
+                   for c in candidates(positions, box, a, kappa, periodic=periodic, order=order,
+                                       precision=precision)[:3]),
+                  key=lambda c: c[0])
+
+
+def modelled_seconds(positions, box, tolerance, *, periodic=False, precision="float64"):
+    """Modelled seconds of one P3M evaluation at ``tolerance`` on ``positions``: the cost model's
+    time of the first structure :func:`for_tolerance` tries (a lower bound of the one it accepts;
+    no force is evaluated)."""
+    require_in_range("tolerance", tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
+    box = tuple(float(x) for x in np.broadcast_to(np.asarray(box, float), (3,)))
+    return _tolerance_pool(np.asarray(positions, dtype=float), box, tolerance, periodic, precision)[0][0]
+
+
 def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=False, checks=None, precision="float64"):
     """(structure, measured error): the cheapest P3M found to meet ``tolerance`` on the RMS force error.
 
@@ -572,15 +594,7 @@ def for_tolerance(positions, charges, strength, *, box, tolerance, periodic=Fals
     """
     require_in_range("tolerance", tolerance, P3M_REACHABLE_TOLERANCE, 1.0)
     box = tuple(float(x) for x in np.broadcast_to(np.asarray(box, float), (3,)))
-    settings = PERIODIC_SETTINGS if periodic else tuple((3, *row) for row in SETTINGS)
-    # tabulated errors are the worst of many configurations: settings up to 3x the tolerance are
-    # tried too (the check decides), which at N = 1e5 in the open gas halved the time at 1e-3
-    # (0.64 s at 4.9e-4 against 1.08 s at 1.8e-4, a 5x overshoot)
-    first = next((k for k, row in enumerate(settings) if row[-1] <= 3.0 * tolerance), len(settings) - 1)
-    pool = sorted((c for order, a, kappa, _ in settings[first:]
-                   for c in candidates(positions, box, a, kappa, periodic=periodic, order=order,
-                                       precision=precision)[:3]),
-                  key=lambda c: c[0])
+    pool = _tolerance_pool(positions, box, tolerance, periodic, precision)
     exact = exact_on(_targets(len(positions), 1024, 0), positions, charges, strength, box=box, periodic=periodic)
     best = None
     pool = pool if checks is None else pool[:checks]

@@ -67,12 +67,11 @@ def _method(scene, positions, masses, settings):
     keys = {"tolerance": settings.tolerance, "precision": settings.precision}
     if scene.boundary.kind == "periodic":
         return "p3m", keys, f"p3m at tolerance {settings.tolerance:g} (a periodic box: the accurate periodic sum)"
-    from granjax.forces.p3m import SETTINGS, candidates
+    from granjax.forces.p3m import modelled_seconds
 
     n = len(positions)
     direct = _DIRECT_PAIR_SECONDS * n * n
-    a, kappa, _ = next((row for row in SETTINGS if row[-1] <= settings.tolerance), SETTINGS[-1])
-    modelled = candidates(np.asarray(positions), scene.box, a, kappa, precision=settings.precision)[0][0]
+    modelled = modelled_seconds(positions, scene.box, settings.tolerance, precision=settings.precision)
     if direct <= modelled:
         return "direct", {"precision": settings.precision}, (
             f"direct (exact; modelled {1e3 * direct:.3g} ms a step against the P3M's {1e3 * modelled:.3g} ms)")
@@ -94,8 +93,8 @@ def _every(scene, masses, tolerance):
         if ring_limit < limit:
             limit, bound = ring_limit, f"a quarter contact time and eq 5.9 at contact, {ring_limit:.3g} s"
     record_every = scene.integration.record_every
-    every = max(k for k in range(1, record_every + 1) if record_every % k == 0 and k * time_step <= limit * (1 + 1e-9)
-                or k == 1)
+    within = [k for k in range(2, record_every + 1) if record_every % k == 0 and k * time_step <= limit * (1 + 1e-9)]
+    every = max(within, default=1)  # K = 1 (every step) when no longer outer step is within the bound
     return every, f"every = {every} (K dt = {every * time_step:.3g} s <= {bound}; a divisor of record_every)"
 
 
