@@ -11,7 +11,7 @@ attractive eq 4.31 (x <= 0.15, homogeneous), and the six parameters of eq 4.26 o
 densities; each error is given twice, from the Hessian and from a bootstrap over the replicas.
 All beside the thesis's numbers and the parameter-free Debye-Hueckel barrier.
 
-    python -m experiments.barrier_sweep [--quick] [--out experiments/out/barrier_sweep]
+    python -m experiments.barrier_sweep [--quick] [--method direct|p3m|hlc] [--out experiments/out/barrier_sweep]
 
 Quick: N = 216, x in {0, 0.5, 1, 2, 3, 4.5} repulsive and {0.05, 0.1, 0.15} attractive, two
 replicas, 3 production blocks of 5000 steps, f0_E t_c = 0.015.
@@ -20,7 +20,15 @@ equilibration blocks (31-66 min per density on this 2-core machine); points wher
 fewer than 10 collisions, or is still drifting when equilibration ends, or whose replicas disagree
 beyond their Poisson errors (chi^2 above its 99 % quantile), or where an attractive gas collides
 more than 5 sigma above the two-particle 2 - exp(-x) (a cluster, not the homogeneous gas eq 4.31
-describes), are reported but not fitted. Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a
+describes), are reported but not fitted.
+
+``--method`` picks the long-range sum: ``direct`` (default, the minimum image), ``p3m`` (the true
+periodic sum at 1e-3) or ``hlc`` (the thesis's own method, monopoles, H = 2, the inner cut-off
+sphere). With p3m and hlc the production must also be stationary in the collision rate itself:
+production is the last 4 NVE blocks, and while some member's rate differs between the halves of
+them by more than the family-wise 1 % bound (:func:`granjax.studies.sweep.rate_trend`, 3.9
+standard errors for 39 members), the oldest block is dropped and one more run (up to 20).
+Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a
 rerun with the same mode reads them instead of simulating again (a killed run resumes by density).
 
 Both modes kick the 1/r force every 50 steps (impulse multiple time stepping, K dt = t_c): at
@@ -40,10 +48,10 @@ import numpy as np
 import scipy.stats
 
 import granjax
-from experiments.common import main_for, save_figure, write_results
+from experiments.common import machine_line, main_for, save_figure, write_results
 from granjax import theory
 from granjax.analysis import observables
-from granjax.runtime.host import configure_cpu
+from granjax.runtime.host import configure_cpu, machine
 from granjax.studies import fitting, sweep
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
@@ -75,25 +83,37 @@ class Design:
     long_range_every: int  #: steps between 1/r kicks (multiple time stepping)
     thermalize: bool  #: equilibrate at the initial temperature (sweep.equilibrium_sweep)
     drift_tolerance: float
+    stationary: bool = False  #: drop blocks until the collision rate has no trend (sweep.rate_trend)
 
 
-def design(quick):
+# the long-range sums a sweep may use (--method); p3m and hlc also test the rate's stationarity
+METHODS = {
+    "direct": {"method": "direct"},
+    "p3m": {"method": "p3m", "tolerance": 1e-3},
+    "hlc": {"method": "hlc", "levels": 2, "order": "m", "near_field": "sphere"},
+}
+
+
+def design(quick, method="direct"):
+    stationary = method != "direct"
     if quick:
-        return Design(216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15]), 1, False, 0.02)
+        return Design(216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15]), 1, False, 0.02,
+                      stationary)
     # the pair-energy drift of a block-mean at N = 1000 and x ~ 8 is ~1.5 % of the kinetic energy
     # from noise alone (measured at N = 216: 3 %), hence a 5 % equilibrium criterion
-    return Design(1000, 3, 4, np.array([0.0, 1, 2, 4, 6, 9, 12, 16, 20, 25, -0.05, -0.1, -0.15]), 50, True, 0.05)
+    return Design(1000, 3, 4, np.array([0.0, 1, 2, 4, 6, 9, 12, 16, 20, 25, -0.05, -0.1, -0.15]), 50, True, 0.05,
+                  stationary)
 
 
-def elastic_scene(nu, number, long_range_every, records_per_block=25):
-    """The sweeps' elastic gas: N spheres at volume fraction nu, t_c = 1e-3 s, the minimum-image
-    direct sum kicked every ``long_range_every`` steps (its strength set per member), records
-    every 200 steps, at the temperature where f0_E t_c = 0.015 at every density (the same
-    contact-time-to-flight ratio keeps the overlaps comparable)."""
+def elastic_scene(nu, number, long_range_every, records_per_block=25, method="direct"):
+    """The sweeps' elastic gas: N spheres at volume fraction nu, t_c = 1e-3 s, the long-range sum
+    ``method`` (:data:`METHODS`) kicked every ``long_range_every`` steps (its strength set per
+    member), records every 200 steps, at the temperature where f0_E t_c = 0.015 at every density
+    (the same contact-time-to-flight ratio keeps the overlaps comparable)."""
     scene = granjax.Scene().replace(
         particles={"number": number, "volume_fraction": nu, "seed": 21},
         contact={"contact_time": 1e-3},
-        long_range={"method": "direct", "strength": -1e-30, "every": long_range_every},
+        long_range={**METHODS[method], "strength": -1e-30, "every": long_range_every},
         integration={"record_every": 200, "records_per_block": records_per_block})
     p = scene.particles
     unit = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, 1.0, nu))
@@ -107,21 +127,27 @@ def strengths_for(scene, coupling):
     return -2.0 * p.radius * np.asarray(coupling, float) * p.temperature / p.mass
 
 
-def measure(nu, quick):
+def measure(nu, quick, method="direct"):
     """The sweep at one density: (scene, per-replica ratios [R, P], signed design x [P], seconds)."""
-    plan = design(quick)
+    plan = design(quick, method)
     signed, replicas = plan.signed_x, plan.replicas
-    scene = elastic_scene(nu, plan.number, plan.long_range_every)
+    scene = elastic_scene(nu, plan.number, plan.long_range_every, method=method)
     p = scene.particles
     start = time.perf_counter()
+    bound = sweep.stationary_bound(replicas * signed.size) if plan.stationary else None
     result = sweep.equilibrium_sweep(scene, strengths_for(scene, signed),
                                      replicas=replicas, production_blocks=plan.production_blocks,
                                      thermalize=plan.thermalize, drift_tolerance=plan.drift_tolerance,
-                                     max_equilibration_blocks=10, strict=False)
+                                     max_equilibration_blocks=10, strict=False, stationary_sigma=bound)
     ratio = sweep.collision_ratio(scene, result)
     shaped = {key: getattr(ratio, key).reshape(replicas, signed.size)  # members: replicas outermost
               for key in ("order_parameter", "ratio", "error", "collisions")}
     shaped["equilibrated"] = result.equilibrated(plan.drift_tolerance).reshape(replicas, signed.size)
+    if plan.stationary:
+        # a member with a trend beyond the bound when the dropped blocks ran out is not stationary
+        shaped["rate_trend"] = result.rate_trend.reshape(replicas, signed.size)
+        shaped["stationary"] = (np.abs(result.rate_trend) <= bound).reshape(replicas, signed.size)
+        shaped["blocks_dropped"] = np.full((replicas, signed.size), result.blocks_dropped)
     shaped["contact_ratio"] = contact_ratios(result.snapshots, p.box_side, p.radius, nu).reshape(replicas, signed.size)
     return scene, shaped, signed, time.perf_counter() - start
 
@@ -134,23 +160,29 @@ def contact_ratios(snapshots, box, radius, nu):
                      for m in range(snapshots.shape[1])])
 
 
-def measured(path, nu, quick):
+STATIONARITY = ("rate_trend", "stationary", "blocks_dropped")
+
+
+def measured(path, nu, quick, method="direct"):
     """((per-replica arrays, signed design x), seconds) at one density: read from ``path`` when an
-    earlier run of the same mode wrote it, else measured and written there atomically."""
+    earlier run of the same mode and method wrote it, else measured and written there atomically."""
     keys = ("order_parameter", "ratio", "error", "collisions", "equilibrated")
     if path.exists():
         with h5py.File(path, "r") as f:
-            if bool(f.attrs["quick"]) == quick:
+            # files from before --method are the direct sum's
+            if bool(f.attrs["quick"]) == quick and f.attrs.get("method", "direct") == method:
                 # the g(2a) route came later: files written before it are read without it
-                shaped = {key: f[key][()] for key in keys + ("contact_ratio",) if key in f}
+                shaped = {key: f[key][()] for key in keys + ("contact_ratio",) + STATIONARITY if key in f}
                 return (shaped, f["signed_x_design"][()]), float(f.attrs["wall_seconds"])
-    _, shaped, signed, wall = measure(nu, quick)
+    _, shaped, signed, wall = measure(nu, quick, method)
     tmp = path.with_suffix(".h5.tmp")
     with h5py.File(tmp, "w") as f:
-        f.attrs.update(quick=quick, wall_seconds=wall, volume_fraction=nu)
+        f.attrs.update(quick=quick, wall_seconds=wall, volume_fraction=nu, method=method,
+                       machine=json.dumps(machine()))
         f["signed_x_design"] = signed
-        for key in keys + ("contact_ratio",):
-            f[key] = shaped[key]  # [replica, point]
+        for key in keys + ("contact_ratio",) + STATIONARITY:
+            if key in shaped:
+                f[key] = shaped[key]  # [replica, point]
     tmp.replace(path)
     print(f"nu = {nu}: {wall:.0f} s", flush=True)
     return (shaped, signed), wall
@@ -184,8 +216,10 @@ def measurable_points(shaped, signed):
     # a point where some replica counted fewer than MIN_COLLISIONS has no usable Poisson error (at
     # nu = 0.010 and x = 25 the factor is ~1e-8): it is reported, not fitted
     measurable = (shaped["collisions"] >= MIN_COLLISIONS).all(axis=0)
-    # a member still drifting when the equilibration budget ran out is reported, not fitted
+    # a member still drifting when the equilibration budget ran out is reported, not fitted, and so
+    # is one whose collision rate still had a trend when the dropped blocks ran out
     measurable &= np.asarray(shaped.get("equilibrated", True)).all(axis=0)
+    measurable &= np.asarray(shaped.get("stationary", True)).all(axis=0)
     # so is a point whose replicas scatter beyond their Poisson errors (chi^2 over the replicas above
     # its 99 % quantile): its gases are not stationary (measured at x >= 16: slow relaxation)
     measurable &= replica_scatter(ratio, error) <= scipy.stats.chi2.ppf(0.99, ratio.shape[0] - 1)
@@ -224,14 +258,14 @@ def fits(shaped, signed):
             "fitted": measurable.tolist()}
 
 
-def run(out, quick=False, densities=DENSITIES):
+def run(out, quick=False, densities=DENSITIES, method="direct"):
     """Measure (or read, see :func:`measured`) every density in ``densities``, fit, write."""
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data, walls = {}, {}
     for nu in densities:
-        data[nu], walls[nu] = measured(out / f"nu_{nu}.h5", nu, quick)
-    numbers = analyse(data, walls, quick)
+        data[nu], walls[nu] = measured(out / f"nu_{nu}.h5", nu, quick, method)
+    numbers = analyse(data, walls, quick, method)
     write(out, numbers, data)
     return numbers
 
@@ -246,14 +280,14 @@ def refit(out):
         data = {nu: ({key: value[()] for key, value in f[f"nu_{nu}"].items() if key != "signed_x_design"},
                      f[f"nu_{nu}/signed_x_design"][()]) for nu in densities}
     walls = {nu: previous["densities"][str(nu)]["wall_seconds"] for nu in densities}
-    numbers = analyse(data, walls, previous["quick"])
+    numbers = analyse(data, walls, previous["quick"], previous.get("method", "direct"))
     write(out, numbers, data)
     return numbers
 
 
-def analyse(data, walls, quick):
+def analyse(data, walls, quick, method="direct"):
     """Every fit of the sweeps {nu: (per-replica arrays [R, P], signed design x [P])}."""
-    numbers = {"quick": quick, "bootstrap_samples": BOOTSTRAP, "densities": {}}
+    numbers = {"quick": quick, "method": method, "bootstrap_samples": BOOTSTRAP, "densities": {}}
     for nu, (shaped, signed) in data.items():
         combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(shaped["ratio"], shaped["error"]))
         x = shaped["order_parameter"].mean(axis=0)
@@ -262,7 +296,9 @@ def analyse(data, walls, quick):
             "signed_x_design": signed.tolist(), "x": x.tolist(), "ratio": combined.tolist(),
             "error": combined_error.tolist(), "replica_ratios": shaped["ratio"].tolist(),
             "collisions": shaped["collisions"].tolist(), "wall_seconds": walls[nu],
-            "screened_ratio": screened.tolist(), **fits(shaped, signed), **structural_route(shaped, combined, combined_error)}
+            "screened_ratio": screened.tolist(), **fits(shaped, signed), **structural_route(shaped, combined, combined_error),
+            **({"rate_trend": shaped["rate_trend"].tolist(), "blocks_dropped": int(shaped["blocks_dropped"].max())}
+               if "rate_trend" in shaped else {})}
     # eq 4.26: every repulsive point of every density, replicas combined; once with all six
     # parameters free (the thesis's fit), once with a0 = delta(0) = 1, the two-particle limit
     used = {nu: (data[nu][1] > 0) & np.asarray(numbers["densities"][str(nu)]["fitted"]) for nu in data}
@@ -296,6 +332,10 @@ FULL_CAVEATS = (
     "listed but not fitted, so there the fits rest on a narrower x range than the thesis's.")
 
 
+METHOD_LABELS = {"direct": "minimum-image direct sum", "p3m": "P3M at 1e-3 (the true periodic sum)",
+                 "hlc": "HLC, monopoles, H = 2, inner cut-off sphere (the thesis's method)"}
+
+
 def _pm(entry, digits=3):
     return (f"{entry['value']:.{digits}f} +- {entry['error']:.{digits}f} "
             f"(bs {entry['bootstrap_error']:.{digits}f})")
@@ -305,6 +345,8 @@ def write(out, numbers, data):
     tmp = out / "barrier_sweep.h5.tmp"
     with h5py.File(tmp, "w") as f:
         f.attrs["quick"] = numbers["quick"]
+        f.attrs["method"] = numbers["method"]
+        f.attrs["machine"] = json.dumps(machine())
         for nu, (shaped, signed) in data.items():
             g = f.create_group(f"nu_{nu}")
             g["signed_x_design"] = signed
@@ -314,7 +356,7 @@ def write(out, numbers, data):
     write_results(out / "barrier_sweep.json", numbers)
     mode = "quick" if numbers["quick"] else "full"
     lines = ["# Effective barriers from elastic sweeps (Tables 4.2, 4.3, eq 4.26, Figs 4.12, 4.13, 4.24)", "",
-             f"Mode: {mode}; minimum-image direct sum, collision-rate route of eq 4.23 (f_E/f0_E, Poisson errors), "
+             f"Mode: {mode}; {machine_line(machine())}; {METHOD_LABELS[numbers['method']]}, collision-rate route of eq 4.23 (f_E/f0_E, Poisson errors), "
              f"replicas combined by inverse-variance weighting. Errors: Hessian +- and, in brackets, the standard "
              f"deviation over {numbers['bootstrap_samples']} bootstrap resamples of the replicas (bs).", "",
              "## Repulsion (Table 4.2)", "",
@@ -338,6 +380,18 @@ def write(out, numbers, data):
         t = theory.THESIS_TABLE_4_3[nu]
         lines.append(f"| {nu} | {_pm(d['alpha_b'])} | {t['alpha_b'] if t['alpha_b'] is not None else '-'} | "
                      f"{_pm(d['alpha_e'])} | {t['alpha_e'] if t['alpha_e'] is not None else '-'} |")
+    trends = [nu for nu in data if "rate_trend" in numbers["densities"][str(nu)]]
+    if trends:
+        lines += ["", "## Stationarity of the collision rate", "",
+                  "Trend = the second half's collisions minus the first's over sqrt(their sum), per member "
+                  "(standard normal for a stationary rate); production was moved on by dropping its oldest block "
+                  "until every member's trend lay within the family-wise 1 % bound.", "",
+                  "| nu | bound | largest abs(trend) | blocks dropped |", "|---|---|---|---|"]
+        for nu in trends:
+            d = numbers["densities"][str(nu)]
+            trend = np.abs(np.asarray(d["rate_trend"]))
+            lines.append(f"| {nu} | {sweep.stationary_bound(trend.size):.2f} | {trend.max():.2f} | "
+                         f"{d['blocks_dropped']} |")
     routes = [nu for nu in data if "contact_ratio" in numbers["densities"][str(nu)]]
     if routes:
         lines += ["", "## Both routes of eq 4.23", "",
@@ -433,7 +487,9 @@ def plot(path, numbers):
 
 
 def main(argv=None):
-    main_for(__doc__, "barrier_sweep", run, argv)
+    main_for(__doc__, "barrier_sweep", run, argv,
+             options=lambda parser: parser.add_argument("--method", choices=sorted(METHODS), default="direct",
+                                                        help="the long-range sum (see the module docstring)"))
 
 
 if __name__ == "__main__":

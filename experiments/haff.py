@@ -2,7 +2,8 @@
 
 N = 5832 spheres (the thesis's, Fig 4.3), nu = 0.076, periodic, t_c = 1e-3 s, dt = t_c/50,
 m T_g(0) = 1e-10 J; elastic equilibration, then dissipation (r = 0.9, and r = 0.75, 0.99 for the
-restitution panel of Fig 4.4); an ensemble of 4 seeds, run to f0_E(0) t = 50. Writes one H5MD
+restitution panel of Fig 4.4, and r = 1, whose collision count measures the soft contacts' own
+offset from Enskog's hard-sphere rate); an ensemble of 4 seeds, run to f0_E(0) t = 50. Writes one H5MD
 file per restitution, ``haff.png``, ``haff.md`` and ``haff.json`` into the output folder.
 
     python -m experiments.haff [--quick] [--out experiments/out/haff]
@@ -44,7 +45,7 @@ def scene_for(restitution, members, collision_times, quick, number=THESIS_NUMBER
 def run(out, quick=False):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    restitutions = [0.9] if quick else [0.9, 0.75, 0.99]
+    restitutions = [0.9] if quick else [0.9, 0.75, 0.99, 1.0]  # r = 1: the soft contacts' own offset from Enskog
     members = 2 if quick else 4
     horizon = 8.0 if quick else 50.0
     number = 1000 if quick else THESIS_NUMBER
@@ -94,6 +95,10 @@ def summarize(results, quick, number, host):
             f"{a['collision_ratio']:.4f} (of {a['collisions_total']:.0f}) | {np.max(np.abs(ratio - 1)):.3%} | {a['wall_seconds']:.0f} |"
         )
     lines += [
+        "",
+        "r = 1 is the elastic reference (not in the thesis): its C / (N/2 int f_E dt) is the soft contacts' own "
+        "offset from the hard-sphere Enskog rate; the counts of the dissipative runs fall below it by more, the "
+        "stronger the dissipation. The thesis compares the rates by eye on a log-log plot (Fig 4.3).",
         "",
         "Haff's law here is the solution of the thesis's own energy balance, eq 4.16 / A.26, "
         "E(t) = E(0)/(1 + (1 - r^2) f0_E(0) t / 6)^2. Eq 4.14 as printed has 1/2 instead of 1/6; the column "

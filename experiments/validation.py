@@ -104,14 +104,23 @@ def haff_rows(results):
     from experiments.haff import scene_for
 
     rows = []
+    elastic = data.get("1.00")
     for r, d in ((r, d) for r, d in data.items() if r != "machine"):
         _, f0 = scene_for(float(r), d["members"], d["collision_times"], False, d["number"])
         common = dict(N=d["number"], thesis_N=5832, thesis_duration_s=None, script="python -m experiments.haff",
                       wall_s=d["wall_seconds"], duration_s=d["collision_times"] / f0)
         # the ratio of counted to Enskog collisions is a Poisson count over the members
         error = math.sqrt(d["collisions_total"]) / d["collisions_total"] * d["collision_ratio"]
+        note = f"{d['members']} members to f0_E(0) t = {d['collision_times']:.0f}"
+        if r == "1.00":
+            note += "; elastic: the soft contacts' own offset from the hard-sphere rate (not in the thesis)"
+        elif elastic is not None:
+            note += (f"; the elastic run counts {elastic['collision_ratio']:.4f}: the deficit beyond it grows with "
+                     "the dissipation; the thesis reads agreement off a log-log plot")
         rows.append(row("Fig 4.3", f"collisions counted / Enskog (eq 4.15), r = {r}", 1.0, d["collision_ratio"], error,
-                        note=f"{d['members']} members to f0_E(0) t = {d['collision_times']:.0f}", **common))
+                        note=note, **common))
+        if r == "1.00":
+            continue  # no cooling: E_kin/Haff is the energy conservation, not Fig 4.4
         rows.append(row("Fig 4.4", f"E_kin(end) / Haff (eq 4.14), r = {r}", 1.0,
                         d["final_energy_ratio"] / d["final_haff_ratio"], None,
                         note=f"largest deviation of f/f_E over the run {d['frequency_ratio_max_deviation']:.3f}",

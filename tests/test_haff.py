@@ -5,6 +5,7 @@ import numpy as np
 import granjax
 from granjax import theory
 from granjax.analysis.observables import haff_comparison
+from granjax.studies.sweep import rate_trend
 
 
 def test_cooling_gas_follows_haff_and_enskog(tmp_path):
@@ -26,3 +27,16 @@ def test_cooling_gas_follows_haff_and_enskog(tmp_path):
     assert np.max(np.abs(cooling["frequency"] / cooling["enskog"] - 1)) < 0.05 + 3 * window_sd
     # eq 4.14 as printed (1/2 for 1/6) is far from the data; the consistent form is not
     assert abs(cooling["thesis_printed_ratio"][-1] / cooling["energy_ratio"][-1] - 1) > 0.3
+    # the collision rate's trend between the run's halves (the sweeps' stationarity test): Haff's
+    # f = f0/(1 + t/tau) gives each half the share ln(1 + (t_end - t_start)/(tau + t_start)) of a
+    # member's count C, a trend of about -3.7 standard errors here; about it the Poisson trend has
+    # standard deviation 1, so each member lies within 3 of it
+    counts = records["collisions"]
+    middle = (counts.shape[1] - 1) // 2
+    tau = float(theory.haff_time_scale(f0, scene.contact.restitution))
+    t0, tm, tm2, te = (records.time[i] for i in (0, middle, -1 - middle, -1))
+    share = np.log1p(np.array([tm - t0, te - tm2]) / (tau + np.array([t0, tm2])))
+    for member, trend in enumerate(rate_trend(counts)):
+        counted = counts[member, middle] - counts[member, 0] + counts[member, -1] - counts[member, -1 - middle]
+        expected = counted * (share[1] - share[0]) / share.sum() / np.sqrt(counted)
+        assert expected < -2.0 and abs(trend - expected) < 3.0, (trend, expected)

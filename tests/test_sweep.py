@@ -134,3 +134,32 @@ def test_thermalized_equilibration_holds_the_design_order_parameter():
     # the criterion's history: the last equilibration block passed it, the first (the release) did not
     drift = runs[True].drift
     assert drift.shape[1] == 1 and runs[True].equilibrated(0.05).all() and drift[0, 0] > 0.05, drift
+
+
+def test_production_window_moves_on_until_the_rate_is_stationary():
+    """The stationarity loop (the rate trend itself is checked against Haff's law in
+    test_haff.py): asked for a bound no rate can meet (0 standard errors), the sweep drops the
+    oldest block and runs another, ``max_dropped_blocks`` times, keeping a window of
+    ``production_blocks`` whose records start that many blocks later; ``strict`` refuses such a
+    window with the member named; an infinite bound drops nothing."""
+    nu, radius = 0.152, 5e-4
+    scene = granjax.Scene().replace(
+        particles={"number": 216, "volume_fraction": nu, "radius": radius, "seed": 5},
+        contact={"contact_time": 1e-3},
+        long_range={"method": "direct", "strength": -1e-30, "every": 10},
+        integration={"record_every": 200, "records_per_block": 5})
+    p = scene.particles
+    temperature = (0.015 / 1e-3 / float(theory.enskog_frequency(p.number / p.box_side**3, radius, 1.0, nu))) ** 2
+    scene = scene.replace(particles={"temperature": temperature})
+    strength = [-2.0 * radius * 2.0 * temperature / p.mass]
+    run = lambda sigma, strict=False: sweep.equilibrium_sweep(
+        scene, strength, production_blocks=2, drift_tolerance=1.0, max_equilibration_blocks=2, strict=strict,
+        stationary_sigma=sigma, max_dropped_blocks=2)
+    kept = run(np.inf)
+    assert kept.blocks_dropped == 0 and np.isfinite(kept.rate_trend).all()
+    moved = run(0.0)
+    assert moved.blocks_dropped == 2 and moved.snapshots.shape[0] == 2
+    assert moved.records["collisions"].shape == kept.records["collisions"].shape
+    np.testing.assert_allclose(moved.records.time - kept.records.time, 2 * 5 * 200 * scene.time_step, rtol=1e-9)
+    with pytest.raises(RuntimeError, match="member 0 .*2 more blocks"):
+        run(0.0, strict=True)

@@ -29,7 +29,8 @@ class SweepResult:
 
     Attributes:
       strength: [M] k; temperature_start: [M] initial T_g; replica: [M] replica index.
-      records: the production :class:`~granjax.analysis.records.Records` (t = 0 at its start).
+      records: the production :class:`~granjax.analysis.records.Records` (t = 0 where the NVE
+        blocks began: later by the blocks dropped, see ``blocks_dropped``).
       equilibration_time: elastic time spent before production [s].
       final_states: the states at the end (for g(r) snapshots use ``snapshots``).
       snapshots: [S, M, N, 3] positions at the end of each production block.
@@ -37,6 +38,10 @@ class SweepResult:
         block from the second on (relative temperature change, or pair-energy change over
         kinetic energy with ``thermalize``); production started when the last row fell below
         the tolerance, or, with ``strict=False``, after the last allowed block regardless.
+      rate_trend: [M] the collision rate's trend over production, in standard errors
+        (:func:`rate_trend`; NaN where the test was not asked for).
+      blocks_dropped: NVE blocks run after equilibration and left out of production because the
+        rate still moved there (``stationary_sigma``).
     """
 
     strength: np.ndarray
@@ -47,6 +52,8 @@ class SweepResult:
     final_states: object
     snapshots: np.ndarray
     drift: np.ndarray
+    rate_trend: np.ndarray
+    blocks_dropped: int = 0
 
     def equilibrated(self, tolerance):
         """[M] whether each member's last equilibration drift was below ``tolerance``."""
@@ -61,9 +68,33 @@ def sweep_members(strengths, temperatures, replicas):
             np.repeat(np.arange(replicas), strength.size))
 
 
+def rate_trend(collisions):
+    """[M] the collision rate's trend over a production window, in standard errors: the counts of
+    its second half minus its first, C2 - C1, over sqrt(C1 + C2), from the cumulative counts
+    ``collisions`` [M, R] of R records at equal intervals (each half spans (R - 1) // 2 of them;
+    with R even the middle interval is left out). Under a stationary rate the two halves are
+    independent Poisson counts of the same mean, so the trend is standard normal (0 where neither
+    half counted a collision)."""
+    collisions = np.asarray(collisions, float)
+    middle = (collisions.shape[1] - 1) // 2
+    first = collisions[:, middle] - collisions[:, 0]
+    second = collisions[:, -1] - collisions[:, -1 - middle]
+    return (second - first) / np.sqrt(np.maximum(first + second, 1.0))
+
+
+def stationary_bound(members, false_alarm=0.01):
+    """The largest abs(:func:`rate_trend`) of ``members`` stationary members that a family-wise
+    ``false_alarm`` rate allows: the two-sided normal quantile at false_alarm / members
+    (Bonferroni), 3.9 for 39 members at 1 %."""
+    from scipy.stats import norm
+
+    return float(norm.isf(false_alarm / (2.0 * members)))
+
+
 def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, production_blocks=8,
                       block_time=None, drift_tolerance=0.02, min_equilibration_blocks=2,
-                      max_equilibration_blocks=20, thermalize=False, strict=True, shard=None):
+                      max_equilibration_blocks=20, thermalize=False, strict=True, shard=None,
+                      stationary_sigma=None, max_dropped_blocks=20):
     """Run an elastic ensemble over ``strengths`` x ``temperatures`` x ``replicas`` members.
 
     Args:
@@ -90,6 +121,12 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
       shard: spread the members over all devices (:func:`granjax.runtime.sharding.shard_members`); the
         member count must divide over them. None (default): spread them when it does
         (granjax makes every CPU core a device), keep them on one device otherwise.
+      stationary_sigma: also require the collision rate itself to be stationary: production is
+        the last ``production_blocks`` NVE blocks, and while some member's :func:`rate_trend`
+        over them exceeds this many standard errors (e.g. :func:`stationary_bound`), the oldest
+        block is dropped and one more is run, at most ``max_dropped_blocks`` times (then the
+        trend is reported as it stands, or with ``strict`` an error is raised). None: production
+        is the first ``production_blocks`` blocks after equilibration, untested.
     Raises:
       RuntimeError if ``strict`` and equilibrium is not reached within ``max_equilibration_blocks``
       (naming the member that drifts most).
@@ -145,13 +182,37 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
                 f"max_equilibration_blocks or block_time")
     equilibration_time = float(states.time[0])
     states = runner.reset_clocks(states)
-    collected, snapshots = None, []
+    blocks, snapshots, dropped = [], [], 0
     for _ in range(production_blocks):
         states, neighbors, rec = block(states, neighbors)
-        collected = rec if collected is None else collected.concatenate(rec)
+        blocks.append(rec)
         snapshots.append(np.asarray(states.position))
-    return SweepResult(strength, temperature, replica, collected, equilibration_time, states, np.stack(snapshots),
-                       np.asarray(drifts).reshape(len(drifts), strength.size))
+    trend = np.full(strength.shape, np.nan)
+    while stationary_sigma is not None:
+        trend = rate_trend(_joined(blocks)["collisions"])
+        if np.all(np.abs(trend) <= stationary_sigma):
+            break
+        if dropped == max_dropped_blocks:
+            if strict:
+                worst = int(np.argmax(np.abs(trend)))
+                raise RuntimeError(
+                    f"equilibrium_sweep: the collision rate of member {worst} (strength {strength[worst]:.3g}) still "
+                    f"moves by {trend[worst]:.2f} standard errors between the halves of production after "
+                    f"{dropped} more blocks (allowed: {stationary_sigma:g}); raise max_dropped_blocks")
+            break
+        log.info("production: rate trend %.2f sigma (member %d); one more block", np.abs(trend).max(),
+                 np.abs(trend).argmax())
+        states, neighbors, rec = block(states, neighbors)
+        blocks, snapshots, dropped = blocks[1:] + [rec], snapshots[1:] + [np.asarray(states.position)], dropped + 1
+    return SweepResult(strength, temperature, replica, _joined(blocks), equilibration_time, states, np.stack(snapshots),
+                       np.asarray(drifts).reshape(len(drifts), strength.size), trend, dropped)
+
+
+def _joined(blocks):
+    joined = blocks[0]
+    for rec in blocks[1:]:
+        joined = joined.concatenate(rec)
+    return joined
 
 
 def prepare_ensemble(scene, strength, temperature, *, shard=None):
@@ -205,4 +266,5 @@ def collision_ratio(scene, result):
                           frequency / enskog / np.sqrt(np.maximum(counted, 1)), counted)
 
 
-__all__ = ["CollisionRatio", "SweepResult", "collision_ratio", "equilibrium_sweep", "prepare_ensemble", "sweep_members"]
+__all__ = ["CollisionRatio", "SweepResult", "collision_ratio", "equilibrium_sweep", "prepare_ensemble", "rate_trend",
+           "stationary_bound", "sweep_members"]
