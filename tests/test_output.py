@@ -1,5 +1,6 @@
 """H5MD layout, bit-identical resume, a killed run leaves a readable file, the CLI."""
 
+import json
 import os
 import signal
 import subprocess
@@ -29,6 +30,8 @@ def test_h5md_layout(tmp_path):
         assert list(f["h5md"].attrs["version"]) == [1, 1]
         assert f["h5md/creator"].attrs["name"] == "granjax"
         assert f["h5md/creator"].attrs["version"] == granjax.__version__
+        # the host that wrote it: CPU, SIMD, cores and versions (one record, as the run did not resume)
+        assert json.loads(f["h5md/creator"].attrs["machines"]) == [granjax.runtime.host.machine()]
         for name in ("kinetic_energy", "temperature", "collisions"):
             group = f[f"observables/{name}"]
             assert group["step"].shape == group["time"].shape == group["value"].shape[:1] == (61,)
@@ -89,6 +92,8 @@ def test_resume_is_bit_identical(tmp_path, scene, monkeypatch):
     for name in ("kinetic_energy", "temperature", "collisions", "momentum", "potential_energy"):
         np.testing.assert_array_equal(resumed[name], reference[name])
     with h5py.File(whole, "r") as a, h5py.File(split, "r") as b:
+        # resumed on the host that began it: still one machine record
+        assert b["h5md/creator"].attrs["machines"] == a["h5md/creator"].attrs["machines"]
         np.testing.assert_array_equal(a["particles/all/position/value"][-1], b["particles/all/position/value"][-1])
         np.testing.assert_array_equal(a["particles/all/position/step"][:], b["particles/all/position/step"][:])
 

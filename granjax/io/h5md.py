@@ -1,7 +1,9 @@
 """HDF5 output in the H5MD 1.1 layout (readable by MDAnalysis and other H5MD tools).
 
 Layout:
-  /h5md                 version [1, 1]; author, creator (granjax and its version)
+  /h5md                 version [1, 1]; author, creator (granjax, its version, and ``machines``: the JSON
+                        list of the machine records, :func:`granjax.runtime.host.machine`, of the hosts
+                        that wrote the file, one more for each resume on another host)
   /parameters           the scene as attributes per section, plus its TOML-equivalent JSON
   /observables/NAME     step [T], time [T] (s), value [T] or [T, M] for M ensemble members
   /particles/GROUP      box (boundary; edges {step, time, value [F, 3]}), position/velocity {step, time, value [F, N, 3]},
@@ -22,6 +24,7 @@ import h5py
 import numpy as np
 
 from granjax.analysis.records import OBSERVABLES
+from granjax.runtime.host import machine
 
 _UNITS = {"position": "m", "velocity": "m s-1"}
 
@@ -42,6 +45,7 @@ class H5MDWriter:
             creator = h5md.create_group("creator")
             creator.attrs["name"] = "granjax"
             creator.attrs["version"] = version
+            creator.attrs["machines"] = json.dumps([machine()])
             parameters = f.create_group("parameters")
             parameters.attrs["scene_json"] = json.dumps(scene.to_dict())
             parameters.attrs["granjax_version"] = version
@@ -70,8 +74,12 @@ class H5MDWriter:
         """Writer appending to an existing file (to resume a run)."""
         writer = cls.__new__(cls)
         writer.path, writer.members, writer.number = str(path), members, number
-        with h5py.File(writer.path, "r") as f:
+        with h5py.File(writer.path, "a") as f:
             writer.box = f[f"particles/{writer.particle_groups[0]}/box/edges/value"][0]
+            creator = f["h5md/creator"]
+            hosts = json.loads(creator.attrs.get("machines", "[]"))
+            if not hosts or hosts[-1] != machine():
+                creator.attrs["machines"] = json.dumps(hosts + [machine()])
         return writer
 
     @property
