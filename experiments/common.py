@@ -79,9 +79,19 @@ def run_member(walls_path, key, path, scene, label):
 
 
 def _add_wall(walls_path, key, seconds, reached):
+    """Add ``seconds`` to ``key``'s wall time, under the machine record of the host that spent
+    them (``machines``: one entry per host, with its seconds)."""
+    from granjax.runtime.host import machine
+
     walls = _walls(walls_path)  # read again: another driver may have written its members
     entry = walls.get(key, {"wall_s": 0.0, "duration_s": 0.0})
-    entry = {**entry, "wall_s": entry["wall_s"] + seconds}
+    host = machine()
+    hosts = entry.get("machines", [])
+    if hosts and hosts[-1]["machine"] == host:
+        hosts = hosts[:-1] + [{"machine": host, "wall_s": hosts[-1]["wall_s"] + seconds}]
+    else:
+        hosts = hosts + [{"machine": host, "wall_s": seconds}]
+    entry = {**entry, "wall_s": entry["wall_s"] + seconds, "machines": hosts}
     if reached is not None:
         # the wall time at each duration reached, so that a stage's report can be redone later
         entry["duration_s"] = reached

@@ -5,6 +5,7 @@ import pathlib
 
 import numpy as np
 
+import granjax
 from experiments import cost_scaling, repulsive_cooling, validation
 from granjax import theory
 from granjax.io.h5md import read_records
@@ -54,6 +55,10 @@ def test_thesis_size_cooling_deepens_and_resumes(tmp_path):
                                                 strengths=(0.0, 2e9))
     walls = json.loads((tmp_path / "walls.json").read_text())
     assert set(walls) == {"N216/member0", "N216/member1"}
+    # each member's wall time is booked to the host that spent it (one host here, two sittings)
+    for entry in walls.values():
+        assert [h["machine"] for h in entry["machines"]] == [granjax.runtime.host.machine()]
+        assert abs(entry["machines"][0]["wall_s"] - entry["wall_s"]) < 1e-9 * entry["wall_s"]
     records = [read_records(tmp_path / "N216" / f"member{k}.h5", 216) for k in range(2)]
     for r in records:
         assert np.all(np.diff(r.time) > 0) and r.time[-1] >= 0.04 * 1.76 * 0.95
