@@ -36,11 +36,12 @@ import numpy as np
 
 import granjax
 from experiments.barrier_sweep import recorded_fit
-from experiments.common import main_for, save_figure, write_results
+from experiments.common import machine_line, main_for, save_figure, write_results
 from experiments.repulsive_cooling import THESIS_MT0, simulate_cooling
-from granjax import theory
+from granjax import runner, theory
 from granjax.analysis import structure
-from granjax.runtime.host import configure_cpu
+from granjax.runtime.host import configure_cpu, machine
+from granjax.scenes import choice
 
 THESIS_MEMBERS = ((0.0, 0.85), (-1e7, 0.85), (-2e7, 0.85), (-5e7, 0.85),
                   (-2e7, 0.90), (-2e7, 0.95), (-2e7, 0.98))  # (c_e, r)
@@ -234,12 +235,18 @@ def run_density(out, quick=False, haff_times=None, volume_fraction=0.076):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scene, x0, strength, restitution = setup(quick, volume_fraction)
+    if not quick:
+        # the outer step by granjax's rule (granjax.scenes.choice), for the strongest member's infall
+        first = runner.initial_states(scene)
+        strongest = scene.replace(long_range={"every": 0, "strength": float(np.max(strength))})
+        scene = choice.resolved(strongest, first.position[0], first.mass[0]).replace(
+            long_range={"strength": scene.long_range.strength})
     tracker = RegimeTracker(scene, snapshot_member(members(quick, volume_fraction)))
     start = time.perf_counter()
     records, f0, _ = simulate_cooling(scene, strength, haff_times or (7.0 if quick else 30.0), restitution=restitution,
                                       on_block=tracker)
     run_info = {"wall_seconds": time.perf_counter() - start, "initial_frequency": f0, "quick": quick,
-                "members": members(quick, volume_fraction)}
+                "members": members(quick, volume_fraction), "machine": machine()}
     # the raw data first: an analysis that fails must not cost the simulation
     write_h5(out / "attractive_cooling.h5", scene, records, x0, strength, restitution, tracker.arrays(), run_info)
     return report(out, scene, records, x0, strength, restitution, tracker.arrays(), run_info)
@@ -266,8 +273,9 @@ def report(out, scene, records, x0, strength, restitution, snapshots, run_info):
     if ours is not None:
         alphas["eq 4.31, our alpha_e"] = ours[0]
     measured = analyse(scene, records, x0, strength, restitution, f0, alphas)
+    host = run_info.get("machine")  # None for runs from before the machine record
     numbers = summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, alphas,
-                        run_info["wall_seconds"], quick, out)
+                        run_info["wall_seconds"], quick, out, host)
     write_analysis(out / "attractive_cooling.h5", measured)
     plot(out / "attractive_cooling.png", scene, records, chosen, measured, snapshots, f0, strength)
     plot_regimes(out / "attractive_cooling_regimes.png", scene, snapshots, snapshot_member(chosen))
@@ -280,11 +288,15 @@ def _first(times, mask):
     return float(times[hit[0]]) if hit.size else float("nan")
 
 
-def summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, alphas, wall, quick, out):
+def summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, alphas, wall, quick, out, host):
     p = scene.particles
     jeans = jeans_threshold(scene)
+    # the outer step's rule bounds the speeds by the initial temperature's: it holds while T_g <= T_g(0)
+    heating = float(np.max(records["temperature"][:, 1:] / records["temperature"][:, :1]))
+    lr = scene.long_range
     numbers = {"quick": quick, "number": p.number, "wall_seconds": wall, "steps": int(records.step[-1]),
-               "initial_frequency": f0, "jeans_thermal_energy": jeans, "alpha_e": alphas, "members": []}
+               "initial_frequency": f0, "jeans_thermal_energy": jeans, "alpha_e": alphas, "every": lr.every,
+               "largest_temperature_ratio": heating, "members": []}
     rows = []
     t = records.time
     for member, ((c_e, r), m) in enumerate(zip(chosen, measured)):
@@ -319,7 +331,8 @@ def summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, 
     lines = [
         "# Attractive cooling (thesis Figs 4.16-4.21, 4.25)", "",
         f"Mode: {'quick' if quick else 'full'}; N = {p.number}, nu = {p.volume_fraction}, periodic, minimum-image "
-        f"direct sum, dt = t_c/50, {int(records.step[-1])} steps, {wall:.0f} s wall on this machine; "
+        f"direct sum kicked every {lr.every} steps, dt = t_c/50, {int(records.step[-1])} steps, {wall:.0f} s wall on "
+        f"{machine_line(host) if host else 'a host not recorded'}; "
         f"f0_E(0) t_c = {f0 * scene.contact.contact_time:.3f}"
         + (f"; every x(0) = E_e/(m T_g(0)) is {QUICK_SCALE:g} times the thesis's for its c_e at m T_g(0) = 1e-10 J."
            if quick else "; the thesis's c_e at m T_g(0) = 1e-10 J."), "",
@@ -338,6 +351,11 @@ def summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, 
         "Onset against r at c_e = -2e7 (Fig 4.18: the thesis finds it moves to lower m T_g/E_e for stronger "
         "dissipation): " + ", ".join(f"r = {r:.2f}: {e:.3g}" for r, e in onsets) + ".", "",
         "alpha_e used in eq 4.31: " + ", ".join(f"{k} = {v:.3g}" for k, v in alphas.items()) + ".", "",
+        *([f"Outer step: {lr.chosen}. Its rule takes the speeds of the initial temperature; the largest T_g/T_g(0) "
+           f"of any member over the run is {heating:.3g}"
+           + (", so the bound held throughout." if heating <= 1.0 else
+              ": the gas outran the initial speeds, and the outer step exceeded the rule's bound there."), ""]
+          if lr.chosen else []),
         "Thesis (N = 1000, sec 4.4.3): q_data stays ~1 (the homogeneous attractive gas cools like Haff's, less than "
         "the two-particle theory predicts, |E_eff| < |E_e|, eq 4.29), q_theo falls below 1; the maximum collision "
         "frequency is ~1/t_c for every r; after the hump a spinning agglomerate keeps a constant low energy.",
