@@ -9,19 +9,24 @@ slope through the origin over x <= 10 (sigma(ln I) = sqrt(2/C) per window).
 
     python -m experiments.arrhenius [--quick] [--out experiments/out/arrhenius]
 
-Quick: N = 216, three Haff times, f0 t_c = 0.03 (overlaps reach ~0.2 a at nu = 0.010).
+Full: N = 1000 (the thesis's), ten Haff times, the thesis's m T_g(0) = 1e-10 J; the direct sum is
+kicked every K steps with K chosen by granjax (``long_range.every = 0``, the rule of
+:mod:`granjax.scenes.choice`: K = 50 here, whose energy error is stated in the summary).
+Quick: N = 216, three Haff times, f0 t_c = 0.03 (overlaps reach ~0.2 a at nu = 0.010), K = 1.
 """
 
+import json
 import pathlib
 import time
 
 import h5py
 import numpy as np
 
-from experiments.common import main_for, save_figure, write_results
+from experiments.common import machine_line, main_for, save_figure, write_results
 from experiments.repulsive_cooling import analyse, setup, simulate_cooling
-from granjax import theory
-from granjax.runtime.host import configure_cpu
+from granjax import runner, theory
+from granjax.runtime.host import configure_cpu, machine
+from granjax.scenes import choice
 from granjax.studies import fitting
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
@@ -33,6 +38,9 @@ def run(out, quick=False):
     results = {}
     for nu in DENSITIES:
         scene, x0, strength = setup(quick, nu, strengths=(0.0, 2e8, 2e9))
+        if not quick:
+            first = runner.initial_states(scene)
+            scene = choice.resolved(scene.replace(long_range={"every": 0}), first.position[0], first.mass[0])
         start = time.perf_counter()
         records, f0, tau = simulate_cooling(scene, strength, 3.0 if quick else 10.0)
         measured, _ = analyse(scene, records, x0, strength, f0)
@@ -45,39 +53,52 @@ def run(out, quick=False):
             es += list(np.sqrt(2.0 / m["collisions"][keep]))
         alpha, error = fitting.arrhenius_slope(xs, ys, es)
         results[nu] = {"x": xs, "log_ratio": ys, "error": es, "alpha": alpha, "alpha_error": error,
-                       "haff_offset": float(reference), "wall_seconds": time.perf_counter() - start}
-    write(out, results, quick)
-    return {str(nu): {k: v for k, v in r.items() if k in ("alpha", "alpha_error", "haff_offset", "wall_seconds")}
-            for nu, r in results.items()}
+                       "haff_offset": float(reference), "wall_seconds": time.perf_counter() - start,
+                       "number": scene.particles.number, "every": scene.long_range.every,
+                       "chosen": scene.long_range.chosen,
+                       "duration_s": float(records.time[-1] - records.time[0])}
+    return write(out, results, quick)
+
+
+KEPT = ("alpha", "alpha_error", "haff_offset", "wall_seconds", "number", "every", "chosen", "duration_s")
 
 
 def write(out, results, quick):
+    """arrhenius.{h5,md,json,png} in ``out``; returns the JSON's numbers."""
+    host = machine()
     tmp = out / "arrhenius.h5.tmp"
     with h5py.File(tmp, "w") as f:
         for nu, r in results.items():
             for key in ("x", "log_ratio", "error"):
                 f[f"nu_{nu}/{key}"] = np.asarray(r[key])
             f[f"nu_{nu}"].attrs["alpha"], f[f"nu_{nu}"].attrs["alpha_error"] = r["alpha"], r["alpha_error"]
+        f.attrs["machine"] = json.dumps(host)
     tmp.replace(out / "arrhenius.h5")
     lines = ["# Arrhenius plots and alpha(nu) (thesis Fig 4.11, Table 4.1, Table 4.2 Fit 1)", "",
-             f"Mode: {'quick (N = 216, 3 Haff times)' if quick else 'full (N = 1000, 10 Haff times)'}; r = 0.85, "
-             "minimum-image direct sum; x(0) as for the thesis's c_b = 2e8 and 2e9 at m T_g(0) = 1e-10 J.", "",
+             f"Mode: {'quick (N = 216, 3 Haff times)' if quick else 'full (N = 1000, 10 Haff times)'}; "
+             f"{machine_line(host)}; r = 0.85, minimum-image direct sum kicked every K steps; x(0) as for the "
+             "thesis's c_b = 2e8 and 2e9 at m T_g(0) = 1e-10 J.", "",
              "| nu | alpha (ours) | Table 4.2 Fit 1 | Fit 3 | Table 4.1 fit A / B | Debye-Hueckel at x = 3 | "
-             "x=0 member I/I0_Haff |", "|---|---|---|---|---|---|---|"]
+             "x=0 member I/I0_Haff | K | t simulated [s] | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
     for nu, r in results.items():
         t = theory.THESIS_TABLE_4_2[nu]
         dh = -np.log(float(theory.screened_correction(3.0, nu))) / 3.0
         lines.append(f"| {nu} | {r['alpha']:.3f} +- {r['alpha_error']:.3f} | {t['alpha_1']} | {t['alpha_3']} | "
                      f"{float(theory.arrhenius_alpha(nu, 'A')):.3f} / {float(theory.arrhenius_alpha(nu, 'B')):.3f} | "
-                     f"{dh:.3f} | {r['haff_offset']:.3f} |")
+                     f"{dh:.3f} | {r['haff_offset']:.3f} | {r['every']} | {r['duration_s']:.3g} | "
+                     f"{r['wall_seconds']:.0f} |")
+    reach = max(max(r["x"]) for r in results.values())
+    chosen = {r["chosen"] for r in results.values() if r["chosen"]}
     lines += ["", "The Debye-Hueckel column is the effective alpha = -ln(factor)/x of the parameter-free screened "
-              "barrier at x = 3, for orientation (it depends on x). Our windows reach x ~ 5; the thesis's runs went "
-              "to far lower temperatures, and its Arrhenius points scatter strongly (its footnote 6). Errors are "
-              "statistical only; the quick mode's hot start (f0 t_c = 0.03) and N = 216 add biases we have not "
-              "measured."]
+              f"barrier at x = 3, for orientation (it depends on x). Our windows reach x = {reach:.3g}; the thesis's "
+              "runs went to far lower temperatures, and its Arrhenius points scatter strongly (its footnote 6). "
+              "Errors are statistical only."
+              + (" The quick mode's hot start (f0 t_c = 0.03) and N = 216 add biases we have not measured." if quick
+                 else "")]
+    lines += [f"Outer step: {c}" for c in sorted(chosen)]
     (out / "arrhenius.md").write_text("\n".join(lines) + "\n")
-    write_results(out / "arrhenius.json", {str(nu): {k: r[k] for k in ("alpha", "alpha_error", "haff_offset")}
-                                           for nu, r in results.items()})
+    numbers = {str(nu): {k: r[k] for k in KEPT} for nu, r in results.items()}
+    write_results(out / "arrhenius.json", {"quick": quick, **numbers})
     import matplotlib
 
     matplotlib.use("Agg")
@@ -100,6 +121,7 @@ def write(out, results, quick):
     right.set(xlabel="nu", ylabel="alpha(nu)", title="alpha(nu) (Fig 4.11 right)")
     right.legend(fontsize=8)
     save_figure(fig, out / "arrhenius.png")
+    return numbers
 
 
 def main(argv=None):

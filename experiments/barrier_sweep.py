@@ -26,7 +26,7 @@ describes), are reported but not fitted.
 periodic sum at 1e-3) or ``hlc`` (the thesis's own method, monopoles, H = 2, the inner cut-off
 sphere). With p3m and hlc the production must also be stationary in the collision rate itself:
 production is the last 4 NVE blocks, and while some member's rate differs between the halves of
-them by more than the family-wise 1 % bound (:func:`granjax.studies.sweep.rate_trend`, 3.9
+them by more than the family-wise 1 % bound (:func:`granjax.studies.sweep.rate_trend`, 3.66
 standard errors for 39 members), the oldest block is dropped and one more run (up to 20).
 Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a
 rerun with the same mode reads them instead of simulating again (a killed run resumes by density).

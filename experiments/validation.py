@@ -21,6 +21,7 @@ import math
 import pathlib
 
 from granjax import theory
+from granjax.studies import sweep
 
 FIELDS = ("result", "quantity", "thesis", "granjax", "uncertainty", "agreement_sigma", "N", "thesis_N",
           "duration_s", "thesis_duration_s", "script", "wall_s", "note")
@@ -47,33 +48,47 @@ def _load(results, name):
     return json.loads(path.read_text()) if path.exists() else None
 
 
+# the full-mode sweeps (N = 1000) by folder: the minimum image, the true periodic sum, the thesis's HLC
+BARRIER_SWEEPS = (("barrier_sweep_full", "direct", ""),
+                  ("barrier_sweep_p3m", "p3m", " (P3M, the true periodic sum)"),
+                  ("barrier_sweep_hlc", "hlc", " (HLC, the thesis's method)"))
+
+
 def barrier_rows(results):
-    """Tables 4.2 and 4.3, eq 4.26: the elastic sweeps at N = 1000 (barrier_sweep full mode)."""
-    data = _load(results, "barrier_sweep_full/barrier_sweep.json")
+    """Tables 4.2 and 4.3, eq 4.26: the elastic sweeps at N = 1000 (barrier_sweep full mode), one
+    set of rows per long-range method whose sweep is complete."""
+    return [r for folder, method, label in BARRIER_SWEEPS for r in _barrier_rows(results, folder, method, label)]
+
+
+def _barrier_rows(results, folder, method, label):
+    data = _load(results, f"{folder}/barrier_sweep.json")
     if data is None:
         return []
     rows = []
-    common = dict(N=1000, thesis_N=1000, script="python -m experiments.barrier_sweep", thesis_duration_s=None)
+    script = "python -m experiments.barrier_sweep" + ("" if method == "direct" else f" --method {method}")
+    common = dict(N=1000, thesis_N=1000, script=script, thesis_duration_s=None)
     for nu in DENSITIES:
         d = data["densities"].get(str(nu)) or data["densities"].get(f"{nu:g}")
         thesis = theory.THESIS_TABLE_4_2[nu]
         fitted_to = max((x for x, ok in zip(d["x"], d["fitted"]) if ok), default=None)
         note = (f"fitted to x = {fitted_to:.3g} (the thesis to 25): beyond it a replica was not stationary or "
                 "counted < 10 collisions" if fitted_to is not None else None)
-        for key, label, result in (("delta", "delta(nu) of eq 4.25", "Table 4.2"),
+        if fitted_to is not None and "rate_trend" in d:
+            note += f"; collision rate stationary within {sweep.stationary_bound(len(d['x']) * len(d['replica_ratios'])):.2f} sigma"
+        for key, name, result in (("delta", "delta(nu) of eq 4.25", "Table 4.2"),
                                    ("epsilon", "epsilon(nu) of eq 4.25", "Table 4.2"),
                                    ("beta", "beta of eq 4.24 (Fit 2)", "Table 4.2"),
                                    ("gamma", "gamma of eq 4.24 (Fit 2)", "Table 4.2"),
                                    ("alpha", "alpha of eq 4.21 over the whole range (Fit 3)", "Table 4.2")):
             thesis_key = "alpha_3" if key == "alpha" else key
-            rows.append(row(result, f"{label}, nu = {nu}", thesis[thesis_key], d[key]["value"], d[key]["error"],
+            rows.append(row(result, f"{name}, nu = {nu}{label}", thesis[thesis_key], d[key]["value"], d[key]["error"],
                             wall_s=d["wall_seconds"], note=note, **common))
         alpha_b = theory.THESIS_TABLE_4_3[nu]["alpha_b"]
-        rows.append(row("Table 4.3", f"alpha_b, linear regime x <= 1, nu = {nu}", alpha_b, d["alpha_b"]["value"],
+        rows.append(row("Table 4.3", f"alpha_b, linear regime x <= 1, nu = {nu}{label}", alpha_b, d["alpha_b"]["value"],
                         d["alpha_b"]["error"], wall_s=d["wall_seconds"], **common))
     fit = data["eq_4_26"]
     for key, value in theory.THESIS_BARRIER_FIT.items():
-        rows.append(row("eq 4.26", f"{key} (all six free, four densities)", value, fit["parameters"][key],
+        rows.append(row("eq 4.26", f"{key} (all six free, four densities){label}", value, fit["parameters"][key],
                         fit["errors"][key], wall_s=sum(data["densities"][k]["wall_seconds"] for k in data["densities"]),
                         note="fit to the four densities' delta and epsilon points", **common))
     return rows
@@ -85,14 +100,18 @@ def arrhenius_rows(results):
     if data is None:
         return []
     rows = []
+    quick = data["quick"]
     for nu in DENSITIES:
         d = data.get(str(nu)) or data.get(f"{nu:g}")
         if d is None:
             continue
-        rows.append(row("Fig 4.11", f"Arrhenius slope alpha, c_b = 2e8 and 2e9, nu = {nu}", theory.THESIS_TABLE_4_2[nu]["alpha_1"],
-                        d["alpha"], d["alpha_error"], N=216, thesis_N=1000, duration_s=None, thesis_duration_s=None,
-                        script="python -m experiments.arrhenius --quick", wall_s=d.get("wall_seconds"),
-                        note="quick mode only (N = 216, hot start); the thesis-size run is still to do"))
+        note = ("quick mode (N = 216, hot start)" if quick else
+                f"10 Haff times from the thesis's m T_g(0); direct sum kicked every {d['every']} steps (granjax's K)")
+        rows.append(row("Fig 4.11", f"Arrhenius slope alpha, c_b = 2e8 and 2e9, nu = {nu}",
+                        theory.THESIS_TABLE_4_2[nu]["alpha_1"], d["alpha"], d["alpha_error"], N=d["number"],
+                        thesis_N=1000, duration_s=d["duration_s"], thesis_duration_s=None,
+                        script="python -m experiments.arrhenius" + (" --quick" if quick else ""),
+                        wall_s=d["wall_seconds"], note=note))
     return rows
 
 

@@ -85,7 +85,7 @@ def rate_trend(collisions):
 def stationary_bound(members, false_alarm=0.01):
     """The largest abs(:func:`rate_trend`) of ``members`` stationary members that a family-wise
     ``false_alarm`` rate allows: the two-sided normal quantile at false_alarm / members
-    (Bonferroni), 3.9 for 39 members at 1 %."""
+    (Bonferroni), 3.66 for 39 members at 1 %."""
     from scipy.stats import norm
 
     return float(norm.isf(false_alarm / (2.0 * members)))
