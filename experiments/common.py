@@ -143,6 +143,21 @@ def machine_line(machine):
     return f"{machine['cpu']} ({machine['simd']}), {cores} core{'s' if cores > 1 else ''} used, jax {machine['jax']}"
 
 
+def write_summary(path, lines):
+    """Write an experiment's markdown summary ``lines`` (atomically), ending with the machine line
+    of the host that computed it."""
+    from granjax.runtime.host import machine
+
+    atomic_write(path, "\n".join([*lines, "", f"Machine: {machine_line(machine())}."]) + "\n")
+
+
+def stamp_machine(h5file):
+    """Put the machine record of this host on an open HDF5 file (attribute ``machine``, JSON)."""
+    from granjax.runtime.host import machine
+
+    h5file.attrs["machine"] = json.dumps(machine())
+
+
 def write_results(path, numbers, indent=2):
     """Write an experiment's numbers as JSON (atomically), headed by the machine line
     (:func:`granjax.runtime.host.machine`) of the host that computed them."""

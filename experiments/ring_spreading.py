@@ -18,7 +18,7 @@ import h5py
 import jax
 import numpy as np
 
-from experiments.common import main_for, save_figure, write_results
+from experiments.common import main_for, save_figure, stamp_machine, write_results, write_summary
 from granjax import rings
 from granjax.boundary import Boundary
 from granjax.initial import keplerian_ring
@@ -78,6 +78,7 @@ def run(out, quick=False):
 def write(out, numbers, solutions, x, edges, sets, theta):
     tmp = out / "ring_spreading.h5.tmp"
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         f["x"], f["edges"], f["theta"] = x, edges, theta
         for (alpha, beta, name), sol in solutions.items():
             g = f.create_group(f"alpha_{alpha}_beta_{beta}/{name}")
@@ -102,7 +103,7 @@ def write(out, numbers, solutions, x, edges, sets, theta):
               "x) is a choice: the thesis does not state its own.",
               "The MD initial profile is the tau(R) of one drawn thesis ring (N = 4728, tau_0 = 0.3, R_0 = 0.09; "
               "derived values, see granjax.rings.setup)."]
-    (out / "ring_spreading.md").write_text("\n".join(lines) + "\n")
+    write_summary(out / "ring_spreading.md", lines)
     plot(out / "ring_spreading.png", solutions, x, edges, sets, theta)
 
 

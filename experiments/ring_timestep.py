@@ -20,7 +20,7 @@ import time
 import h5py
 import numpy as np
 
-from experiments.common import main_for, save_figure, write_results
+from experiments.common import main_for, save_figure, stamp_machine, write_results, write_summary
 from granjax import rings
 from granjax.dynamics.simulation import EnergyRunaway, EnergyWatchdog
 from granjax.dynamics.timestep import central_closest_approach, encounter_time
@@ -83,6 +83,7 @@ def run(out, quick=False):
 def write(out, numbers, curves, thesis):
     tmp = out / "ring_timestep.h5.tmp"
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         for radius, (orbits, ratio) in curves.items():
             g = f.create_group(f"central_radius_{radius}")
             g["time_over_kepler_period"], g["kinetic_energy_ratio"] = orbits, ratio
@@ -113,7 +114,7 @@ def write(out, numbers, curves, thesis):
               f"Watchdog, a_c = 0.02: {numbers['runs']['0.02']['watchdog']}", "",
               "Where we differ: the thesis's failing particle came out of the ring's own evolution at 0.38 T_Kep; we "
               "drop one on purpose, so our jump comes at the free-fall time from R_0/3 (~0.02 T_Kep)."]
-    (out / "ring_timestep.md").write_text("\n".join(lines) + "\n")
+    write_summary(out / "ring_timestep.md", lines)
     plot(out / "ring_timestep.png", curves, thesis)
 
 
