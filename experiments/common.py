@@ -143,12 +143,13 @@ def machine_line(machine):
     return f"{machine['cpu']} ({machine['simd']}), {cores} core{'s' if cores > 1 else ''} used, jax {machine['jax']}"
 
 
-def write_summary(path, lines):
-    """Write an experiment's markdown summary ``lines`` (atomically), ending with the machine line
-    of the host that computed it."""
+def write_summary(path, text):
+    """Write an experiment's markdown summary ``text`` (a string, or a list of lines) atomically,
+    ending with the machine line of the host that computed it."""
     from granjax.runtime.host import machine
 
-    atomic_write(path, "\n".join([*lines, "", f"Machine: {machine_line(machine())}."]) + "\n")
+    text = text if isinstance(text, str) else "\n".join(text)
+    atomic_write(path, f"{text.rstrip()}\n\nMachine: {machine_line(machine())}.\n")
 
 
 def stamp_machine(h5file):

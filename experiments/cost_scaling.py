@@ -29,7 +29,7 @@ import numpy as np
 
 import granjax
 from benchmarks.timing import machine, median_time, prepared_block
-from experiments.common import main_for, save_figure, write_results
+from experiments.common import main_for, save_figure, stamp_machine, write_results, write_summary
 from granjax.runtime.host import configure_cpu
 
 THESIS_DAYS = {"direct": 235.0, "hlc H=2": 166.0, "hlc H=3": 26.0}  # sec 3.8, N = 5832, 9e6 steps
@@ -146,13 +146,14 @@ def run(out, quick=False):
     write_results(out / "cost_scaling.json", numbers)
     write_h5(out / "cost_scaling.h5", table)
     plot(out / "cost_scaling.png", table)
-    (out / "cost_scaling.md").write_text(summary(numbers, table))
+    write_summary(out / "cost_scaling.md", summary(numbers, table))
     return {k: v for k, v in numbers.items() if k != "rows"}
 
 
 def write_h5(path, table):
     tmp = path.with_suffix(".h5.tmp")
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         for name, rows in table.items():
             group = f.create_group(name.replace("/", "_"))
             timed = sorted(n for n, r in rows.items() if "seconds_per_step" in r)

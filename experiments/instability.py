@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import granjax
-from experiments.common import main_for, save_figure, write_results
+from experiments.common import main_for, save_figure, stamp_machine, write_results, write_summary
 from granjax import runner, theory
 from granjax.analysis import structure
 from granjax.contact import SpringDashpot
@@ -196,13 +196,14 @@ def summarise(results, wall, quick, target, out):
         "0.300: r_cl = 0.83, r_sh = 0.95; the thesis ran no simulation of these thresholds (its attractive runs "
         "at nu = 0.152 clustered at r = 0.85 > r_cl, which it attributes to the attraction).",
     ]
-    (out / "instability.md").write_text("\n".join(lines) + "\n")
+    write_summary(out / "instability.md", lines)
     return numbers
 
 
 def write_h5(path, results, wall, quick, target):
     tmp = path.with_suffix(".h5.tmp")
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         f.attrs.update({"wall_seconds": wall, "quick": quick, "collisions_per_particle": target})
         for nu, (scene, restitution, series) in results.items():
             group = f.create_group(f"nu_{nu}")

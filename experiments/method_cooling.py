@@ -35,7 +35,9 @@ import time
 import h5py
 import numpy as np
 
-from experiments.common import main_for, run_members, save_figure, stack_members, stage_wall, write_results
+from experiments.common import (
+    main_for, run_members, save_figure, stack_members, stage_wall, stamp_machine, write_results, write_summary
+)
 from experiments.repulsive_cooling import setup, simulate_cooling, stage_duration
 from granjax import theory
 from granjax.io.h5md import read_records
@@ -172,6 +174,7 @@ def compare(curves, number, reference="N^2 shifted", strengths=THESIS_STRENGTHS)
 def write_h5(path, curves, numbers):
     tmp = path.with_suffix(".h5.tmp")
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         f.attrs["numbers"] = json.dumps(numbers, default=float)
         for (nu, name), (t, ratio) in curves.items():
             group = f.create_group(f"nu={nu}/{name.replace('^', '')}")
@@ -254,7 +257,7 @@ effective potential) and clusters earlier for attraction (a stronger one); m+q i
 closer to N^2 than m. Ratios within ~sqrt(2/(3N)) = {np.sqrt(2 / (3 * numbers['number'])):.3f} are
 agreement (different force errors decorrelate the trajectories). {QUICK_NOTE if numbers['quick'] else ''}
 """
-    path.write_text(text)
+    write_summary(path, text)
 
 
 def main(argv=None):

@@ -36,12 +36,7 @@ import numpy as np
 import granjax
 from experiments.barrier_sweep import recorded_fit
 from experiments.common import (
-    main_for,
-    run_members,
-    save_figure,
-    stack_members,
-    stage_wall,
-    write_results,
+    main_for, run_members, save_figure, stack_members, stage_wall, stamp_machine, write_results, write_summary
 )
 from granjax import theory
 from granjax.contact import SpringDashpot
@@ -296,13 +291,14 @@ def summarise(scene, records, x0, measured, predictions, wall, mode, method, out
         + (" The quick mode is hot (f0 t_c = 0.03); its alpha has the statistical error quoted and a finite-size "
            "bias we have not measured." if mode == "quick" else ""),
     ]
-    (out / "repulsive_cooling.md").write_text("\n".join(lines) + "\n")
+    write_summary(out / "repulsive_cooling.md", lines)
     return numbers
 
 
 def write_h5(path, scene, records, x0, strength, measured, predictions):
     tmp = path.with_suffix(".h5.tmp")
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         f.attrs["scene"] = json.dumps(scene.to_dict())
         f["time"] = records.time
         for name in ("kinetic_energy", "temperature", "collisions", "potential_energy"):

@@ -28,7 +28,9 @@ import time
 import h5py
 import numpy as np
 
-from experiments.common import main_for, run_members, save_figure, stage_wall, write_results
+from experiments.common import (
+    main_for, run_members, save_figure, stage_wall, stamp_machine, write_results, write_summary
+)
 from granjax import rings
 from granjax.io.h5md import read_records, read_snapshots
 from granjax.runtime.host import configure_cpu
@@ -162,13 +164,14 @@ def gravity_strength(scene, dispersion):
 def write(out, numbers, results, scene):
     tmp = out / "ring_gravity.h5.tmp"
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         for name, res in results.items():
             g = f.create_group(name)
             for key, value in res.items():
                 g[key] = value
     tmp.replace(out / "ring_gravity.h5")
     write_results(out / "ring_gravity.json", numbers)
-    (out / "ring_gravity.md").write_text(summary(numbers, scene))
+    write_summary(out / "ring_gravity.md", summary(numbers, scene))
     plot(out / "ring_gravity.png", results, scene)
 
 

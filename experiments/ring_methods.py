@@ -25,7 +25,9 @@ import pathlib
 import h5py
 import numpy as np
 
-from experiments.common import main_for, run_members, save_figure, stage_wall, write_results
+from experiments.common import (
+    main_for, run_members, save_figure, stage_wall, stamp_machine, write_results, write_summary
+)
 from experiments.ring_gravity import KICK_EVERY, RECORD_EVERY
 from granjax import rings
 from granjax.io.h5md import read_records, read_snapshots
@@ -100,12 +102,13 @@ def run(out, quick=False, stages=(1.0, 2.9)):
 def write(out, numbers, curves):
     tmp = out / "ring_methods.h5.tmp"
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         for (c, method), (orbits, values) in curves.items():
             f[f"c{c:g}/{method}/orbits"] = orbits
             f[f"c{c:g}/{method}/thermal_over_escape"] = values
     tmp.replace(out / "ring_methods.h5")
     write_results(out / "ring_methods.json", numbers)
-    (out / "ring_methods.md").write_text(summary(numbers))
+    write_summary(out / "ring_methods.md", summary(numbers))
     plot(out / "ring_methods.png", curves)
 
 

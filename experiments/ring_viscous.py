@@ -26,11 +26,7 @@ import h5py
 import numpy as np
 
 from experiments.common import (
-    main_for,
-    run_members,
-    save_figure,
-    stage_wall,
-    write_results,
+    main_for, run_members, save_figure, stage_wall, stamp_machine, write_results, write_summary
 )
 from experiments.ring_gravity import analyse
 from granjax import rings
@@ -193,6 +189,7 @@ def run(out, quick=False, restitutions=None, orbits=None):
 def write(out, numbers, results, theta, predicted):
     tmp = out / "ring_viscous.h5.tmp"
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         for r, res in results.items():
             g = f.create_group(f"restitution_{r:g}")
             for key, value in res.items():
@@ -203,7 +200,7 @@ def write(out, numbers, results, theta, predicted):
         f["theory/theta"] = theta
     tmp.replace(out / "ring_viscous.h5")
     write_results(out / "ring_viscous.json", numbers)
-    (out / "ring_viscous.md").write_text(summary(numbers))
+    write_summary(out / "ring_viscous.md", summary(numbers))
     plot(out / "ring_viscous.png", results, theta, predicted, numbers)
 
 
