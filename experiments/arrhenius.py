@@ -60,12 +60,36 @@ def run(out, quick=False):
     return write(out, results, quick)
 
 
-KEPT = ("alpha", "alpha_error", "haff_offset", "wall_seconds", "number", "every", "chosen", "duration_s")
+KEPT = ("alpha", "alpha_error", "haff_offset", "wall_seconds", "number", "every", "chosen", "duration_s",
+        "thesis_barrier_alpha")
+
+
+def thesis_barrier_slope(nu, x, error):
+    """The Arrhenius slope the thesis's own effective barrier (eq 4.25 with eq 4.26) gives over
+    the same windows ``x`` and weights: what a fit over this x range should find, were the
+    thesis's barrier exact (its Fit 1 spans a wider range, and alpha falls with the range)."""
+    delta, epsilon = theory.barrier_fit_parameters(nu)
+    predicted = np.log(np.asarray(theory.quadratic_barrier_correction(np.asarray(x), delta, epsilon)))
+    return fitting.arrhenius_slope(x, predicted, error)[0]
+
+
+def reanalyse(out):
+    """arrhenius.{md,json,png} again from the files of an earlier run in ``out`` (no simulation)."""
+    out = pathlib.Path(out)
+    previous = json.loads((out / "arrhenius.json").read_text())
+    results = {}
+    with h5py.File(out / "arrhenius.h5", "r") as f:
+        for nu in DENSITIES:
+            entry = previous[str(nu)]
+            results[nu] = {**entry, **{key: f[f"nu_{nu}/{key}"][()].tolist() for key in ("x", "log_ratio", "error")}}
+    return write(out, results, previous["quick"])
 
 
 def write(out, results, quick):
     """arrhenius.{h5,md,json,png} in ``out``; returns the JSON's numbers."""
     host = machine()
+    for nu, r in results.items():
+        r["thesis_barrier_alpha"] = thesis_barrier_slope(nu, r["x"], r["error"])
     tmp = out / "arrhenius.h5.tmp"
     with h5py.File(tmp, "w") as f:
         for nu, r in results.items():
@@ -79,17 +103,24 @@ def write(out, results, quick):
              f"{machine_line(host)}; r = 0.85, minimum-image direct sum kicked every K steps; x(0) as for the "
              "thesis's c_b = 2e8 and 2e9 at m T_g(0) = 1e-10 J.", "",
              "| nu | alpha (ours) | Table 4.2 Fit 1 | Fit 3 | Table 4.1 fit A / B | Debye-Hueckel at x = 3 | "
-             "x=0 member I/I0_Haff | K | t simulated [s] | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "eq 4.25-4.26 over our windows | x=0 member I/I0_Haff | K | t simulated [s] | wall [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for nu, r in results.items():
         t = theory.THESIS_TABLE_4_2[nu]
         dh = -np.log(float(theory.screened_correction(3.0, nu))) / 3.0
         lines.append(f"| {nu} | {r['alpha']:.3f} +- {r['alpha_error']:.3f} | {t['alpha_1']} | {t['alpha_3']} | "
                      f"{float(theory.arrhenius_alpha(nu, 'A')):.3f} / {float(theory.arrhenius_alpha(nu, 'B')):.3f} | "
-                     f"{dh:.3f} | {r['haff_offset']:.3f} | {r['every']} | {r['duration_s']:.3g} | "
+                     f"{dh:.3f} | {r['thesis_barrier_alpha']:.3f} | {r['haff_offset']:.3f} | {r['every']} | {r['duration_s']:.3g} | "
                      f"{r['wall_seconds']:.0f} |")
     reach = max(max(r["x"]) for r in results.values())
     chosen = {r["chosen"] for r in results.values() if r["chosen"]}
-    lines += ["", "The Debye-Hueckel column is the effective alpha = -ln(factor)/x of the parameter-free screened "
+    lines += ["", "The column 'eq 4.25-4.26 over our windows' is the slope that the thesis's own effective barrier "
+              "(eq 4.25 with eq 4.26, fitted to its elastic sweeps) gives over the same windows and weights. The "
+              "thesis's Fit 1 is a linear fit, over x < 12 as here, to its dissipative Arrhenius points, which it "
+              "calls strongly scattered (its footnote 6); at every density it lies above that column "
+              "(the effective alpha of eq 4.25 falls with x, as delta - epsilon x at small x), so the thesis's Fit 1 "
+              "and its eq 4.25-4.26 disagree with each other, and a cooling run can agree with only one of them.",
+              "", "The Debye-Hueckel column is the effective alpha = -ln(factor)/x of the parameter-free screened "
               f"barrier at x = 3, for orientation (it depends on x). Our windows reach x = {reach:.3g}; the thesis's "
               "runs went to far lower temperatures, and its Arrhenius points scatter strongly (its footnote 6). "
               "Errors are statistical only."

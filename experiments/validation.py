@@ -107,11 +107,15 @@ def arrhenius_rows(results):
             continue
         note = ("quick mode (N = 216, hot start)" if quick else
                 f"10 Haff times from the thesis's m T_g(0); direct sum kicked every {d['every']} steps (granjax's K)")
+        common = dict(N=d["number"], thesis_N=1000, duration_s=d["duration_s"], thesis_duration_s=None,
+                      script="python -m experiments.arrhenius" + (" --quick" if quick else ""), wall_s=d["wall_seconds"])
         rows.append(row("Fig 4.11", f"Arrhenius slope alpha, c_b = 2e8 and 2e9, nu = {nu}",
-                        theory.THESIS_TABLE_4_2[nu]["alpha_1"], d["alpha"], d["alpha_error"], N=d["number"],
-                        thesis_N=1000, duration_s=d["duration_s"], thesis_duration_s=None,
-                        script="python -m experiments.arrhenius" + (" --quick" if quick else ""),
-                        wall_s=d["wall_seconds"], note=note))
+                        theory.THESIS_TABLE_4_2[nu]["alpha_1"], d["alpha"], d["alpha_error"],
+                        note=note + "; the thesis's Fit 1 (its scattered dissipative points) lies above its own "
+                        "eq 4.25-4.26 over the same x range (next row)", **common))
+        rows.append(row("Fig 4.11 / eq 4.25", f"Arrhenius slope against the thesis's eq 4.25-4.26 over the same "
+                        f"windows, nu = {nu}", d["thesis_barrier_alpha"], d["alpha"], d["alpha_error"], note=note,
+                        **common))
     return rows
 
 
