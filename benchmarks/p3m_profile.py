@@ -26,7 +26,7 @@ import jax
 import jax.numpy as jnp
 
 from benchmarks.p3m_periodic import gas
-from benchmarks.timing import arguments, median_time, traced_phases
+from benchmarks.timing import arguments, median_time, traced_phases, write_report
 from granjax.forces.p3m import P3MTerm, compiled, for_tolerance
 from granjax.registry import P3MSettings
 from granjax.runtime import compiler
@@ -65,15 +65,13 @@ def main(argv=None):
             print(json.dumps(rows[-1]), flush=True)
             compiled.cache_clear()
     report = {"machine": {**machine(), "devices": len(jax.devices())}, "rows": rows}
-    (out / "p3m_profile.json").write_text(json.dumps(report, indent=2))
     header = "| N | tolerance | ms | " + " | ".join((*PHASES, "rest")) + " | list build ms |"
     lines = [header, "|" + "---|" * (len(PHASES) + 5)]
     for r in rows:
         shares = " | ".join(f"{100 * r['share'][p]:.0f} %" for p in (*PHASES, "rest"))
         lines.append(f"| {r['N']} | {r['tolerance']:g} | {1e3 * r['seconds']:.1f} | {shares} | "
                      f"{1e3 * r['list_build_seconds']:.1f} |")
-    (out / "p3m_profile.md").write_text(f"machine: {json.dumps(report['machine'])}\n\n" + "\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_report(out, "p3m_profile", report, lines)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 
 import granjax
-from benchmarks.timing import median_time, scene_step_run, traced_phases
+from benchmarks.timing import median_time, scene_step_run, traced_phases, write_report
 from granjax.runtime import compiler
 from granjax.runtime.host import configure_cpu, machine
 
@@ -84,16 +84,19 @@ def main(argv=None):
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     report = {"machine": {**machine(), "devices": len(jax.devices())}, "bandwidth_bytes_per_s": rate, "rows": rows}
-    (out / "profile_step.json").write_text(json.dumps(report, indent=2))
+    write_report(out, "profile_step", report, table(report))
+
+
+def table(report):
+    """The markdown table of a report: the bandwidth, then one row per configuration."""
     header = "| members x N | ns / particle-step | kernels / step | " + " | ".join((*PHASES, "loop")) + " | floor ns | x floor |"
-    lines = [header, "|" + "---|" * (len(PHASES) + 6)]
-    for r in rows:
+    lines = [f"bandwidth {report['bandwidth_bytes_per_s'] / 1e9:.1f} GB/s", "", header, "|" + "---|" * (len(PHASES) + 6)]
+    for r in report["rows"]:
         shares = " | ".join(f"{100 * r['share'][p]:.0f} %" for p in (*PHASES, "loop"))
         floor = 1e9 * r["floor_seconds_per_step"] / (r["members"] * r["N"])
         lines.append(f"| {r['members']} x {r['N']} | {r['ns_per_particle_step']:.1f} | {r['kernels_per_step']:.0f} | "
                      f"{shares} | {floor:.1f} | {r['over_floor']:.1f} |")
-    (out / "profile_step.md").write_text(f"bandwidth {rate / 1e9:.1f} GB/s\n\n" + "\n".join(lines) + "\n")
-    print("\n".join(lines))
+    return lines
 
 
 if __name__ == "__main__":

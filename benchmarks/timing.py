@@ -1,6 +1,7 @@
 """Timing helper shared by the benchmarks: median wall time after a jit warm-up call."""
 
 import argparse
+import json
 import pathlib
 import statistics
 import time
@@ -153,3 +154,12 @@ def traced_phases(fn, args, innermost_first, rest, calls=1):
         by_phase[scopes.get(name, rest)] += event.get("dur", 0) / calls
         kernels += 1
     return by_phase, kernels / calls
+
+
+def write_report(out, name, report, table):
+    """``out/NAME.json`` (the report, machine record included) and ``out/NAME.md``: the machine
+    line, then ``table`` (markdown lines)."""
+    out = pathlib.Path(out)
+    (out / f"{name}.json").write_text(json.dumps(report, indent=2))
+    (out / f"{name}.md").write_text(f"machine: {json.dumps(report['machine'])}\n\n" + "\n".join(table) + "\n")
+    print("\n".join(table))
