@@ -18,17 +18,20 @@ scenes: the net force is a small residue of the neutralised sum) and mixed charg
   With ``--lammps``, LAMMPS's PPPM beside them at each tolerance, on ``--lammps-ranks`` MPI
   ranks: of a grid of real-space cutoffs and PPPM accuracy settings, the fastest whose measured
   error meets the tolerance. LAMMPS's atoms do not move, so it too reads one neighbour list,
-  built before the timed runs.
+  built before the timed runs. That setting is then timed against the pair-list row in
+  ``--rounds`` rounds, one right after the other (``interleaved_with_pair_list``: the seconds of
+  each round and the median ratio), since this host's speed flips by up to 2x within minutes.
 
 Equal cores: run the whole benchmark under ``taskset -c 0`` (JAX then has one CPU device and
 LAMMPS one rank), or on two cores with ``--lammps-ranks 2``.
 
     python -m benchmarks.p3m_periodic [--sizes 5832 10000 100000] [--repeats 3] [--skip-settings] [--lammps]
-                                      [--lammps-ranks 1]
+                                      [--lammps-ranks 1] [--rounds 3]
 """
 
 import dataclasses
 import json
+import statistics
 
 import jax
 import jax.numpy as jnp
@@ -111,15 +114,26 @@ def lammps_rows(positions, charges, side, targets, exact, baseline, ranks):
 
 
 def with_pair_list(structure, positions, x, c, repeats):
-    """(seconds per evaluation as a run step makes it, forces, seconds to build the list)."""
+    """(seconds per evaluation as a run step makes it, forces, seconds to build the list, the
+    evaluation as a call for :func:`interleaved`)."""
     term = P3MTerm.for_structure(structure, P3MSettings(), positions[None], True)
     build, state = median_time(lambda: term.structure.pairs.pair_list(x), repeats)
     evaluate = compiler.jit(term.__call__)
-    seconds, result = median_time(lambda: evaluate(x, c, 1.0, state), repeats)
-    return seconds, result[0], build
+    call = lambda: evaluate(x, c, 1.0, state)  # noqa: E731
+    seconds, result = median_time(call, repeats)
+    return seconds, result[0], build, call
 
 
-def speed(sizes, repeats, lammps=False, ranks=1):
+def interleaved(ours, lammps, repeats, rounds):
+    """LAMMPS's time over ours in ``rounds`` rounds that time one right after the other (this
+    host's speed flips by up to 2x within minutes): the per-round seconds and the median ratio."""
+    samples = [(median_time(ours, repeats)[0], lammps()) for _ in range(rounds)]
+    ratios = sorted(theirs / mine for mine, theirs in samples)
+    return {"granjax_seconds": [mine for mine, _ in samples], "lammps_seconds": [theirs for _, theirs in samples],
+            "ratio_median": statistics.median(ratios), "ratio_range": [ratios[0], ratios[-1]]}
+
+
+def speed(sizes, repeats, lammps=False, ranks=1, rounds=3):
     rows = []
     for number in sizes:
         positions, charges, side = gas(number, mixed=False)
@@ -131,6 +145,7 @@ def speed(sizes, repeats, lammps=False, ranks=1):
         row = {"N": number, "direct": {"seconds": baseline, "error": relative_error(force, targets, exact)}}
         pme = PME.for_positions(positions, side)
         seconds, (force, *_) = median_time(lambda: pme_compiled(pme)(x, c, 1.0), repeats)
+        runs = {}  # tolerance -> the pair-list evaluation, for the interleaved rounds against LAMMPS
         row["pme"] = {"seconds": seconds, "ratio_to_direct": seconds / baseline,
                       "error": relative_error(force, targets, exact), "cells": pme.cells, "mesh": pme.points,
                       "capacity": pme.capacity}
@@ -142,13 +157,23 @@ def speed(sizes, repeats, lammps=False, ranks=1):
                 "seconds": seconds, "ratio_to_direct": seconds / baseline, "sampled_error": sampled,
                 "error": relative_error(result[0], targets, exact), "order": structure.order,
                 "cells": structure.cells[0], "mesh": structure.fft_shape[0], "capacity": structure.capacity}
-            seconds, force, build = with_pair_list(structure, positions, x, c, repeats)
+            seconds, force, build, runs[tolerance] = with_pair_list(structure, positions, x, c, repeats)
             row[f"p3m tol={tolerance:g} pair list"] = {
                 "seconds": seconds, "ratio_to_direct": seconds / baseline, "error": relative_error(force, targets, exact),
                 "list_build_seconds": build}
         if lammps:
+            from benchmarks.lammps_peer import pppm_forces
+
             # LAMMPS's coul/long repels like charges: its forces are those of k = -1, ours of k = 1 negated
             row.update(lammps_rows(positions, charges, side, targets, -exact, baseline, ranks))
+            for tolerance in TOLERANCES:
+                best = row[f"lammps pppm tol={tolerance:g}"]
+                if best is not None:
+                    cutoff = best["cutoff_in_spacings"] * side / number ** (1.0 / 3.0)
+                    best["interleaved_with_pair_list"] = interleaved(
+                        runs[tolerance], lambda: pppm_forces(positions, charges, box=side, cutoff=cutoff,
+                                                             accuracy=best["accuracy"], evaluations=3, ranks=ranks)[0],
+                        repeats, rounds)
         rows.append(row)
         print(json.dumps(row), flush=True)
         compiled.cache_clear()
@@ -186,12 +211,13 @@ def main(argv=None):
         parser.add_argument("--skip-settings", action="store_true")
         parser.add_argument("--lammps", action="store_true", help="LAMMPS PPPM beside (needs the peers extra)")
         parser.add_argument("--lammps-ranks", type=int, default=1, help="MPI ranks LAMMPS runs on (as many as our cores)")
+        parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds of granjax against LAMMPS")
 
     args, out = arguments(__doc__, [5832, 10000], argv, extra=extra)
     report = {"machine": {**machine(), "devices": len(jax.devices())}, "lammps_ranks": args.lammps_ranks}
     if not args.skip_settings:
         report["settings"] = settings_map()
-    report["speed"] = speed(args.sizes, args.repeats, lammps=args.lammps, ranks=args.lammps_ranks)
+    report["speed"] = speed(args.sizes, args.repeats, lammps=args.lammps, ranks=args.lammps_ranks, rounds=args.rounds)
     (out / "p3m_periodic.json").write_text(json.dumps(report, indent=2))
     plot(report["speed"], out / "p3m_periodic.png")
 
