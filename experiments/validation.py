@@ -225,15 +225,31 @@ def size_rows(results):
 
 
 def attractive_rows(results):
-    """Table 4.3 (attraction) from the attractive cooling runs."""
+    """Table 4.3 (attraction), Figs 4.16 (footnote 11), 4.19 and 4.21 from the attractive cooling
+    runs at nu = 0.076."""
     d = _load(results, "attractive_cooling/attractive_cooling.json")
     if d is None:
         return []
-    return [row("Table 4.3", "alpha_e of eq 4.31, nu = 0.076", d["alpha_e"]["eq 4.31, thesis alpha_e"],
-                d["alpha_e"]["eq 4.31, our alpha_e"], None, N=d["number"], thesis_N=1000, duration_s=None,
-                thesis_duration_s=None, script="python -m experiments.attractive_cooling --quick",
-                wall_s=d["wall_seconds"], note="quick mode (N = 216); the elastic sweep's value with its error "
-                "is in the eq 4.26 rows' source, barrier_sweep")]
+    quick = d["quick"]
+    common = dict(N=d["number"], thesis_N=1000, duration_s=None, thesis_duration_s=None,
+                  script="python -m experiments.attractive_cooling" + (" --quick" if quick else ""),
+                  wall_s=d["wall_seconds"])
+    mode = ("quick mode (N = 216, x(0) four times the thesis's)" if quick else
+            f"the thesis's c_e and m T_g(0); direct sum kicked every {d['every']} steps (granjax's K)")
+    rows = [row("Table 4.3", "alpha_e of eq 4.31, nu = 0.076", d["alpha_e"]["eq 4.31, thesis alpha_e"],
+                d["alpha_e"]["eq 4.31, our alpha_e"], None, note=f"{mode}; the elastic sweep's value with its error "
+                "is in the eq 4.26 rows' source, barrier_sweep", **common)]
+    for m in (m for m in d["members"] if m["c_e_thesis"] != 0):
+        label = f"c_e = {m['c_e_thesis']:.0e}, r = {m['restitution']:.2f}"
+        rows.append(row("Fig 4.16 (footnote 11)", f"largest f_E t_c, {label}", 1.0, m["max_frequency_t_c"], None,
+                        note=f"{mode}; the thesis: f_E^max ~ 1/t_c whatever r", **common))
+        rows.append(row("Fig 4.21", f"q_data = E_sim/E_Haff at the onset, {label}", 1.0, m["q_data"], None,
+                        note=f"{mode}; the thesis: q_data ~ 1 in the homogeneous regime", **common))
+        if m["c_e_thesis"] == -2e7 and m["restitution"] == 0.85:
+            rows.append(row("Fig 4.19", f"time of the kinetic-energy hump [s], {label}", 7.0, m["hump_time"], None,
+                            note=f"{mode}; the thesis: the energy falls after the hump during t = 7-10 s",
+                            **common))
+    return rows
 
 
 def cost_rows(results):
