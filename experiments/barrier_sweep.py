@@ -336,6 +336,12 @@ METHOD_LABELS = {"direct": "minimum-image direct sum", "p3m": "P3M at 1e-3 (the 
                  "hlc": "HLC, monopoles, H = 2, inner cut-off sphere (the thesis's method)"}
 
 
+STATIONARY_CAVEAT = (
+    " Here production was also moved on until the collision rate itself had no trend between the halves of "
+    "the window (the stationarity section above); a point still beyond the bound when the dropped blocks ran out "
+    "is listed but not fitted.")
+
+
 def _pm(entry, digits=3):
     return (f"{entry['value']:.{digits}f} +- {entry['error']:.{digits}f} "
             f"(bs {entry['bootstrap_error']:.{digits}f})")
@@ -420,7 +426,8 @@ def write(out, numbers, data):
     lines += [
         "", "DH: the Debye-Hueckel barrier exp(-x/(1 + 2 sqrt(6 nu x))), no fitted parameter; the last column is the "
         "largest deviation from it in standard errors.", "",
-        "Where we differ from the thesis: " + (QUICK_CAVEATS if numbers["quick"] else FULL_CAVEATS)]
+        "Where we differ from the thesis: " + (QUICK_CAVEATS if numbers["quick"] else FULL_CAVEATS)
+        + (STATIONARY_CAVEAT if trends else "")]
     (out / "barrier_sweep.md").write_text("\n".join(lines) + "\n")
     plot(out / "barrier_sweep.png", numbers)
 
