@@ -234,8 +234,8 @@ def attractive_rows(results):
     common = dict(N=d["number"], thesis_N=1000, duration_s=None, thesis_duration_s=None,
                   script="python -m experiments.attractive_cooling" + (" --quick" if quick else ""),
                   wall_s=d["wall_seconds"])
-    mode = ("quick mode (N = 216, x(0) four times the thesis's; the full mode at N = 1000 takes hours on one core)" if quick else
-            f"the thesis's c_e and m T_g(0); direct sum kicked every {d['every']} steps (granjax's K)")
+    mode = ("quick mode (N = 216, x(0) four times the thesis's; the full mode at N = 1000 takes hours on one core)"
+            if quick else f"the thesis's c_e and m T_g(0); direct sum kicked every {d['every']} steps (granjax's K)")
     rows = [row("Table 4.3", "alpha_e of eq 4.31, nu = 0.076", d["alpha_e"]["eq 4.31, thesis alpha_e"],
                 d["alpha_e"]["eq 4.31, our alpha_e"], None, note=f"{mode}; the elastic sweep's value with its error "
                 "is in the eq 4.26 rows' source, barrier_sweep", **common)]
