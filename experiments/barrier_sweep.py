@@ -28,6 +28,8 @@ sphere). With p3m and hlc the production must also be stationary in the collisio
 production is the last 4 NVE blocks, and while some member's rate differs between the halves of
 them by more than the family-wise 1 % bound (:func:`granjax.studies.sweep.rate_trend`, 3.66
 standard errors for 39 members), the oldest block is dropped and one more run (up to 20).
+Only the repulsive and neutral members hold production back: an attractive gas that clusters
+collides ever more often; its trend is reported and, beyond the bound, keeps the point out of the fits.
 Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a
 rerun with the same mode reads them instead of simulating again (a killed run resumes by density).
 
@@ -135,10 +137,14 @@ def measure(nu, quick, method="direct"):
     p = scene.particles
     start = time.perf_counter()
     bound = sweep.stationary_bound(replicas * signed.size) if plan.stationary else None
+    # an attractive member's trend does not hold production back: a gas that clusters collides ever
+    # more often and would run out the dropped blocks (measurable_points excludes it as a cluster,
+    # or as not stationary where a homogeneous gas still trends)
+    held = None if bound is None else np.tile(np.where(signed < 0, np.inf, bound), replicas)
     result = sweep.equilibrium_sweep(scene, strengths_for(scene, signed),
                                      replicas=replicas, production_blocks=plan.production_blocks,
                                      thermalize=plan.thermalize, drift_tolerance=plan.drift_tolerance,
-                                     max_equilibration_blocks=10, strict=False, stationary_sigma=bound)
+                                     max_equilibration_blocks=10, strict=False, stationary_sigma=held)
     ratio = sweep.collision_ratio(scene, result)
     shaped = {key: getattr(ratio, key).reshape(replicas, signed.size)  # members: replicas outermost
               for key in ("order_parameter", "ratio", "error", "collisions")}

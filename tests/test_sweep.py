@@ -115,20 +115,13 @@ def test_thermalized_equilibration_holds_the_design_order_parameter():
     the production-mean temperature of 125 particles fluctuates by ~2 % (sqrt(2/3N) = 7 % per
     record, over ~10 independent records).
     """
-    nu, radius = 0.152, 5e-4
-    scene = granjax.Scene().replace(
-        particles={"number": 125, "volume_fraction": nu, "radius": radius, "seed": 5},
-        contact={"contact_time": 1e-3},
-        long_range={"method": "direct", "strength": -1e-30, "every": 10},
-        integration={"record_every": 200, "records_per_block": 10})
+    scene = _dense_repelling_gas(125, records_per_block=10)
     p = scene.particles
-    temperature = (0.015 / 1e-3 / float(theory.enskog_frequency(p.number / p.box_side**3, radius, 1.0, nu))) ** 2
-    scene = scene.replace(particles={"temperature": temperature})
-    strength = [-2.0 * radius * 6.0 * temperature / p.mass]
+    strength = [-2.0 * p.radius * 6.0 * p.temperature / p.mass]
     runs = {thermalize: sweep.equilibrium_sweep(scene, strength, production_blocks=1, thermalize=thermalize,
                                                drift_tolerance=0.05, max_equilibration_blocks=16)
             for thermalize in (False, True)}
-    heated, held = (float(runs[t].records["temperature"].mean()) / temperature for t in (False, True))
+    heated, held = (float(runs[t].records["temperature"].mean()) / p.temperature for t in (False, True))
     assert heated > 1.15, heated
     assert abs(held - 1.0) < 0.08, held
     # the criterion's history: the last equilibration block passed it, the first (the release) did not
@@ -141,25 +134,33 @@ def test_production_window_moves_on_until_the_rate_is_stationary():
     test_haff.py): asked for a bound no rate can meet (0 standard errors), the sweep drops the
     oldest block and runs another, ``max_dropped_blocks`` times, keeping a window of
     ``production_blocks`` whose records start that many blocks later; ``strict`` refuses such a
-    window with the member named; an infinite bound drops nothing."""
-    nu, radius = 0.152, 5e-4
-    scene = granjax.Scene().replace(
-        particles={"number": 216, "volume_fraction": nu, "radius": radius, "seed": 5},
-        contact={"contact_time": 1e-3},
-        long_range={"method": "direct", "strength": -1e-30, "every": 10},
-        integration={"record_every": 200, "records_per_block": 5})
+    window with the member named; an infinite bound drops nothing, and a bound per member holds
+    production back only for the members whose bound their trend exceeds."""
+    scene = _dense_repelling_gas(216, records_per_block=5)
     p = scene.particles
-    temperature = (0.015 / 1e-3 / float(theory.enskog_frequency(p.number / p.box_side**3, radius, 1.0, nu))) ** 2
-    scene = scene.replace(particles={"temperature": temperature})
-    strength = [-2.0 * radius * 2.0 * temperature / p.mass]
+    strength = [-2.0 * p.radius * x * p.temperature / p.mass for x in (2.0, 1.0)]
     run = lambda sigma, strict=False: sweep.equilibrium_sweep(
         scene, strength, production_blocks=2, drift_tolerance=1.0, max_equilibration_blocks=2, strict=strict,
         stationary_sigma=sigma, max_dropped_blocks=2)
     kept = run(np.inf)
     assert kept.blocks_dropped == 0 and np.isfinite(kept.rate_trend).all()
-    moved = run(0.0)
+    moved = run([np.inf, 0.0])
     assert moved.blocks_dropped == 2 and moved.snapshots.shape[0] == 2
     assert moved.records["collisions"].shape == kept.records["collisions"].shape
     np.testing.assert_allclose(moved.records.time - kept.records.time, 2 * 5 * 200 * scene.time_step, rtol=1e-9)
-    with pytest.raises(RuntimeError, match="member 0 .*2 more blocks"):
-        run(0.0, strict=True)
+    with pytest.raises(RuntimeError, match="member 1 .*2 more blocks.*allowed: 0"):
+        run([np.inf, 0.0], strict=True)
+
+
+def _dense_repelling_gas(number, records_per_block):
+    """N spheres at nu = 0.152 with a direct-sum repulsion (strength set per member) kicked every 10
+    steps, at the sweeps' f0_E t_c = 0.015."""
+    nu, radius = 0.152, 5e-4
+    scene = granjax.Scene().replace(
+        particles={"number": number, "volume_fraction": nu, "radius": radius, "seed": 5},
+        contact={"contact_time": 1e-3},
+        long_range={"method": "direct", "strength": -1e-30, "every": 10},
+        integration={"record_every": 200, "records_per_block": records_per_block})
+    p = scene.particles
+    temperature = (0.015 / 1e-3 / float(theory.enskog_frequency(p.number / p.box_side**3, radius, 1.0, nu))) ** 2
+    return scene.replace(particles={"temperature": temperature})

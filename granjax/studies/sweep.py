@@ -125,8 +125,11 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         the last ``production_blocks`` NVE blocks, and while some member's :func:`rate_trend`
         over them exceeds this many standard errors (e.g. :func:`stationary_bound`), the oldest
         block is dropped and one more is run, at most ``max_dropped_blocks`` times (then the
-        trend is reported as it stands, or with ``strict`` an error is raised). None: production
-        is the first ``production_blocks`` blocks after equilibration, untested.
+        trend is reported as it stands, or with ``strict`` an error is raised). A scalar, or one
+        bound per member [M] in the member order of :func:`sweep_members` (``inf``: the member's
+        trend is reported but does not hold production back, e.g. a gas that may cluster, whose
+        rate never stops rising). None: production is the first ``production_blocks`` blocks
+        after equilibration, untested.
     Raises:
       RuntimeError if ``strict`` and equilibrium is not reached within ``max_equilibration_blocks``
       (naming the member that drifts most).
@@ -188,20 +191,21 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         blocks.append(rec)
         snapshots.append(np.asarray(states.position))
     trend = np.full(strength.shape, np.nan)
-    while stationary_sigma is not None:
+    bound = None if stationary_sigma is None else np.broadcast_to(np.asarray(stationary_sigma, float), strength.shape)
+    while bound is not None:
         trend = rate_trend(_joined(blocks)["collisions"])
-        if np.all(np.abs(trend) <= stationary_sigma):
+        excess = np.abs(trend) - bound
+        if np.all(excess <= 0):
             break
+        worst = int(np.argmax(excess))
         if dropped == max_dropped_blocks:
             if strict:
-                worst = int(np.argmax(np.abs(trend)))
                 raise RuntimeError(
                     f"equilibrium_sweep: the collision rate of member {worst} (strength {strength[worst]:.3g}) still "
                     f"moves by {trend[worst]:.2f} standard errors between the halves of production after "
-                    f"{dropped} more blocks (allowed: {stationary_sigma:g}); raise max_dropped_blocks")
+                    f"{dropped} more blocks (allowed: {bound[worst]:g}); raise max_dropped_blocks")
             break
-        log.info("production: rate trend %.2f sigma (member %d); one more block", np.abs(trend).max(),
-                 np.abs(trend).argmax())
+        log.info("production: rate trend %.2f sigma (member %d); one more block", trend[worst], worst)
         states, neighbors, rec = block(states, neighbors)
         blocks, snapshots, dropped = blocks[1:] + [rec], snapshots[1:] + [np.asarray(states.position)], dropped + 1
     return SweepResult(strength, temperature, replica, _joined(blocks), equilibration_time, states, np.stack(snapshots),
