@@ -24,12 +24,15 @@ Quick mode: N = 216, f0_E(0) t_c = 0.05 and every x(0) four times the thesis's (
 Jeans threshold, m T_g/E_e ~ 6, is reached in a few Haff times), r in {0.85, 0.90, 0.95}; at
 nu = 0.010 c_e = -2e7 with r = 0.85 and 0.99 (Figs 4.22, 4.25 right), at nu = 0.152 with r = 0.85
 and 0.95 (Fig 4.23), each into OUT/nu_<nu>/.
-Full mode: N = 1000 at the thesis's m T_g(0) = 1e-10 J and strengths, r up to 0.98 (days here).
+Full mode: N = 1000 at the thesis's m T_g(0) = 1e-10 J and strengths, r up to 0.98, 30 Haff
+times of r = 0.85 (2.6e6 steps at nu = 0.076, 1.1e6 at 0.152, 2.4e7 at 0.010: hours to a day on
+one core). Each density checkpoints to OUT[/nu_<nu>]/attractive_cooling.ckpt every 5 minutes and
+continues from it when run again; a density whose data OUT[/nu_<nu>]/attractive_cooling.h5 holds
+is analysed again, not rerun (pass --densities to run some of them).
 """
 
 import json
 import pathlib
-import time
 
 import h5py
 import numpy as np
@@ -37,7 +40,7 @@ import numpy as np
 import granjax
 from experiments.barrier_sweep import recorded_fit
 from experiments.common import machine_line, main_for, save_figure, write_results
-from experiments.repulsive_cooling import THESIS_MT0, simulate_cooling
+from experiments.repulsive_cooling import THESIS_MT0, CoolingCheckpoint, simulate_cooling
 from granjax import runner, theory
 from granjax.analysis import structure
 from granjax.runtime.host import configure_cpu, machine
@@ -53,6 +56,7 @@ OTHER_DENSITIES = {0.010: ((0.0, 0.85), (-2e7, 0.85), (0.0, 0.99), (-2e7, 0.99))
 QUICK_SCALE = 4.0
 MIN_COLLISIONS = 100  # per window: 10 % Poisson error on f_E
 ONSET_SIGMAS = 3.0
+MAX_SNAPSHOTS = 500  # blocks (regime snapshots) a run keeps at most: at N = 1000, 12 MB of positions
 
 
 def members(quick, volume_fraction=0.076):
@@ -113,8 +117,15 @@ class RegimeTracker:
         self.positions.append(positions[self.snapshot_member])
         self.speeds.append(np.linalg.norm(np.asarray(states.velocity[self.snapshot_member]), axis=-1))
 
+    FIELDS = ("time", "dispersion", "largest", "regime", "positions", "speeds")
+
     def arrays(self):
-        return {k: np.asarray(getattr(self, k)) for k in ("time", "dispersion", "largest", "regime", "positions", "speeds")}
+        return {k: np.asarray(getattr(self, k)) for k in self.FIELDS}
+
+    def restore(self, arrays):
+        """Take back the :meth:`arrays` of a checkpointed run."""
+        for key in self.FIELDS:
+            setattr(self, key, list(arrays[key]))
 
 
 def collision_windows(collisions, minimum):
@@ -182,14 +193,32 @@ def analyse(scene, records, x0, strength, restitution, f0, alphas):
     return out
 
 
-def run(out, quick=False, haff_times=None):
+def run(out, quick=False, haff_times=None, densities=None):
     """The whole experiment: nu = 0.076 into ``out``, the other densities into ``out/nu_<nu>``,
-    and Fig 4.23 over all of them."""
-    numbers = {"0.076": run_density(out, quick, haff_times)}
-    for nu in OTHER_DENSITIES:
-        numbers[str(nu)] = run_density(pathlib.Path(out) / f"nu_{nu}", quick, haff_times, volume_fraction=nu)
-    numbers["onsets"] = plot_densities(out)
+    and Fig 4.23 over all of them. A density whose data of the same mode are there already is
+    analysed again (:func:`reanalyse`), not rerun; ``densities`` (default: all) limits the run
+    to some of them (Fig 4.23 then waits for the rest)."""
+    out = pathlib.Path(out)
+    numbers = {}
+    for nu in densities or (0.076, *OTHER_DENSITIES):
+        where = out if nu == 0.076 else out / f"nu_{nu}"
+        if _done(where, quick, haff_times):
+            numbers[str(nu)] = reanalyse(where)
+        else:
+            numbers[str(nu)] = run_density(where, quick, haff_times, volume_fraction=nu)
+    if all(_done(out if nu == 0.076 else out / f"nu_{nu}", quick, haff_times) for nu in (0.076, *OTHER_DENSITIES)):
+        numbers["onsets"] = plot_densities(out)
     return numbers
+
+
+def _done(out, quick, haff_times):
+    """Whether ``out`` holds a finished run of this mode and duration."""
+    try:
+        with h5py.File(pathlib.Path(out) / "attractive_cooling.h5", "r") as f:
+            run_info = json.loads(f.attrs["run"])
+    except (OSError, KeyError):
+        return False
+    return run_info["quick"] == quick and run_info.get("haff_times") == haff_times
 
 
 def plot_densities(out):
@@ -242,13 +271,14 @@ def run_density(out, quick=False, haff_times=None, volume_fraction=0.076):
         scene = choice.resolved(strongest, first.position[0], first.mass[0]).replace(
             long_range={"strength": scene.long_range.strength})
     tracker = RegimeTracker(scene, snapshot_member(members(quick, volume_fraction)))
-    start = time.perf_counter()
+    checkpoint = CoolingCheckpoint(out / "attractive_cooling.ckpt")
     records, f0, _ = simulate_cooling(scene, strength, haff_times or (7.0 if quick else 30.0), restitution=restitution,
-                                      on_block=tracker)
-    run_info = {"wall_seconds": time.perf_counter() - start, "initial_frequency": f0, "quick": quick,
+                                      on_block=tracker, checkpoint=checkpoint, max_blocks=MAX_SNAPSHOTS)
+    run_info = {"wall_seconds": checkpoint.wall_s, "initial_frequency": f0, "quick": quick, "haff_times": haff_times,
                 "members": members(quick, volume_fraction), "machine": machine()}
     # the raw data first: an analysis that fails must not cost the simulation
     write_h5(out / "attractive_cooling.h5", scene, records, x0, strength, restitution, tracker.arrays(), run_info)
+    checkpoint.path.unlink(missing_ok=True)
     return report(out, scene, records, x0, strength, restitution, tracker.arrays(), run_info)
 
 
@@ -468,7 +498,11 @@ def plot_regimes(path, scene, snapshots, member):
 
 
 def main(argv=None):
-    main_for(__doc__, "attractive_cooling", run, argv)
+    def options(parser):
+        parser.add_argument("--densities", type=float, nargs="+", choices=(0.076, *OTHER_DENSITIES),
+                            help="run only these (default: all)")
+
+    main_for(__doc__, "attractive_cooling", run, argv, options)
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ analysis is written as it completes.
 import json
 import pathlib
 import time
+from dataclasses import dataclass
 
 import h5py
 import jax.numpy as jnp
@@ -42,8 +43,10 @@ from granjax import theory
 from granjax.contact import SpringDashpot
 from granjax.dynamics.simulation import Progress, simulate
 from granjax.forces.model import Parameters
+from granjax.io.checkpoint import restore_run, save_run
 from granjax.io.h5md import read_records
 from granjax.runtime.host import configure_cpu
+from granjax.runtime.sharding import spread_members
 from granjax.studies import fitting, sweep
 
 THESIS_STRENGTHS = (0.0, 2e7, 2e8, 2e9)  # c_b of Figs 4.7-4.9
@@ -71,22 +74,37 @@ def setup(quick, volume_fraction=0.076, strengths=THESIS_STRENGTHS, number=None)
     return scene, x0, strength
 
 
-def simulate_cooling(scene, strength, haff_times, *, restitution=None, on_block=None):
+@dataclass
+class CoolingCheckpoint:
+    """Where :func:`simulate_cooling` saves a long cooling run so that a later call with the same
+    arguments continues it: the ensemble's states and lists, the records so far and the state of
+    its ``on_block`` (which must then give it as ``arrays()`` and take it back by ``restore(arrays)``),
+    written atomically (:func:`granjax.io.checkpoint.save_checkpoint`) after the first block
+    ``every_s`` wall seconds after the last save. ``wall_s``: the wall seconds of the sittings so far,
+    the current one included once the run returns."""
+
+    path: pathlib.Path
+    every_s: float = 300.0
+    wall_s: float = 0.0
+
+
+def simulate_cooling(scene, strength, haff_times, *, restitution=None, on_block=None, checkpoint=None,
+                     max_blocks=None):
     """Elastic equilibration without long-range forces (~3 collisions per particle), then
     ``haff_times`` Haff times (of the scene's r) with dissipation and member strengths ``strength``.
 
     ``restitution`` gives each member its own r (default: the scene's); ``on_block(states, ...)``
-    is called after each block of the cooling phase (see :class:`granjax.dynamics.simulation.Progress`).
+    is called after each block of the cooling phase (see :class:`granjax.dynamics.simulation.Progress`);
+    ``max_blocks`` lengthens the blocks so that there are at most that many; ``checkpoint`` (a
+    :class:`CoolingCheckpoint`) saves the run and continues an earlier one of the same arguments.
     Returns (records from the start of cooling, f0_E(0), the Haff time scale [s]).
     """
     p = scene.particles
+    begun = time.perf_counter()
     elastic = scene.replace(contact={"restitution": 1.0})
     zeros = np.zeros_like(strength)
     integrator, states, neighbors, params = sweep.prepare_ensemble(elastic, zeros, p.temperature)
     f0 = float(theory.enskog_frequency(p.number / p.box_side**3, p.radius, p.temperature, p.volume_fraction))
-    every = scene.integration.record_every
-    # ~3 collisions per particle, elastic and without long-range forces
-    states, neighbors = granjax.runner.equilibrate(elastic, integrator, states, neighbors, duration=3.0 / f0)
     c = scene.contact
     if restitution is None:
         contact = granjax.runner.parameters(scene.replace(ensemble={"members": strength.size})).contact
@@ -94,14 +112,63 @@ def simulate_cooling(scene, strength, haff_times, *, restitution=None, on_block=
         contact = SpringDashpot.from_restitution(np.asarray(restitution, float), c.contact_time,
                                                  clamp_calibrated=c.clamp_calibrated)
     params = Parameters(contact=contact, strength=jnp.asarray(strength))
-    states = integrator.initialize(states, neighbors, params)
     tau = float(theory.haff_time_scale(f0, c.restitution))
+    every = scene.integration.record_every
     records = round(haff_times * tau / integrator.time_step / every)
-    start = granjax.Records.from_states(states)
-    _, _, rec = simulate(integrator, states, neighbors, params, records=records, record_every=every,
-                         records_per_block=scene.integration.records_per_block,
-                         progress=Progress(on_block=on_block))
-    return start.concatenate(rec), f0, tau
+    per_block = scene.integration.records_per_block
+    if max_blocks is not None:
+        per_block = max(per_block, -(-records // max_blocks))
+    identity = json.dumps({"scene": granjax.runner.identity(scene), "strength": np.asarray(strength).tolist(),
+                           "restitution": None if restitution is None else np.asarray(restitution).tolist(),
+                           "haff_times": haff_times, "records_per_block": per_block})
+    if checkpoint is not None and checkpoint.path.exists():
+        states, neighbors, meta = restore_run(checkpoint.path, integrator.search, identity)
+        integrator = granjax.runner.build(elastic.replace(ensemble={"members": strength.size}), states.position,
+                                          checkpoint_state=meta)
+        states, neighbors, params = spread_members((states, neighbors, params), strength.size)
+        done = granjax.Records(meta["records/time"], meta["records/step"],
+                               {k.split("/", 1)[1]: v for k, v in meta.items() if k.startswith("values/")}, p.number)
+        if on_block is not None:
+            on_block.restore({k.split("/", 1)[1]: v for k, v in meta.items() if k.startswith("on_block/")})
+        checkpoint.wall_s = float(meta["wall_s"])
+    else:
+        # ~3 collisions per particle, elastic and without long-range forces
+        states, neighbors = granjax.runner.equilibrate(elastic, integrator, states, neighbors, duration=3.0 / f0)
+        states = integrator.initialize(states, neighbors, params)
+        done = granjax.Records.from_states(states)
+    callback = on_block
+    if checkpoint is not None:
+        callback = _Saving(checkpoint, identity, on_block, done, begun)
+    remaining = records + 1 - len(done.time)
+    if remaining > 0:
+        _, _, rec = simulate(integrator, states, neighbors, params, records=remaining, record_every=every,
+                             records_per_block=per_block, progress=Progress(on_block=callback))
+        done = done.concatenate(rec)
+    if checkpoint is not None:
+        checkpoint.wall_s += time.perf_counter() - begun
+    return done, f0, tau
+
+
+class _Saving:
+    """The on_block of a checkpointed :func:`simulate_cooling`: the caller's, then a save when due."""
+
+    def __init__(self, checkpoint, identity, on_block, done, begun):
+        self.checkpoint, self.identity, self.on_block, self.records = checkpoint, identity, on_block, done
+        self.begun, self.saved = begun, time.perf_counter()
+
+    def __call__(self, states, neighbors, block_records, integrator):
+        if self.on_block is not None:
+            self.on_block(states, neighbors, block_records, integrator)
+        self.records = self.records.concatenate(block_records)
+        now = time.perf_counter()
+        if now - self.saved < self.checkpoint.every_s:
+            return
+        extra = {"records/time": self.records.time, "records/step": self.records.step,
+                 "wall_s": self.checkpoint.wall_s + now - self.begun,
+                 **{f"values/{k}": v for k, v in self.records.values.items()},
+                 **({} if self.on_block is None else {f"on_block/{k}": v for k, v in self.on_block.arrays().items()})}
+        save_run(self.checkpoint.path, states, neighbors, len(self.records.time), self.identity, integrator, extra)
+        self.saved = now
 
 
 def windows(records, member, count):

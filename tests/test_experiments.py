@@ -2,6 +2,7 @@
 
 import json
 import pathlib
+import time
 
 import numpy as np
 
@@ -192,3 +193,50 @@ def test_ring_methods_quick(tmp_path):
         assert monopoles["parts_at_orbits"] is None and quadrupoles["parts_at_orbits"] is None
     for name in ("ring_methods.h5", "ring_methods.md", "ring_methods.png"):
         assert (tmp_path / name).exists()
+
+
+class _Interrupted(Exception):
+    pass
+
+
+class _BlockTimes:
+    """An on_block with state to checkpoint: the end time of every block; raises after ``stop`` blocks."""
+
+    def __init__(self, stop=None):
+        self.time, self.stop = [], stop
+
+    def __call__(self, states, neighbors, block_records, integrator):
+        self.time.append(float(states.time[0]))
+        if len(self.time) == self.stop:
+            raise _Interrupted
+
+    def arrays(self):
+        return {"time": np.asarray(self.time)}
+
+    def restore(self, arrays):
+        self.time = list(arrays["time"])
+
+
+def test_cooling_killed_midway_resumes_from_its_checkpoint(tmp_path):
+    """A checkpointed cooling run (N = 216, a repulsive and a neutral member, six blocks) killed
+    after its third block continues from the checkpoint of that block: its records and its
+    on_block's state equal, bit for bit, those of a run never interrupted, and the wall time of
+    both sittings is booked."""
+    scene, _, strength = repulsive_cooling.setup(True, strengths=(0.0, 2e9))
+    scene = scene.replace(integration={"records_per_block": 2})
+    whole = _BlockTimes()
+    reference, _, _ = repulsive_cooling.simulate_cooling(scene, strength, 0.15, on_block=whole)
+    checkpoint = repulsive_cooling.CoolingCheckpoint(tmp_path / "run.ckpt", every_s=0.0)
+    try:
+        repulsive_cooling.simulate_cooling(scene, strength, 0.15, on_block=_BlockTimes(stop=3), checkpoint=checkpoint)
+    except _Interrupted:
+        pass
+    assert checkpoint.path.exists() and checkpoint.wall_s == 0.0
+    resumed_blocks, booked = _BlockTimes(), repulsive_cooling.CoolingCheckpoint(checkpoint.path)
+    start = time.perf_counter()
+    resumed, _, _ = repulsive_cooling.simulate_cooling(scene, strength, 0.15, on_block=resumed_blocks, checkpoint=booked)
+    assert booked.wall_s > time.perf_counter() - start  # the first sitting's seconds up to its checkpoint, too
+    assert len(whole.time) == 6 and resumed_blocks.time == whole.time
+    np.testing.assert_array_equal(resumed.time, reference.time)
+    for name in reference.values:
+        np.testing.assert_array_equal(resumed[name], reference[name])

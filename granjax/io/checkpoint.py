@@ -82,12 +82,12 @@ def _fields(states):
 
 
 
-def save_run(path, states, neighbors, done, identity, integrator):
+def save_run(path, states, neighbors, done, identity, integrator, extra=None):
     """Checkpoint a run after ``done`` accepted records: its states, lists, what its long-range
     term needs to continue (:meth:`~granjax.forces.term.LongRangeTerm.checkpoint_state`: the
-    structure and the capacity it had grown to), and ``identity`` (a string the resuming run
-    must match)."""
-    meta = {"records_done": done, "scene": identity, **integrator.force_fn.checkpoint_state()}
+    structure and the capacity it had grown to), ``identity`` (a string the resuming run
+    must match) and a driver's ``extra`` arrays (returned with the meta by :func:`restore_run`)."""
+    meta = {"records_done": done, "scene": identity, **integrator.force_fn.checkpoint_state(), **(extra or {})}
     save_checkpoint(path, states=states, neighbors=neighbors, meta=meta)
 
 
