@@ -22,11 +22,10 @@ import time
 import h5py
 import numpy as np
 
-from experiments.common import machine_line, main_for, save_figure, write_results
+from experiments.common import machine_line, main_for, save_figure, with_outer_step, write_results
 from experiments.repulsive_cooling import analyse, setup, simulate_cooling
-from granjax import runner, theory
+from granjax import theory
 from granjax.runtime.host import configure_cpu, machine
-from granjax.scenes import choice
 from granjax.studies import fitting
 
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
@@ -39,8 +38,7 @@ def run(out, quick=False):
     for nu in DENSITIES:
         scene, x0, strength = setup(quick, nu, strengths=(0.0, 2e8, 2e9))
         if not quick:
-            first = runner.initial_states(scene)
-            scene = choice.resolved(scene.replace(long_range={"every": 0}), first.position[0], first.mass[0])
+            scene = with_outer_step(scene, strength)
         start = time.perf_counter()
         records, f0, tau = simulate_cooling(scene, strength, 3.0 if quick else 10.0)
         measured, _ = analyse(scene, records, x0, strength, f0)

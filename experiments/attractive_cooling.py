@@ -39,12 +39,11 @@ import numpy as np
 
 import granjax
 from experiments.barrier_sweep import recorded_fit
-from experiments.common import machine_line, main_for, save_figure, write_results
+from experiments.common import machine_line, main_for, save_figure, with_outer_step, write_results
 from experiments.repulsive_cooling import THESIS_MT0, CoolingCheckpoint, simulate_cooling
-from granjax import runner, theory
+from granjax import theory
 from granjax.analysis import structure
 from granjax.runtime.host import configure_cpu, machine
-from granjax.scenes import choice
 
 THESIS_MEMBERS = ((0.0, 0.85), (-1e7, 0.85), (-2e7, 0.85), (-5e7, 0.85),
                   (-2e7, 0.90), (-2e7, 0.95), (-2e7, 0.98))  # (c_e, r)
@@ -265,11 +264,7 @@ def run_density(out, quick=False, haff_times=None, volume_fraction=0.076):
     out.mkdir(parents=True, exist_ok=True)
     scene, x0, strength, restitution = setup(quick, volume_fraction)
     if not quick:
-        # the outer step by granjax's rule (granjax.scenes.choice), for the strongest member's infall
-        first = runner.initial_states(scene)
-        strongest = scene.replace(long_range={"every": 0, "strength": float(np.max(strength))})
-        scene = choice.resolved(strongest, first.position[0], first.mass[0]).replace(
-            long_range={"strength": scene.long_range.strength})
+        scene = with_outer_step(scene, strength)
     tracker = RegimeTracker(scene, snapshot_member(members(quick, volume_fraction)))
     checkpoint = CoolingCheckpoint(out / "attractive_cooling.ckpt")
     records, f0, _ = simulate_cooling(scene, strength, haff_times or (7.0 if quick else 30.0), restitution=restitution,

@@ -136,6 +136,21 @@ def stack_members(members, until=None):
     return granjax.Records(members[0].time[:length], members[0].step[:length], values, members[0].number)
 
 
+def with_outer_step(scene, strength):
+    """``scene`` with the long-range outer step granjax's rule (:mod:`granjax.scenes.choice`) picks
+    for its strongest member (the largest abs(``strength``) [m^3 kg^-1 s^-2]: an attraction's
+    infall speed shortens the step), on the first member's initial positions; the scene's own
+    strength is kept (the members' come with the run's parameters)."""
+    from granjax import runner
+    from granjax.scenes import choice
+
+    strength = np.asarray(strength, float)
+    first = runner.initial_states(scene)
+    strongest = scene.replace(long_range={"every": 0, "strength": float(strength[np.argmax(np.abs(strength))])})
+    return choice.resolved(strongest, first.position[0], first.mass[0]).replace(
+        long_range={"strength": scene.long_range.strength})
+
+
 def machine_line(machine):
     """One line for a summary: CPU, SIMD, cores used and the JAX version of a machine record
     (:func:`granjax.runtime.host.machine`)."""
