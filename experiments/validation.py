@@ -226,13 +226,15 @@ def size_rows(results):
 
 def attractive_rows(results):
     """Table 4.3 (attraction), Figs 4.16 (footnote 11), 4.19 and 4.21 from the attractive cooling
-    runs at nu = 0.076."""
-    d = _load(results, "attractive_cooling/attractive_cooling.json")
+    runs at nu = 0.076: the full mode's (N = 1000) where it has run, else the quick mode's."""
+    d = (_load(results, "attractive_cooling_full/attractive_cooling.json")
+         or _load(results, "attractive_cooling/attractive_cooling.json"))
     if d is None:
         return []
     quick = d["quick"]
     common = dict(N=d["number"], thesis_N=1000, duration_s=None, thesis_duration_s=None,
-                  script="python -m experiments.attractive_cooling" + (" --quick" if quick else ""),
+                  script="python -m experiments.attractive_cooling "
+                  + ("--quick" if quick else "--out experiments/results/attractive_cooling_full"),
                   wall_s=d["wall_seconds"])
     mode = ("quick mode (N = 216, x(0) four times the thesis's; the full mode at N = 1000 takes hours on one core)"
             if quick else f"the thesis's c_e and m T_g(0); direct sum kicked every {d['every']} steps (granjax's K)")
