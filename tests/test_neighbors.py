@@ -83,3 +83,23 @@ def test_a_search_first_used_inside_jit_still_allocates_outside():
     rebuilt = jax.jit(fresh.rebuild)(positions, contacts)
     allocated = fresh.allocate(positions)
     assert np.array_equal(np.asarray(rebuilt.idx), np.asarray(allocated.idx))
+
+
+def test_grown_lists_never_shrink():
+    """Room grown after an overflow is sized on the current positions, but never below what the
+    list had: a list allocated on a compressed gas (every particle within a third of the box's
+    centre) and grown for its near-contact room on the dilute gas keeps its candidate capacity
+    and cell slots, doubles the near room, and its reach is as strongly typed as a step's (a
+    weakly typed one would compile the step once more)."""
+    boundary, states = imploding_gas()
+    search = ContactSearch(boundary, cutoff=2 * RADIUS, skin=0.5 * RADIUS)
+    centre = 0.5 * boundary.box[0]
+    compressed = search.allocate_ensemble(centre + (states.position - centre) / 3.0, states.radius)
+    dilute = search.allocate_ensemble(states.position, states.radius)
+    assert search.capacity(dilute.candidates) < search.capacity(compressed.candidates)
+    full = compressed.set(near_overflow=jnp.ones_like(compressed.near_overflow))
+    grown = search.grown(full, states.position, states.radius)
+    assert search.capacity(grown.candidates) == search.capacity(compressed.candidates)
+    assert grown.candidates.slots >= compressed.candidates.slots
+    assert search.near_capacity(grown) == 2 * search.near_capacity(compressed)
+    assert not grown.reach_left.weak_type and grown.reach_left.dtype == states.position.dtype

@@ -103,12 +103,13 @@ class ContactSearch:
         """New candidate list for ``position`` [N, 3] (outside jit); ``extra_capacity`` pairs per particle."""
         return jax.tree_util.tree_map(lambda x: x[0], self.allocate_ensemble(position[None], None, extra_capacity).candidates)
 
-    def allocate_ensemble(self, positions, radius, extra_capacity=0, near_capacity=None):
+    def allocate_ensemble(self, positions, radius, extra_capacity=0, near_capacity=None, at_least=None):
         """:class:`ContactList` of an ensemble at ``positions`` [M, N, 3] with radii [M, N] in [m]
         (None: no touching flags are needed): one candidate list per member, all with the
         capacity the fullest member needs times ``capacity_multiplier`` (plus ``extra_capacity``
-        pairs per particle), the pairs touching at ``positions`` and room for ``near_capacity``
-        pairs within reach of contact (default: a fraction of the candidate capacity)."""
+        pairs per particle; no less than the candidates ``at_least`` hold, if given), the pairs
+        touching at ``positions`` and room for ``near_capacity`` pairs within reach of contact
+        (default: a fraction of the candidate capacity)."""
         positions = jnp.asarray(positions)
         members, n = positions.shape[:2]
         radius = jnp.zeros(positions.shape[:2]) if radius is None else jnp.asarray(radius)
@@ -116,7 +117,7 @@ class ContactSearch:
             first = _AllPairs.build(n, positions[0])
             candidates, flags = _members_candidates(self, positions, radius, _broadcast(first, members))
         else:
-            candidates, flags = self._sized_candidates(positions, radius, extra_capacity)
+            candidates, flags = self._sized_candidates(positions, radius, extra_capacity, at_least)
         capacity = candidates.idx.shape[-1]
         room = near_capacity or max(NEAR_MINIMUM, math.ceil(NEAR_FRACTION * capacity))
         return ContactList(
@@ -124,14 +125,16 @@ class ContactSearch:
             touching=flags,
             near=jnp.full((members, room), capacity, jnp.int32),
             near_touching=jnp.zeros((members, room), bool),
-            reach_left=jnp.full(members, -1.0),
+            # the dtype a step gives it: a weakly typed start would compile every block twice
+            reach_left=jnp.full(members, -1.0, positions.dtype),
             near_overflow=jnp.zeros(members, bool),
         )
 
-    def _sized_candidates(self, positions, radius, extra_capacity):
+    def _sized_candidates(self, positions, radius, extra_capacity, at_least=None):
         """Candidate lists of every member and their touching flags, with room for what the
-        fullest member holds times the multiplier (plus ``extra_capacity`` pairs a particle):
-        one build with a generous guess counts them, and the list is cut to size."""
+        fullest member holds times the multiplier (plus ``extra_capacity`` pairs a particle),
+        and no fewer pairs and cell slots than the candidates ``at_least``: one build with a
+        generous guess counts them, and the list is cut to size."""
         members, n = positions.shape[:2]
         volume_fraction = n * math.pi / 6.0 * self.cutoff**3 / math.prod(self.boundary.box)
         reach = 1.0 + self.skin / self.cutoff
@@ -147,6 +150,8 @@ class ContactSearch:
             examined, found = int(np.max(examined)), int(np.max(found))
             needed = math.ceil(found * self.capacity_multiplier) + extra_capacity * n + 1
             needed_slots = math.ceil(examined * self.capacity_multiplier) + extra_capacity * n * len(self.grid.offsets) + 1
+            if at_least is not None:
+                needed, needed_slots = max(needed, at_least.idx.shape[-1]), max(needed_slots, at_least.slots)
             if examined <= slots and needed <= capacity:
                 break
             capacity, slots = max(capacity, 2 * needed), max(slots, 2 * needed_slots)
@@ -201,13 +206,16 @@ class ContactSearch:
 
     def grown(self, contacts, positions, radius):
         """A :class:`ContactList` at ``positions`` with more room where ``contacts`` overflowed:
-        1.5x the candidate capacity, twice the near-contact room (outside jit)."""
+        1.5x the candidate capacity, twice the near-contact room (outside jit). No room ever
+        shrinks: a list sized afresh to the current positions could be smaller than the one
+        that overflowed, overflow again later and compile the run's step for every new size."""
         extra = 0
         if self.overflowed(contacts.candidates):
             extra = max(1, int(np.ceil(0.5 * self.capacity(contacts) / positions.shape[1])))
         near = self.near_capacity(contacts) * (2 if bool(np.any(np.asarray(contacts.near_overflow))) else 1)
+        floor = None if self.brute_force else contacts.candidates
         while True:
-            grown = self.allocate_ensemble(positions, radius, extra_capacity=extra, near_capacity=near)
+            grown = self.allocate_ensemble(positions, radius, extra_capacity=extra, near_capacity=near, at_least=floor)
             if not self.overflowed(grown.candidates) and (extra == 0 or self.capacity(grown) > self.capacity(contacts)):
                 return grown
             extra = 2 * max(extra, 1)

@@ -16,7 +16,7 @@ import numpy as np
 
 from granjax import runner, theory
 from granjax.analysis import observables
-from granjax.dynamics.simulation import simulate
+from granjax.dynamics.simulation import Progress, simulate
 from granjax.forces.model import Parameters
 from granjax.runtime.sharding import shard_members, spread_members
 
@@ -143,9 +143,17 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
     if block_time is not None:
         records_per_block = max(1, round(block_time / integrator.time_step / per_record))
 
+    # the integrator as the last call left it: one whose long-range term grew after an overflow
+    # is kept, or every later call would overflow and redo its first block again
+    latest = [integrator]
+
+    def advance(states, neighbors, records):
+        keep = Progress(on_block=lambda states, neighbors, block_records, grown: latest.__setitem__(0, grown))
+        return simulate(latest[0], states, neighbors, params, records=records, record_every=per_record,
+                        records_per_block=records, progress=keep)
+
     def block(states, neighbors):
-        return simulate(integrator, states, neighbors, params, records=records_per_block, record_every=per_record,
-                        records_per_block=records_per_block)
+        return advance(states, neighbors, records_per_block)
 
     target = jnp.asarray(temperature, float)
 
@@ -158,8 +166,7 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         if thermalize:
             records = []
             for _ in range(records_per_block):
-                states, neighbors, rec = simulate(integrator, states, neighbors, params, records=1,
-                                                  record_every=per_record, records_per_block=1)
+                states, neighbors, rec = advance(states, neighbors, 1)
                 states = rescaled(states)
                 records.append(rec)
             # at fixed T_g, equilibrium is when the pair energy stops drifting: what it would still
