@@ -20,6 +20,7 @@ import json
 import math
 import pathlib
 
+from experiments.barrier_sweep import MIN_COLLISIONS
 from granjax import theory
 from granjax.studies import sweep
 
@@ -71,8 +72,7 @@ def _barrier_rows(results, folder, method, label):
         d = data["densities"].get(str(nu)) or data["densities"].get(f"{nu:g}")
         thesis = theory.THESIS_TABLE_4_2[nu]
         fitted_to = max((x for x, ok in zip(d["x"], d["fitted"]) if ok), default=None)
-        note = (f"fitted to x = {fitted_to:.3g} (the thesis to 25): beyond it a replica was not stationary or "
-                "counted < 10 collisions" if fitted_to is not None else None)
+        note = None if fitted_to is None else f"fitted to x = {fitted_to:.3g} (the thesis to 25): {_beyond(d, fitted_to)}"
         if fitted_to is not None and "rate_trend" in d:
             note += f"; collision rate stationary within {sweep.stationary_bound(len(d['x']) * len(d['replica_ratios'])):.2f} sigma"
         for key, name, result in (("delta", "delta(nu) of eq 4.25", "Table 4.2"),
@@ -92,6 +92,20 @@ def _barrier_rows(results, folder, method, label):
                         fit["errors"][key], wall_s=sum(data["densities"][k]["wall_seconds"] for k in data["densities"]),
                         note="fit to the four densities' delta and epsilon points", **common))
     return rows
+
+
+def _beyond(sweep_density, fitted_to):
+    """Why a sweep's fit ends at ``fitted_to``: what stops the first repulsive point beyond it."""
+    d = sweep_density
+    beyond = [i for i, (x, design) in enumerate(zip(d["x"], d["signed_x_design"])) if design > 0 and x > fitted_to]
+    if not beyond:
+        return "it is the largest x of the design"
+    first = beyond[0]
+    fewest = int(min(replica[first] for replica in d["collisions"]))
+    if fewest < MIN_COLLISIONS:
+        return (f"at the next point, x = {d['x'][first]:.3g}, a replica counted {fewest} collisions (< {MIN_COLLISIONS}: "
+                "the rate is too low for the production's length)")
+    return f"the next point, x = {d['x'][first]:.3g}, was not stationary or its replicas scatter beyond Poisson"
 
 
 def arrhenius_rows(results):
