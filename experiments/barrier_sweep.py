@@ -43,7 +43,7 @@ design value instead of saturating near 10 as the random start's pair energy hea
 import json
 import pathlib
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import h5py
 import numpy as np
@@ -96,8 +96,11 @@ METHODS = {
 }
 
 
-def design(quick, method="direct"):
+def design(quick, method="direct", production_blocks=None):
+    """The sweep's :class:`Design` by mode and method; ``production_blocks`` overrides the mode's."""
     stationary = method != "direct"
+    if production_blocks is not None:
+        return replace(design(quick, method), production_blocks=production_blocks)
     if quick:
         return Design(216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15]), 1, False, 0.02,
                       stationary)
@@ -129,9 +132,9 @@ def strengths_for(scene, coupling):
     return -2.0 * p.radius * np.asarray(coupling, float) * p.temperature / p.mass
 
 
-def measure(nu, quick, method="direct"):
+def measure(nu, quick, method="direct", production_blocks=None):
     """The sweep at one density: (scene, per-replica ratios [R, P], signed design x [P], seconds)."""
-    plan = design(quick, method)
+    plan = design(quick, method, production_blocks)
     signed, replicas = plan.signed_x, plan.replicas
     scene = elastic_scene(nu, plan.number, plan.long_range_every, method=method)
     p = scene.particles
@@ -169,21 +172,25 @@ def contact_ratios(snapshots, box, radius, nu):
 STATIONARITY = ("rate_trend", "stationary", "blocks_dropped")
 
 
-def measured(path, nu, quick, method="direct"):
+def measured(path, nu, quick, method="direct", production_blocks=None):
     """((per-replica arrays, signed design x), seconds) at one density: read from ``path`` when an
-    earlier run of the same mode and method wrote it, else measured and written there atomically."""
+    earlier run of the same mode, method and production length wrote it, else measured and
+    written there atomically."""
+    blocks = design(quick, method, production_blocks).production_blocks
     keys = ("order_parameter", "ratio", "error", "collisions", "equilibrated")
     if path.exists():
         with h5py.File(path, "r") as f:
             # files from before --method are the direct sum's
-            if bool(f.attrs["quick"]) == quick and f.attrs.get("method", "direct") == method:
+            same = (bool(f.attrs["quick"]) == quick and f.attrs.get("method", "direct") == method
+                    and int(f.attrs.get("production_blocks", design(quick).production_blocks)) == blocks)
+            if same:
                 # the g(2a) route came later: files written before it are read without it
                 shaped = {key: f[key][()] for key in keys + ("contact_ratio",) + STATIONARITY if key in f}
                 return (shaped, f["signed_x_design"][()]), float(f.attrs["wall_seconds"])
-    _, shaped, signed, wall = measure(nu, quick, method)
+    _, shaped, signed, wall = measure(nu, quick, method, production_blocks)
     tmp = path.with_suffix(".h5.tmp")
     with h5py.File(tmp, "w") as f:
-        f.attrs.update(quick=quick, wall_seconds=wall, volume_fraction=nu, method=method,
+        f.attrs.update(quick=quick, wall_seconds=wall, volume_fraction=nu, method=method, production_blocks=blocks,
                        machine=json.dumps(machine()))
         f["signed_x_design"] = signed
         for key in keys + ("contact_ratio",) + STATIONARITY:
@@ -264,14 +271,14 @@ def fits(shaped, signed):
             "fitted": measurable.tolist()}
 
 
-def run(out, quick=False, densities=DENSITIES, method="direct"):
+def run(out, quick=False, densities=DENSITIES, method="direct", production_blocks=None):
     """Measure (or read, see :func:`measured`) every density in ``densities``, fit, write."""
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data, walls = {}, {}
     for nu in densities:
-        data[nu], walls[nu] = measured(out / f"nu_{nu}.h5", nu, quick, method)
-    numbers = analyse(data, walls, quick, method)
+        data[nu], walls[nu] = measured(out / f"nu_{nu}.h5", nu, quick, method, production_blocks)
+    numbers = analyse(data, walls, quick, method, production_blocks)
     write(out, numbers, data)
     return numbers
 
@@ -286,14 +293,16 @@ def refit(out):
         data = {nu: ({key: value[()] for key, value in f[f"nu_{nu}"].items() if key != "signed_x_design"},
                      f[f"nu_{nu}/signed_x_design"][()]) for nu in densities}
     walls = {nu: previous["densities"][str(nu)]["wall_seconds"] for nu in densities}
-    numbers = analyse(data, walls, previous["quick"], previous.get("method", "direct"))
+    numbers = analyse(data, walls, previous["quick"], previous.get("method", "direct"), previous.get("production_blocks"))
     write(out, numbers, data)
     return numbers
 
 
-def analyse(data, walls, quick, method="direct"):
+def analyse(data, walls, quick, method="direct", production_blocks=None):
     """Every fit of the sweeps {nu: (per-replica arrays [R, P], signed design x [P])}."""
-    numbers = {"quick": quick, "method": method, "bootstrap_samples": BOOTSTRAP, "densities": {}}
+    blocks = design(quick, method, production_blocks).production_blocks
+    numbers = {"quick": quick, "method": method, "production_blocks": blocks, "bootstrap_samples": BOOTSTRAP,
+               "densities": {}}
     for nu, (shaped, signed) in data.items():
         combined, combined_error = (np.asarray(v) for v in fitting.combine_replicas(shaped["ratio"], shaped["error"]))
         x = shaped["order_parameter"].mean(axis=0)
@@ -366,7 +375,7 @@ def write(out, numbers, data):
                 g[key] = value  # [replica, point]
     tmp.replace(out / "barrier_sweep.h5")
     write_results(out / "barrier_sweep.json", numbers)
-    mode = "quick" if numbers["quick"] else "full"
+    mode = ("quick" if numbers["quick"] else "full") + f", {numbers['production_blocks']} production blocks"
     lines = ["# Effective barriers from elastic sweeps (Tables 4.2, 4.3, eq 4.26, Figs 4.12, 4.13, 4.24)", "",
              f"Mode: {mode}; {machine_line(machine())}; {METHOD_LABELS[numbers['method']]}, collision-rate route of eq 4.23 (f_E/f0_E, Poisson errors), "
              f"replicas combined by inverse-variance weighting. Errors: Hessian +- and, in brackets, the standard "
@@ -500,9 +509,14 @@ def plot(path, numbers):
 
 
 def main(argv=None):
-    main_for(__doc__, "barrier_sweep", run, argv,
-             options=lambda parser: parser.add_argument("--method", choices=sorted(METHODS), default="direct",
-                                                        help="the long-range sum (see the module docstring)"))
+    def options(parser):
+        parser.add_argument("--method", choices=sorted(METHODS), default="direct",
+                            help="the long-range sum (see the module docstring)")
+        parser.add_argument("--production-blocks", type=int, default=None,
+                            help="NVE blocks counted per member (default: the mode's, 4 in full mode); more reach "
+                                 "larger x, where a replica counts too few collisions")
+
+    main_for(__doc__, "barrier_sweep", run, argv, options)
 
 
 if __name__ == "__main__":
