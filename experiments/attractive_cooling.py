@@ -200,14 +200,19 @@ def run(out, quick=False, haff_times=None, densities=None):
     out = pathlib.Path(out)
     numbers = {}
     for nu in densities or (0.076, *OTHER_DENSITIES):
-        where = out if nu == 0.076 else out / f"nu_{nu}"
+        where = _density_folder(out, nu)
         if _done(where, quick, haff_times):
             numbers[str(nu)] = reanalyse(where)
         else:
             numbers[str(nu)] = run_density(where, quick, haff_times, volume_fraction=nu)
-    if all(_done(out if nu == 0.076 else out / f"nu_{nu}", quick, haff_times) for nu in (0.076, *OTHER_DENSITIES)):
+    if all(_done(_density_folder(out, nu), quick, haff_times) for nu in (0.076, *OTHER_DENSITIES)):
         numbers["onsets"] = plot_densities(out)
     return numbers
+
+
+def _density_folder(out, nu):
+    """Where density ``nu``'s run lives: the thesis's nu = 0.076 in ``out``, the others below it."""
+    return out if nu == 0.076 else out / f"nu_{nu}"
 
 
 def _done(out, quick, haff_times):
@@ -232,7 +237,8 @@ def plot_densities(out):
     out = pathlib.Path(out)
     fig, ax = plt.subplots(figsize=(7, 5))
     onsets = {}
-    for marker, path in zip("os^D", [out, *(out / f"nu_{nu}" for nu in OTHER_DENSITIES)]):
+    for marker, nu in zip("os^D", (0.076, *OTHER_DENSITIES)):
+        path = _density_folder(out, nu)
         with h5py.File(path / "attractive_cooling.h5", "r") as f:
             scene = granjax.Scene.from_dict(json.loads(f.attrs["scene"]))
             p = scene.particles
