@@ -96,6 +96,28 @@ def test_elastic_gas_with_long_range_forces_conserves_energy(every):
         scene.replace(long_range={"every": 3})
 
 
+def test_hlc_feeds_energy_into_a_strongly_repelling_gas():
+    """HLC's cell-centred cover and pseudo particles change at once as a grain crosses a cell face:
+    a grain sitting in its neighbours' potential wells is left above the new minima at every such
+    jump, so a strongly repelling elastic gas gains energy (benchmarks/elastic_heating.py: T_g
+    +3-8 % per Enskog time at x >= 9, N = 1000). Here x(0) = 8.8 (c_b = 1.2e10, nu = 0.076),
+    N = 300, 5000 steps: HLC (m, H = 2) gains more than 1 % of the kinetic energy (measured 5.8 %;
+    3.7 % and 12 % with seeds 1 and 7), while the minimum-image sum keeps it to velocity Verlet's
+    2e-5 (the bound of the test above)."""
+    gains = {}
+    for name, long_range in {"hlc": {"method": "hlc", "levels": 2, "order": "m"},
+                             "direct": {"method": "direct", "images": "shifted"}}.items():
+        scene = granjax.demo_scene().replace(
+            particles={"number": 300}, contact={"restitution": 1.0},
+            long_range={**long_range, "thesis_c": 1.2e10, "during_equilibration": True, "every": 5},
+            integration={"duration": 0.1, "equilibration": 0.0, "record_every": 100, "records_per_block": 25})
+        records = granjax.run(scene)
+        energy = records["kinetic_energy"][0] + records["elastic_energy"][0] + records["potential_energy"][0]
+        gains[name] = (energy[-1] - energy[0]) / np.mean(records["kinetic_energy"][0])
+    assert gains["hlc"] > 0.01
+    assert abs(gains["direct"]) < 2e-5
+
+
 def test_hlc_capacity_grows_and_the_run_matches_a_roomy_one():
     scene = granjax.demo_scene().replace(
         particles={"number": 150}, contact={"restitution": 0.9},
