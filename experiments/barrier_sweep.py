@@ -30,6 +30,8 @@ them by more than the family-wise 1 % bound (:func:`granjax.studies.sweep.rate_t
 standard errors for 39 members), the oldest block is dropped and one more run (up to 20).
 Only the repulsive and neutral members hold production back: an attractive gas that clusters
 collides ever more often; its trend is reported and, beyond the bound, keeps the point out of the fits.
+HLC heats a strongly repelling elastic gas (``benchmarks/elastic_heating.py``), so with hlc the
+production is not NVE: the velocities are rescaled to T_g after every record, as in equilibration.
 Each density's data are written to ``OUT/nu_<nu>.h5`` as soon as it is measured, and a
 rerun with the same mode reads them instead of simulating again (a killed run resumes by density).
 
@@ -86,6 +88,7 @@ class Design:
     thermalize: bool  #: equilibrate at the initial temperature (sweep.equilibrium_sweep)
     drift_tolerance: float
     stationary: bool = False  #: drop blocks until the collision rate has no trend (sweep.rate_trend)
+    thermostat: bool = False  #: rescale to T_g in production too (a method that heats the gas: HLC)
 
 
 # the long-range sums a sweep may use (--method); p3m and hlc also test the rate's stationarity
@@ -99,15 +102,18 @@ METHODS = {
 def design(quick, method="direct", production_blocks=None):
     """The sweep's :class:`Design` by mode and method; ``production_blocks`` overrides the mode's."""
     stationary = method != "direct"
+    # HLC heats a strongly repelling elastic gas by ~8 % of T_g per collision time
+    # (benchmarks/elastic_heating.py): its NVE production never becomes stationary
+    thermostat = method == "hlc"
     if production_blocks is not None:
         return replace(design(quick, method), production_blocks=production_blocks)
     if quick:
         return Design(216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15]), 1, False, 0.02,
-                      stationary)
+                      stationary, thermostat)
     # the pair-energy drift of a block-mean at N = 1000 and x ~ 8 is ~1.5 % of the kinetic energy
     # from noise alone (measured at N = 216: 3 %), hence a 5 % equilibrium criterion
     return Design(1000, 3, 4, np.array([0.0, 1, 2, 4, 6, 9, 12, 16, 20, 25, -0.05, -0.1, -0.15]), 50, True, 0.05,
-                  stationary)
+                  stationary, thermostat)
 
 
 def elastic_scene(nu, number, long_range_every, records_per_block=25, method="direct"):
@@ -146,7 +152,8 @@ def measure(nu, quick, method="direct", production_blocks=None):
     held = None if bound is None else np.tile(np.where(signed < 0, np.inf, bound), replicas)
     result = sweep.equilibrium_sweep(scene, strengths_for(scene, signed),
                                      replicas=replicas, production_blocks=plan.production_blocks,
-                                     thermalize=plan.thermalize, drift_tolerance=plan.drift_tolerance,
+                                     thermalize=plan.thermalize, thermostat=plan.thermostat,
+                                     drift_tolerance=plan.drift_tolerance,
                                      max_equilibration_blocks=10, strict=False, stationary_sigma=held)
     ratio = sweep.collision_ratio(scene, result)
     shaped = {key: getattr(ratio, key).reshape(replicas, signed.size)  # members: replicas outermost
@@ -340,15 +347,16 @@ QUICK_CAVEATS = (
     "resamples and understates the error; there the Hessian error is the one to read.")
 FULL_CAVEATS = (
     "our temperatures are hotter relative to the contact time (f0 t_c = 0.015), and each gas is equilibrated at "
-    "its design temperature (velocities rescaled until the pair energy stops drifting) before an NVE production, "
-    "while the thesis lets an NVE run find T_g(inf). Points whose ratio is so small that a replica counts fewer "
+    "its design temperature (velocities rescaled until the pair energy stops drifting) before an NVE production "
+    "(with HLC, which heats the gas, a rescaled one), while the thesis lets an NVE run find T_g(inf). Points whose ratio is so small that a replica counts fewer "
     f"than {MIN_COLLISIONS} collisions (low densities, large x), or whose replicas scatter beyond their Poisson "
     "errors (not yet stationary: at x >= 16 the structure relaxes slower than the pair-energy criterion tells), are "
     "listed but not fitted, so there the fits rest on a narrower x range than the thesis's.")
 
 
 METHOD_LABELS = {"direct": "minimum-image direct sum", "p3m": "P3M at 1e-3 (the true periodic sum)",
-                 "hlc": "HLC, monopoles, H = 2, inner cut-off sphere (the thesis's method)"}
+                 "hlc": "HLC, monopoles, H = 2, inner cut-off sphere (the thesis's method; velocities rescaled to "
+                        "T_g after every record in production too, since HLC heats a strongly repelling gas)"}
 
 
 STATIONARY_CAVEAT = (

@@ -164,3 +164,25 @@ def _dense_repelling_gas(number, records_per_block):
     p = scene.particles
     temperature = (0.015 / 1e-3 / float(theory.enskog_frequency(p.number / p.box_side**3, radius, 1.0, nu))) ** 2
     return scene.replace(particles={"temperature": temperature})
+
+
+def test_thermostatted_production_holds_a_gas_that_hlc_heats():
+    """HLC feeds energy into a strongly repelling gas (benchmarks/elastic_heating.py); with
+    ``thermostat`` the production is rescaled like the thermalized equilibration and stays at the
+    design temperature. N = 125, nu = 0.152, x = 9, HLC monopoles at H = 1 (the only level whose
+    cells hold a sphere here), after the same thermalized equilibration: over four production
+    blocks (~2.4 Enskog times) the NVE gas's last-block mean temperature rises by more than 10 %
+    (measured: 22 %), the rescaled one's stays within 5 % (2.1 %; each record is taken one record
+    interval after a rescaling, and a block-mean of 125 particles fluctuates by ~2 %, as in the
+    test above)."""
+    scene = _dense_repelling_gas(125, records_per_block=10).replace(
+        long_range={"method": "hlc", "levels": 1, "order": "m", "strength": -1e-30, "every": 10})
+    p = scene.particles
+    strength = [-2.0 * p.radius * 9.0 * p.temperature / p.mass]
+    runs = {thermostat: sweep.equilibrium_sweep(scene, strength, production_blocks=4, thermalize=True,
+                                                thermostat=thermostat, drift_tolerance=0.05,
+                                                max_equilibration_blocks=8, strict=False)
+            for thermostat in (False, True)}
+    heated, held = (float(runs[t].records["temperature"][:, -10:].mean()) / p.temperature for t in (False, True))
+    assert heated > 1.10, heated
+    assert abs(held - 1.0) < 0.05, held

@@ -93,7 +93,7 @@ def stationary_bound(members, false_alarm=0.01):
 
 def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, production_blocks=8,
                       block_time=None, drift_tolerance=0.02, min_equilibration_blocks=2,
-                      max_equilibration_blocks=20, thermalize=False, strict=True, shard=None,
+                      max_equilibration_blocks=20, thermalize=False, thermostat=False, strict=True, shard=None,
                       stationary_sigma=None, max_dropped_blocks=20):
     """Run an elastic ensemble over ``strengths`` x ``temperatures`` x ``replicas`` members.
 
@@ -115,7 +115,11 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         start holds more pair energy than the equilibrium of a strong repulsion; released, it
         heats the gas in NVE so much that x = E/(m T_g(inf)) saturates (at nu = 0.152 a design
         x = 25 ends at x ~ 10); rescaling removes that heat, so T_g(inf) stays at the initial
-        temperature and x at its design value. Production is NVE either way.
+        temperature and x at its design value. Production is NVE unless ``thermostat``.
+      thermostat: rescale after every record in production too, for a long-range method that
+        feeds energy into the gas (HLC heats a strongly repelling gas by ~8 % of T_g per
+        collision time, ``benchmarks/elastic_heating.py``): the collisions are then counted at
+        the design temperature rather than in a gas that heats without end.
       strict: raise if equilibrium is not reached within ``max_equilibration_blocks``; with
         False go on to production and leave the verdict per member to ``SweepResult.drift``.
       shard: spread the members over all devices (:func:`granjax.runtime.sharding.shard_members`); the
@@ -161,18 +165,22 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
         now = jax.vmap(observables.granular_temperature)(states.velocity, states.mass)
         return states.set(velocity=states.velocity * jnp.sqrt(target / now)[:, None, None])
 
+    def rescaled_block(states, neighbors):
+        # one record per call, each followed by the rescaling: the records see the gas before it
+        records = []
+        for _ in range(records_per_block):
+            states, neighbors, rec = advance(states, neighbors, 1)
+            states = rescaled(states)
+            records.append(rec)
+        return states, neighbors, _joined(records)
+
     previous, drifts = None, []
     for done in range(1, max_equilibration_blocks + 1):
         if thermalize:
-            records = []
-            for _ in range(records_per_block):
-                states, neighbors, rec = advance(states, neighbors, 1)
-                states = rescaled(states)
-                records.append(rec)
+            states, neighbors, rec = rescaled_block(states, neighbors)
             # at fixed T_g, equilibrium is when the pair energy stops drifting: what it would still
             # release per block is below drift_tolerance of the kinetic energy
-            current = np.mean([r["potential_energy"][:, -1] for r in records], axis=0)
-            scale = np.mean([r["kinetic_energy"][:, -1] for r in records], axis=0)
+            current, scale = rec["potential_energy"].mean(axis=1), rec["kinetic_energy"].mean(axis=1)
         else:
             states, neighbors, rec = block(states, neighbors)
             current, scale = rec["temperature"].mean(axis=1), None
@@ -192,9 +200,10 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
                 f"max_equilibration_blocks or block_time")
     equilibration_time = float(states.time[0])
     states = runner.reset_clocks(states)
+    production = rescaled_block if thermostat else block
     blocks, snapshots, dropped = [], [], 0
     for _ in range(production_blocks):
-        states, neighbors, rec = block(states, neighbors)
+        states, neighbors, rec = production(states, neighbors)
         blocks.append(rec)
         snapshots.append(np.asarray(states.position))
     trend = np.full(strength.shape, np.nan)
@@ -213,7 +222,7 @@ def equilibrium_sweep(scene, strengths, temperatures=None, *, replicas=1, produc
                     f"{dropped} more blocks (allowed: {bound[worst]:g}); raise max_dropped_blocks")
             break
         log.info("production: rate trend %.2f sigma (member %d); one more block", trend[worst], worst)
-        states, neighbors, rec = block(states, neighbors)
+        states, neighbors, rec = production(states, neighbors)
         blocks, snapshots, dropped = blocks[1:] + [rec], snapshots[1:] + [np.asarray(states.position)], dropped + 1
     return SweepResult(strength, temperature, replica, _joined(blocks), equilibration_time, states, np.stack(snapshots),
                        np.asarray(drifts).reshape(len(drifts), strength.size), trend, dropped)
