@@ -10,8 +10,9 @@ and the contact step alone, each a jitted block of
 steps timed after its warm-up call (median of ``repeats``), on the cores the process may use
 (run it under ``taskset -c 1`` for the thesis's single processor). A size whose state does not
 fit, or whose fixed H makes cells narrower than a particle, is recorded with the reason. Rows are
-saved as they are taken (``cost_scaling_rows.json``); a rerun into the same folder times only the
-rows still missing.
+saved as they are taken (``cost_scaling_rows.json``, with the machine record); a rerun into the
+same folder on the same host and cores times only the rows still missing (rows of another host are
+timed again: one file, one host).
 
     taskset -c 1 python -m experiments.cost_scaling [--quick] [--out experiments/results/cost_scaling]
 
@@ -85,12 +86,15 @@ def time_scene(scene, name, number, repeats):
 def measure(sizes, repeats, partial):
     """{name: {N: row}} where a row holds seconds_per_step, seconds_per_100_steps and steps, or
     the reason the size was not timed. Each row is saved to the JSON file ``partial`` as it is
-    taken, and rows already there are kept, so a run killed (say, by the kernel for memory) goes
-    on where it stopped."""
+    taken, and rows already there from this host (:func:`machine`, cores included) are kept, so
+    a run killed (say, by the kernel for memory) goes on where it stopped."""
     table = {}
     if partial.exists():
-        for name, rows in json.loads(partial.read_text()).items():
-            table[name] = {int(n): r for n, r in rows.items()}
+        saved = json.loads(partial.read_text())
+        if saved.get("machine") == machine():
+            table = {name: {int(n): r for n, r in rows.items()} for name, rows in saved["rows"].items()}
+        else:
+            print(f"{partial}: taken on another host or core count; timing every row again", flush=True)
     for number in sizes:
         for name, scene in variants(number).items():
             if number in table.get(name, {}):
@@ -110,9 +114,8 @@ def measure(sizes, repeats, partial):
                     row["skipped"] = f"{type(failed).__name__}: {str(failed).splitlines()[0][:300]}"
             table.setdefault(name, {})[number] = row
             print(name, json.dumps(row), flush=True)
-            tmp = partial.with_suffix(".tmp")
-            tmp.write_text(json.dumps({k: {str(n): r for n, r in v.items()} for k, v in table.items()}, indent=1))
-            tmp.replace(partial)
+            write_results(partial, {"rows": {k: {str(n): r for n, r in v.items()} for k, v in table.items()}},
+                          indent=1)
     return table
 
 

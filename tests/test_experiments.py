@@ -7,7 +7,7 @@ import time
 import numpy as np
 
 import granjax
-from experiments import cost_scaling, repulsive_cooling, validation
+from experiments import common, cost_scaling, repulsive_cooling, validation
 from granjax import theory
 from granjax.io.h5md import read_records
 
@@ -50,6 +50,19 @@ def test_cost_scaling_quick(tmp_path):
     assert abs(numbers["exponents"]["direct"]["vs_N"] - np.log(direct[1000] / direct[216]) / np.log(1000 / 216)) < 1e-9
     assert direct[1000] > 2.0 * direct[216]
     assert "hlc H=3, N = 216" in (tmp_path / "cost_scaling.md").read_text()
+
+
+def test_cost_scaling_resumes_only_rows_of_its_own_host(tmp_path):
+    """A killed cost_scaling run goes on from its rows file, but rows taken on another host or
+    core count are not mixed in: the file is written with this host's machine record, read back
+    whole, and refused under another one."""
+    partial = tmp_path / "cost_scaling_rows.json"
+    row = {"number": 216, "seconds_per_step": 1e-3}
+    common.write_results(partial, {"rows": {"direct": {"216": row}}})
+    assert cost_scaling.measure([], 1, partial) == {"direct": {216: row}}
+    saved = json.loads(partial.read_text())
+    partial.write_text(json.dumps({**saved, "machine": {**saved["machine"], "cores_usable": 64}}))
+    assert cost_scaling.measure([], 1, partial) == {}
 
 
 def test_thesis_size_cooling_deepens_and_resumes(tmp_path):
