@@ -302,21 +302,37 @@ def run_thesis_size(out, *, numbers=(1000, 5832), haff_times=(10.0, 30.0, 100.0)
     return numbers_out
 
 
+def arrhenius_points(measured, x_max=10.0):
+    """The points of the Arrhenius plot (Fig 4.11): x, ln(I/I0) and sigma(ln I) of every window
+    of the members with a barrier (``measured``: per member, the windows of :func:`analyse`) with
+    0 < x <= ``x_max`` (the default keeps windows with enough collisions)."""
+    xs, ys, es = [], [], []
+    for m in measured:
+        keep = (m["x"] > 0) & (m["x"] <= x_max) & (m["dissipation_ratio"] > 0)
+        xs += list(m["x"][keep])
+        ys += list(np.log(m["dissipation_ratio"][keep]))
+        # sigma(ln I) ~ sqrt(2/C): Poisson count, times sqrt(2) for the spread of the energy lost per collision
+        es += list(np.sqrt(2.0 / m["collisions"][keep]))
+    return xs, ys, es
+
+
+def recorded_arrhenius_slope(directory, x_max):
+    """(alpha, error) of eq 4.21 fitted to the windows with x <= ``x_max`` of the run recorded in
+    ``directory`` (its repulsive_cooling.h5): the slope of two runs over the same x range."""
+    with h5py.File(pathlib.Path(directory) / "repulsive_cooling.h5", "r") as f:
+        measured = [{k: v[()] for k, v in f[f"windows/member{member}"].items()} for member in range(f["x0"].size)]
+    return fitting.arrhenius_slope(*arrhenius_points(measured, x_max))
+
+
 def summarise(scene, records, x0, measured, predictions, wall, mode, method, out):
     p = scene.particles
     rows, numbers = [], {"members": []}
     names = ["Haff", "two-particle exp(-x)", "thesis eq 4.25/4.26", "Debye-Hueckel screened"]
     names += [name for name in (OUR_FIT,) if (0, name) in predictions]
-    # Arrhenius slope over the members with a barrier, windows with x <= 10 (enough collisions)
-    xs, ys, es = [], [], []
+    xs, ys, es = arrhenius_points(measured)
     for member, m in enumerate(measured):
         final = records["kinetic_energy"][member, -1]
         ratios = {name: final / predictions[(member, name)][-1] for name in names}
-        keep = (m["x"] > 0) & (m["x"] <= 10) & (m["dissipation_ratio"] > 0)
-        # sigma(ln I) ~ sqrt(2/C): Poisson count, times sqrt(2) for the spread of the energy lost per collision
-        xs += list(m["x"][keep])
-        ys += list(np.log(m["dissipation_ratio"][keep]))
-        es += list(np.sqrt(2.0 / m["collisions"][keep]))
         numbers["members"].append({"x0": float(x0[member]), "x_end": float(m["x"][-1]),
                                    "collisions": float(m["collisions"].sum()),
                                    "final_energy_over_prediction": {k: float(v) for k, v in ratios.items()}})

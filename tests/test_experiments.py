@@ -91,6 +91,10 @@ def test_thesis_size_cooling_deepens_and_resumes(tmp_path):
     assert abs(ratio - expected) < 3.0 * error
     assert ratio - 3.0 * error > float(theory.repulsive_correction(x))
     assert numbers[216]["duration_s"] == records[0].time[-1]
+    # the Arrhenius slope read back from the stage's file is the one its summary reported
+    assert np.isfinite(numbers[216]["alpha"])
+    np.testing.assert_allclose(repulsive_cooling.recorded_arrhenius_slope(tmp_path / "N216", 10.0),
+                               (numbers[216]["alpha"], numbers[216]["alpha_error"]), rtol=1e-12)
     assert (tmp_path / "repulsive_cooling_sizes.png").exists()
 
 
