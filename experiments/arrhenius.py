@@ -22,7 +22,7 @@ import time
 import h5py
 import numpy as np
 
-from experiments.common import machine_line, main_for, save_figure, with_outer_step, write_results
+from experiments.common import machine_line, main_for, save_figure, stamp_machine, with_outer_step, write_results
 from experiments.repulsive_cooling import analyse, setup, simulate_cooling
 from granjax import theory
 from granjax.runtime.host import configure_cpu, machine
@@ -90,6 +90,7 @@ def write(out, results, quick):
         r["thesis_barrier_alpha"] = thesis_barrier_slope(nu, r["x"], r["error"])
     tmp = out / "arrhenius.h5.tmp"
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         for nu, r in results.items():
             for key in ("x", "log_ratio", "error"):
                 f[f"nu_{nu}/{key}"] = np.asarray(r[key])

@@ -39,7 +39,7 @@ import numpy as np
 
 import granjax
 from experiments.barrier_sweep import recorded_fit
-from experiments.common import machine_line, main_for, save_figure, with_outer_step, write_results
+from experiments.common import machine_line, main_for, save_figure, stamp_machine, with_outer_step, write_results
 from experiments.repulsive_cooling import THESIS_MT0, CoolingCheckpoint, simulate_cooling
 from granjax import theory
 from granjax.analysis import structure
@@ -402,6 +402,7 @@ def summarise(scene, records, x0, restitution, chosen, measured, snapshots, f0, 
 def write_h5(path, scene, records, x0, strength, restitution, snapshots, run_info):
     tmp = path.with_suffix(".h5.tmp")
     with h5py.File(tmp, "w") as f:
+        stamp_machine(f)
         f.attrs["scene"] = json.dumps(scene.to_dict())
         f.attrs["run"] = json.dumps(run_info)
         f["time"], f["step"] = records.time, records.step
