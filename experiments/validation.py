@@ -268,6 +268,31 @@ def attractive_rows(results):
     return rows
 
 
+def instability_rows(results):
+    """Table 4.4: per density, how many runs' shear and density waves grow exactly on the side
+    of the thesis's thresholds r_sh and r_cl that its formulas say (the thesis ran no simulation
+    of them)."""
+    d = _load(results, "instability/instability.json")
+    if d is None:
+        return []
+    common = dict(N=1000, thesis_N=None, duration_s=None, thesis_duration_s=None,
+                  script="python -m experiments.instability" + (" --quick" if d["quick"] else ""),
+                  wall_s=d["wall_seconds"])
+    rows = []
+    for nu, entry in d["densities"].items():
+        members = entry["members"]
+        restitutions = ", ".join(f"{m['restitution']:.2f}" for m in members)
+        for wave, threshold, below, grew in (("shear", "r_sh", "below_r_sh", "shear_grew"),
+                                             ("density", "r_cl", "below_r_cl", "density_grew")):
+            agree = sum(m[below] == m[grew] for m in members)
+            rows.append(row("Table 4.4", f"runs whose {wave} wave grows exactly when r < {threshold} "
+                            f"= {entry[threshold]:.2f}, nu = {nu}", len(members), agree, None,
+                            note=f"r = {restitutions}; {d['collisions_per_particle']:g} collisions per particle in "
+                            "Haff's scaled time, one run each; the thesis quotes the thresholds but ran no "
+                            "simulation of them", **common))
+    return rows
+
+
 def cost_rows(results):
     """Sec 3.8 and Fig 3.9: the 9e6-step run at N = 5832, in days, and the scaling exponents."""
     d = _load(results, "cost_scaling/cost_scaling.json")
@@ -424,7 +449,7 @@ def ring_methods_rows(results):
 
 
 BUILDERS = (cost_rows, haff_rows, repulsive_rows, theory_cooling_rows, size_rows, arrhenius_rows, barrier_rows,
-            attractive_rows, ring_step_rows, ring_methods_rows, ring_rows, ring_gravity_rows)
+            attractive_rows, instability_rows, ring_step_rows, ring_methods_rows, ring_rows, ring_gravity_rows)
 
 
 def collect(results):
