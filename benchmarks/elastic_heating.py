@@ -18,6 +18,7 @@ import numpy as np
 
 from benchmarks.timing import arguments, machine, write_report
 from experiments import barrier_sweep
+from experiments.common import save_figure
 from granjax import theory
 from granjax.runtime.host import configure_cpu
 from granjax.studies import sweep
@@ -98,9 +99,7 @@ def plot(report, path):
         ax.set(xlabel="x = E/(m T_g)", title=f"nu = {nu}")
     axes[0][0].set_ylabel("|dT_g/dt| / (T_g f0_E)")
     axes[0][0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 if __name__ == "__main__":
