@@ -4,6 +4,7 @@ import json
 import pathlib
 import time
 
+import h5py
 import numpy as np
 
 import granjax
@@ -263,3 +264,123 @@ def test_cooling_killed_midway_resumes_from_its_checkpoint(tmp_path):
     np.testing.assert_array_equal(resumed.time, reference.time)
     for name in reference.values:
         np.testing.assert_array_equal(resumed[name], reference[name])
+
+
+def test_ring_spreading_quick(tmp_path):
+    """Figs 5.6-5.8's pipeline (quick: 300 cells, four (alpha, beta) sets). With constant viscosity
+    the solver follows Pringle's exact solution within 1e-3 of the peak (a second-order scheme:
+    2.9e-4 at this grid, falling as the cell width squared); the flux form conserves mass to
+    round-off and keeps tau >= 0. A narrow ring with constant viscosity diffuses as
+    d tau/dt = 3 nu d^2 tau/dR^2, so its variance grows by 6 nu t = theta/2 in R_0^2 (theta =
+    12 nu t/R_0^2): dV/dtheta = 0.5, corrected at the order of V itself (<= 0.022), hence 3 %.
+    With nu* proportional to tau (beta = 1) the viscosity is nowhere above tau_max nu_0, so the ring
+    spreads at most tau_max times as fast as with beta = 0 (Fig 5.7)."""
+    from experiments import ring_spreading
+
+    numbers = ring_spreading.run(tmp_path, quick=True)
+    assert numbers["pringle_max_error_over_peak"] < 1e-3
+    for key, entry in numbers["sets"].items():
+        assert entry["mass_drift"] < 1e-12 and entry["min_tau"] > -1e-12, key
+    free = numbers["sets"]["0.0,0.0"]["slope_dV_dtheta"]
+    assert abs(free / 0.5 - 1.0) < 0.03
+    with h5py.File(tmp_path / "ring_spreading.h5", "r") as f:
+        peak = float(f["alpha_0.0_beta_1.0/md/optical_depth"][0].max())
+    assert numbers["sets"]["0.0,1.0"]["slope_dV_dtheta"] < peak * free
+    assert (tmp_path / "ring_spreading.png").exists() and (tmp_path / "ring_spreading.md").exists()
+
+
+def test_ring_timestep_quick(tmp_path):
+    """Figs 5.3-5.4's pipeline (quick: 30 ring grains, direct self-gravity). Eq 5.9 at contact with
+    the central body gives the thesis's 0.11 s and 6.06 s (to its quoted digits); the advisor
+    refuses a_c = 0.001 and accepts 0.02. Dropped from R_0/3, the grain gains
+    G M_c (1/(a + a_c) - 3/R_0) per unit mass before it bounces off a_c = 0.02: the ring's kinetic
+    energy peaks at 1 + that over its start (0.5 N G M_c/R_0 plus the drop's own), within the
+    infall of one record interval (2 % of the gain). With a_c = 0.001 it reaches the point mass:
+    the energy rises far past what a bounce off that surface would give (measured 20x) and the
+    watchdog stops the run."""
+    from experiments import ring_timestep
+    from granjax import rings
+
+    numbers = ring_timestep.run(tmp_path, quick=True)
+    limits = numbers["contact_limit"]
+    assert round(limits["0.001"]["eq_5_9_at_contact"], 2) == 0.11
+    assert round(limits["0.02"]["eq_5_9_at_contact"], 2) == 6.06
+    assert limits["0.001"]["advisor"].startswith("refused") and limits["0.02"]["advisor"].startswith("accepted")
+    scene = rings.thesis_ring(number=30)
+    gm, ring_radius, drop = scene.central_parameter, scene.ring_radius, scene.ring_radius / 3.0
+    start = 0.5 * scene.number * gm / ring_radius + 0.5 * 0.05**2 * gm / drop
+    peak = {radius: 1.0 + gm * (1.0 / (scene.particle_radius + radius) - 1.0 / drop) / start for radius in (0.02, 0.001)}
+    bounced, fallen = numbers["runs"]["0.02"], numbers["runs"]["0.001"]
+    assert abs(bounced["max_kinetic_ratio"] - peak[0.02]) < 0.02 * (peak[0.02] - 1.0)
+    assert bounced["watchdog"] == "ran to the end" and bounced["finite"]
+    assert fallen["max_kinetic_ratio"] > 5.0 * peak[0.001]
+    assert fallen["watchdog"].startswith("energy watchdog")
+    assert (tmp_path / "ring_timestep.png").exists() and (tmp_path / "ring_timestep.md").exists()
+
+
+def test_haff_quick(tmp_path):
+    """Figs 4.3-4.5's pipeline (quick: N = 1000, r = 0.9, two members, f0_E(0) t = 8). The energy
+    follows Haff's law (eq 4.16's solution, 1/6 in the denominator) within 3 %: the thesis-size
+    run's largest deviation at r = 0.9 is 2.1 %, from the soft contacts and the Sonine correction,
+    not from statistics. Eq 4.14 as printed (1/2) predicts half the energy that is left. The
+    collisions counted match the Enskog integral within three Poisson errors plus the 1 % deficit
+    that the thesis-size run measures at r = 0.9 (0.9917 +- 0.0017)."""
+    from experiments import haff
+
+    entry = haff.run(tmp_path, quick=True)["0.90"]
+    assert entry["number"] == 1000 and entry["collision_times"] > 7.9
+    assert entry["max_energy_error"] < 0.03
+    assert abs(entry["final_energy_ratio"] / entry["final_haff_ratio"] - 1.0) < 0.03
+    assert entry["final_thesis_printed_ratio"] < 0.6 * entry["final_energy_ratio"]
+    assert abs(entry["collision_ratio"] - 1.0) < 3.0 / np.sqrt(entry["collisions_total"]) + 0.01
+    for name in ("haff.json", "haff.md", "haff.png", "haff_r0.90.h5"):
+        assert (tmp_path / name).exists()
+
+
+def test_instability_quick(tmp_path):
+    """Table 4.4's pipeline (quick: N = 1000, nu = 0.152 and 0.300, 100 collisions per particle in
+    Haff's scaled time). The thresholds from the thesis's formula match Table 4.4 where its digits
+    are printed (nu = 0.152: r_cl = 0.48, r_sh = 0.89). A verdict is asserted for runs above a
+    threshold (a wave that does not grow stays near 1, far below the verdict bounds 5 and 1) and
+    for runs at least 0.15 below it, where the predicted growth of ln A per collision,
+    (r_sh^2 - r^2)/3 >= 0.04, gives a factor of e^4 or more over the run; just below a threshold
+    single runs scatter across the verdict bound (the module docstring). A grown shear wave drives
+    density fluctuations beyond linear theory (S = 0.89 at nu = 0.152, r = 0.70, above r_cl), so the
+    density verdict above r_cl is asserted where the shear wave did not grow. Shear waves grow where linear
+    hydrodynamics predicts a growth above 0.05 per collision, and their fitted slope is positive."""
+    from experiments import instability
+
+    numbers = instability.run(tmp_path, quick=True)
+    dilute = numbers["densities"]["0.152"]
+    assert round(dilute["r_cl"], 2) == 0.48 and round(dilute["r_sh"], 2) == 0.89
+    for nu, entry in numbers["densities"].items():
+        for member in entry["members"]:
+            r = member["restitution"]
+            if abs(r - entry["r_sh"]) >= 0.15 or r > entry["r_sh"]:
+                assert member["shear_grew"] == (r < entry["r_sh"]), (nu, r)
+            if (r > entry["r_cl"] and not member["shear_grew"]) or entry["r_cl"] - r >= 0.15:
+                assert member["density_grew"] == (r < entry["r_cl"]), (nu, r)
+            if member["shear_growth_predicted"] > 0.05:
+                assert member["shear_growth_per_collision"] > 3.0 * member["shear_growth_error"], (nu, r)
+    for name in ("instability.h5", "instability.json", "instability.md", "instability.png"):
+        assert (tmp_path / name).exists()
+
+
+def test_repulsive_cooling_quick(tmp_path):
+    """Figs 4.7-4.9's pipeline (quick: N = 216, nu = 0.076, three Haff times). The barrier thins
+    the collisions: the member at x(0) = 1.46 collides far less than the neutral one (by more than
+    ten Poisson errors). Where the barrier matters (x(0) >= 0.1) the thesis's eq 4.25/4.26
+    predicts the final energy better than Haff's law and better than the two-particle exp(-x),
+    and the fitted alpha of eq 4.25 agrees with the thesis's formula over the same windows
+    within three of its standard errors."""
+    numbers = repulsive_cooling.run(tmp_path, quick=True)
+    neutral, *charged = numbers["members"]
+    assert neutral["x0"] == 0.0
+    assert neutral["collisions"] - charged[-1]["collisions"] > 10.0 * np.sqrt(neutral["collisions"] + charged[-1]["collisions"])
+    for member in charged:
+        if member["x0"] >= 0.1:
+            over = {k: abs(np.log(v)) for k, v in member["final_energy_over_prediction"].items()}
+            assert over["thesis eq 4.25/4.26"] < min(over["Haff"], over["two-particle exp(-x)"]), member["x0"]
+    assert abs(numbers["alpha"] - numbers["alpha_thesis_eq_4_25_same_windows"]) < 3.0 * numbers["alpha_error"]
+    for name in ("repulsive_cooling.h5", "repulsive_cooling.json", "repulsive_cooling.md", "repulsive_cooling.png"):
+        assert (tmp_path / name).exists()
