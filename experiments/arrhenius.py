@@ -12,7 +12,9 @@ slope through the origin over x <= 10 (sigma(ln I) = sqrt(2/C) per window).
 Full: N = 1000 (the thesis's), ten Haff times, the thesis's m T_g(0) = 1e-10 J; the direct sum is
 kicked every K steps with K chosen by granjax (``long_range.every = 0``, the rule of
 :mod:`granjax.scenes.choice`: K = 50 here, whose energy error is stated in the summary).
-Quick: N = 216, three Haff times, f0 t_c = 0.03 (overlaps reach ~0.2 a at nu = 0.010), K = 1.
+Quick: N = 216, three Haff times, f0 t_c = 0.03 (overlaps reach ~0.2 a at nu = 0.010), K by the
+same rule (2, 10, 25 and 50 at the four densities: the hot start's speed shortens the step).
+``--densities`` runs a subset (CI runs the quick mode at nu = 0.152 alone).
 """
 
 import json
@@ -31,14 +33,13 @@ from granjax.studies import fitting
 DENSITIES = (0.010, 0.038, 0.076, 0.152)
 
 
-def run(out, quick=False):
+def run(out, quick=False, densities=DENSITIES):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = {}
-    for nu in DENSITIES:
+    for nu in densities or DENSITIES:
         scene, x0, strength = setup(quick, nu, strengths=(0.0, 2e8, 2e9))
-        if not quick:
-            scene = with_outer_step(scene, strength)
+        scene = with_outer_step(scene, strength)
         start = time.perf_counter()
         records, f0, tau = simulate_cooling(scene, strength, 3.0 if quick else 10.0)
         measured, _ = analyse(scene, records, x0, strength, f0)
@@ -77,7 +78,7 @@ def reanalyse(out):
     previous = json.loads((out / "arrhenius.json").read_text())
     results = {}
     with h5py.File(out / "arrhenius.h5", "r") as f:
-        for nu in DENSITIES:
+        for nu in (nu for nu in DENSITIES if str(nu) in previous):
             entry = previous[str(nu)]
             results[nu] = {**entry, **{key: f[f"nu_{nu}/{key}"][()].tolist() for key in ("x", "log_ratio", "error")}}
     return write(out, results, previous["quick"])
@@ -155,7 +156,10 @@ def write(out, results, quick):
 
 
 def main(argv=None):
-    main_for(__doc__, "arrhenius", run, argv)
+    def options(parser):
+        parser.add_argument("--densities", type=float, nargs="+", choices=DENSITIES, help="run only these (default: all)")
+
+    main_for(__doc__, "arrhenius", run, argv, options)
 
 
 if __name__ == "__main__":

@@ -384,3 +384,21 @@ def test_repulsive_cooling_quick(tmp_path):
     assert abs(numbers["alpha"] - numbers["alpha_thesis_eq_4_25_same_windows"]) < 3.0 * numbers["alpha_error"]
     for name in ("repulsive_cooling.h5", "repulsive_cooling.json", "repulsive_cooling.md", "repulsive_cooling.png"):
         assert (tmp_path / name).exists()
+
+
+def test_arrhenius_quick_at_the_densest_gas(tmp_path):
+    """Fig 4.11's pipeline (quick: N = 216, three Haff times, here nu = 0.152 alone). The barrier
+    suppresses the dissipation: the Arrhenius slope is positive by more than ten standard errors,
+    and it agrees with the slope that the thesis's own barrier (eq 4.25 with eq 4.26) gives over the
+    same windows within four of them (the errors count the Poisson noise per window only; the hot
+    start adds a bias the page states). The neutral member dissipates at Haff's rate within 5 %
+    (three Poisson errors of its ~3000 collisions, plus the soft contacts' 1-2 % deficit)."""
+    from experiments import arrhenius
+
+    entry = arrhenius.run(tmp_path, quick=True, densities=(0.152,))["0.152"]
+    assert entry["number"] == 216 and entry["every"] == 50
+    assert entry["alpha"] > 10.0 * entry["alpha_error"]
+    assert abs(entry["alpha"] - entry["thesis_barrier_alpha"]) < 4.0 * entry["alpha_error"]
+    assert abs(entry["haff_offset"] - 1.0) < 0.05
+    for name in ("arrhenius.h5", "arrhenius.json", "arrhenius.md", "arrhenius.png"):
+        assert (tmp_path / name).exists()
