@@ -3,7 +3,7 @@
 The same cooling run (r = 0.85, periodic box, elastic equilibration first) with each long-range
 method in turn: the thesis's N^2 reference (minimum image with the shifted force of eq 3.18 at
 r_oco = L/2, as in Fig 3.10), HLC with monopoles ("m") and with quadrupoles ("m+q"), and the
-true neutralised periodic sum (PME), which has a controlled accuracy (tests/test_pme.py). One
+true neutralised periodic sum (P3M at tolerance 1e-3, tests/test_p3m_periodic.py). One
 vmapped ensemble per method and density, one member per strength: c_b = 2e7 and 2e8
 (repulsive) and c_e = -2e7 (attractive), with x(0) = E/(m T_g(0)) as in the thesis at m T_g(0) =
 1e-10 J (the scaling of experiments/repulsive_cooling.py). Measured: m T_g(t)/|E| per member and
@@ -13,10 +13,12 @@ the temperature of N particles, sqrt(2/(3N)) relative, for two consecutive recor
     python -m experiments.method_cooling [--quick] [--out experiments/out/method_cooling]
     python -m experiments.method_cooling --thesis-size [--haff-times 1 3 8]
 
-Quick mode: N = 216, HLC H = 1 with the 27-cell near field, 0.2 Haff times; this shows the
-pipeline, not the thesis's parting, which sets in once m T_g < E_b (x > 1), reached only at
-c_b = 2e8 after several Haff times. Full mode: N = 4913, H = 2 and the inner cut-off sphere (the
-thesis's choices), 8 Haff times (days on this machine).
+Every method is kicked every 25 steps. Quick mode: N = 216, HLC H = 1 with the 27-cell near
+field, 0.2 Haff times; this shows the pipeline, not the thesis's parting, which sets in once
+m T_g < E_b (x > 1), reached only at c_b = 2e8 after several Haff times (``--densities`` runs a
+subset; CI runs nu = 0.152). Full mode: N = 4913, H = 2 and the inner cut-off sphere (the
+thesis's choices), 8 Haff times in one sitting; the thesis-size mode does the same and more in
+checkpointed stages.
 
 Thesis-size mode (:func:`run_thesis_size`): N = 4913 (Fig 3.10's), every method kicked every 25
 steps (K dt = t_c/2, the same splitting for all, so their differences are their force errors):
@@ -47,19 +49,11 @@ THESIS_STRENGTHS = (2e7, 2e8, -2e7)  # c_b, c_b, c_e of Figs 3.11 and 3.12
 DENSITIES = (0.010, 0.152)
 
 
-def methods(levels, near_field):
-    return {
-        "N^2 shifted": {"method": "direct", "images": "shifted"},
-        "HLC m": {"method": "hlc", "levels": levels, "order": "m", "near_field": near_field},
-        "HLC m+q": {"method": "hlc", "levels": levels, "order": "m+q", "near_field": near_field},
-        "PME": {"method": "pme"},
-    }
-
-
-def thesis_size_methods(levels=(2, 3)):
-    """The thesis-size comparison's methods, each kicked every 25 steps."""
+def thesis_size_methods(levels=(2, 3), near_field="sphere"):
+    """The comparison's methods, each kicked every 25 steps (K dt = t_c/2, the same splitting for
+    all, so their differences are their force errors)."""
     every = {"every": 25}
-    hlc = {f"HLC {order} H={h}": {"method": "hlc", "levels": h, "order": order, "near_field": "sphere", **every}
+    hlc = {f"HLC {order} H={h}": {"method": "hlc", "levels": h, "order": order, "near_field": near_field, **every}
            for h in levels for order in ("m", "m+q")}
     return {"N^2 shifted": {"method": "direct", "images": "shifted", **every}, **hlc,
             "P3M 1e-3": {"method": "p3m", "tolerance": 1e-3, **every}}
@@ -121,20 +115,20 @@ def parting(reference, other, number):
     return int(both[0]) if both.size else None
 
 
-def run(out, quick=False):
+def run(out, quick=False, densities=DENSITIES):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     # quick: the 27-cell near field, 5x cheaper than the inner cut-off sphere at N = 216 and H = 1
     number, levels, near_field, haff_times = (216, 1, "cells", 0.2) if quick else (4913, 2, "sphere", 8.0)
     curves, numbers = {}, {"quick": quick, "number": number, "levels": levels, "near_field": near_field,
-                           "haff_times": haff_times, "runs": []}
+                           "haff_times": haff_times, "every": 25, "runs": []}
     start = time.perf_counter()
-    for nu in DENSITIES:
+    for nu in densities or DENSITIES:
         scene, x0, strength = setup(quick, volume_fraction=nu, strengths=THESIS_STRENGTHS)
         scene = scene.replace(particles={"number": number})
         p = scene.particles
         energy = np.abs(np.asarray(theory.contact_energy(strength, p.mass, p.radius)))
-        for name, long_range in methods(levels, near_field).items():
+        for name, long_range in thesis_size_methods((levels,), near_field).items():
             began = time.perf_counter()
             records, _, tau = simulate_cooling(scene.replace(long_range=long_range), strength, haff_times)
             curves[(nu, name)] = (records.time, p.mass * records["temperature"] / energy[:, None])
@@ -144,6 +138,7 @@ def run(out, quick=False):
         numbers[f"x0 nu={nu}"] = [float(x) for x in x0]
     numbers["wall_seconds"] = time.perf_counter() - start
     numbers["comparison"] = compare(curves, number)
+    numbers["comparison_to_periodic"] = compare(curves, number, "P3M 1e-3")
     write_h5(out / "method_cooling.h5", curves, numbers)
     plot(out / "method_cooling.png", curves)
     summarise(out / "method_cooling.md", numbers)
@@ -193,8 +188,7 @@ def plot(path, curves, strengths=THESIS_STRENGTHS):
     names = list(dict.fromkeys(name for _, name in curves))
     fig, axes = plt.subplots(len(densities), len(strengths), figsize=(5 * len(strengths), 4 * len(densities)),
                              squeeze=False)
-    styles = {"N^2 shifted": "k-", "HLC m": "s", "HLC m+q": "o", "PME": "r--", "P3M 1e-3": "r--",
-              "HLC m H=2": "s", "HLC m+q H=2": "o", "HLC m H=3": "v", "HLC m+q H=3": "^"}
+    styles = {"N^2 shifted": "k-", "P3M 1e-3": "r--", "HLC m H=1": "s", "HLC m+q H=1": "o", "HLC m H=2": "s", "HLC m+q H=2": "o", "HLC m H=3": "v", "HLC m+q H=3": "^"}
     for row, nu in enumerate(densities):
         for member, c in enumerate(strengths):
             ax = axes[row, member]
@@ -210,9 +204,10 @@ def plot(path, curves, strengths=THESIS_STRENGTHS):
 
 QUICK_NOTE = ("The quick mode stays at m T_g > E for c = 2e7 and c_b = 2e8 alike (x(0) = 0.015 and 0.15, growing "
               "~1.4x in 0.2 Haff times), so it cannot show that parting; its ratios measure how far the methods "
-              "differ in the hot regime. PME is the true periodic sum; N^2 with the shifted cut-off and HLC both "
+              "differ in the hot regime. P3M is the true periodic sum; N^2 with the shifted cut-off and HLC both "
               "leave out or alter the images beyond r_oco. With H = 1 and the 27-cell near field a periodic HLC "
-              "has no far field left, so 'HLC m' and 'HLC m+q' are the same sum there and agree to the last digit.")
+              "has no far field left, so 'HLC m H=1' and 'HLC m+q H=1' are the same sum there and agree to the "
+              "last digit.")
 
 
 def summarise(path, numbers):
@@ -270,7 +265,10 @@ def main(argv=None):
     parser.add_argument("--out", default="experiments/results/method_cooling_thesis")
     known, _ = parser.parse_known_args(argv)
     if not known.thesis_size:
-        return main_for(__doc__, "method_cooling", run, argv)
+        def options(parser):
+            parser.add_argument("--densities", type=float, nargs="+", choices=DENSITIES, help="run only these (default: all)")
+
+        return main_for(__doc__, "method_cooling", run, argv, options)
     numbers = run_thesis_size(known.out, number=known.number, haff_times=known.haff_times)
     print(json.dumps({k: v for k, v in numbers.items() if k != "runs"}, indent=2, default=float))
 

@@ -52,7 +52,7 @@ def _load(results, name):
 # the full-mode sweeps (N = 1000) by folder: the minimum image, the true periodic sum, the thesis's HLC
 BARRIER_SWEEPS = (("barrier_sweep_full", "direct", ""),
                   ("barrier_sweep_p3m", "p3m", " (P3M, the true periodic sum)"),
-                  ("barrier_sweep_hlc", "hlc", " (HLC, the thesis's method)"))
+                  ("barrier_sweep_hlc", "hlc", " (HLC, the thesis's method, thermostatted)"))
 
 
 def barrier_rows(results):

@@ -402,3 +402,60 @@ def test_arrhenius_quick_at_the_densest_gas(tmp_path):
     assert abs(entry["haff_offset"] - 1.0) < 0.05
     for name in ("arrhenius.h5", "arrhenius.json", "arrhenius.md", "arrhenius.png"):
         assert (tmp_path / name).exists()
+
+
+def test_method_cooling_quick_at_the_densest_gas(tmp_path):
+    """Figs 3.11-3.12's pipeline (quick: N = 216, nu = 0.152, every method kicked every 25 steps,
+    0.2 Haff times). In this hot regime (m T_g/|E| >= 4.8) no method parts from the N^2 run or
+    from the true periodic sum (P3M) by more than three standard errors of the temperature of N
+    particles, 3 sqrt(2/(3N)). With H = 1 and the 27-cell near field a periodic HLC has no far
+    field, so its monopole and quadrupole runs are the same sum to the last digit."""
+    from experiments import method_cooling
+
+    numbers = method_cooling.run(tmp_path, quick=True, densities=(0.152,))
+    assert {r["method"] for r in numbers["runs"]} == {"N^2 shifted", "HLC m H=1", "HLC m+q H=1", "P3M 1e-3"}
+    for row in numbers["comparison"] + numbers["comparison_to_periodic"]:
+        assert row["parts_at_time"] is None, row
+        assert abs(row["final_ratio"] - 1.0) < 3.0 * np.sqrt(2.0 / (3.0 * numbers["number"])), row
+    finals = {(r["c"], r["method"]): r["final_ratio"] for r in numbers["comparison"]}
+    for c in method_cooling.THESIS_STRENGTHS:
+        assert finals[(c, "HLC m H=1")] == finals[(c, "HLC m+q H=1")]
+    for name in ("method_cooling.h5", "method_cooling.json", "method_cooling.md", "method_cooling.png"):
+        assert (tmp_path / name).exists()
+
+
+def test_barrier_sweep_quick_at_the_thesis_density(tmp_path):
+    """Figs 4.12-4.13's pipeline (quick: N = 216, nu = 0.076 alone, x to 4.5, two replicas). The
+    fitted beta and gamma of eq 4.24 and delta of eq 4.25 agree with Table 4.2 (the thesis's
+    N = 1000 sweeps) within three of their fit errors (measured 1.1 sigma at most). With a single
+    density eq 4.26, which ties the densities together, is reported as undetermined, not fitted."""
+    from experiments import barrier_sweep
+
+    numbers = barrier_sweep.run(tmp_path, quick=True, densities=(0.076,))
+    entry, thesis = numbers["densities"]["0.076"], theory.THESIS_TABLE_4_2[0.076]
+    assert len(entry["x"]) == 9 and all(entry["fitted"])
+    for name in ("beta", "gamma", "delta"):
+        assert abs(entry[name]["value"] - thesis[name]) < 3.0 * entry[name]["error"], name
+    assert set(numbers["eq_4_26"]["undetermined"]) == set(numbers["eq_4_26"]["parameters"])
+    for name in ("barrier_sweep.h5", "barrier_sweep.json", "barrier_sweep.md", "barrier_sweep.png", "nu_0.076.h5"):
+        assert (tmp_path / name).exists()
+
+
+def test_attractive_cooling_quick_at_the_densest_gas(tmp_path):
+    """Figs 4.16-4.23's pipeline (quick: N = 216, nu = 0.152, c_e four times the thesis's -2e7 at
+    r = 0.85 and 0.95). Both members leave the homogeneous state before the bare Jeans threshold of
+    the box (the excluded volume's S(2 pi/L) < 1 stabilises the dense gas), and the two
+    independent signs of it agree: the collision rate's rise beyond eq 4.27's 2 - exp(-x) and the
+    first inhomogeneous configuration (count dispersion and largest cluster) lie within 10 % of
+    each other in time. The more dissipative member cools faster, clusters first and agglomerates
+    well before the end (measured at 1.3 s of 3.0 s)."""
+    from experiments import attractive_cooling
+
+    numbers = attractive_cooling.run(tmp_path, quick=True, densities=(0.152,))["0.152"]
+    dissipative, elastic = numbers["members"]
+    for member in (dissipative, elastic):
+        assert 0.0 < member["onset_thermal_energy"] < numbers["jeans_thermal_energy"]
+        assert abs(member["first_inhomogeneous_snapshot"] / member["onset_time"] - 1.0) < 0.1
+    assert dissipative["final_regime"] == "agglomerate"
+    assert dissipative["onset_time"] < elastic["onset_time"]
+    assert (tmp_path / "nu_0.152" / "attractive_cooling.h5").exists()
