@@ -24,7 +24,9 @@ import time
 import h5py
 import numpy as np
 
-from experiments.common import machine_line, main_for, save_figure, stamp_machine, with_outer_step, write_results
+from experiments.common import (
+    densities_option, machine_line, main_for, save_figure, stamp_machine, with_outer_step, write_results
+)
 from experiments.repulsive_cooling import analyse, setup, simulate_cooling
 from granjax import theory
 from granjax.runtime.host import configure_cpu, machine
@@ -156,10 +158,7 @@ def write(out, results, quick):
 
 
 def main(argv=None):
-    def options(parser):
-        parser.add_argument("--densities", type=float, nargs="+", choices=DENSITIES, help="run only these (default: all)")
-
-    main_for(__doc__, "arrhenius", run, argv, options)
+    main_for(__doc__, "arrhenius", run, argv, densities_option(DENSITIES))
 
 
 if __name__ == "__main__":

@@ -29,6 +29,8 @@ times of r = 0.85 (2.6e6 steps at nu = 0.076, 1.1e6 at 0.152, 2.4e7 at 0.010: ho
 one core). Each density checkpoints to OUT[/nu_<nu>]/attractive_cooling.ckpt every 5 minutes and
 continues from it when run again; a density whose data OUT[/nu_<nu>]/attractive_cooling.h5 holds
 is analysed again, not rerun (pass --densities to run some of them).
+Both modes kick the direct sum every K steps by granjax's rule for the strongest attraction
+(:func:`experiments.common.with_outer_step`: the infall speed shortens the step).
 """
 
 import json
@@ -39,7 +41,9 @@ import numpy as np
 
 import granjax
 from experiments.barrier_sweep import recorded_fit
-from experiments.common import machine_line, main_for, save_figure, stamp_machine, with_outer_step, write_results
+from experiments.common import (
+    densities_option, machine_line, main_for, save_figure, stamp_machine, with_outer_step, write_results
+)
 from experiments.repulsive_cooling import THESIS_MT0, CoolingCheckpoint, simulate_cooling
 from granjax import theory
 from granjax.analysis import structure
@@ -269,8 +273,7 @@ def run_density(out, quick=False, haff_times=None, volume_fraction=0.076):
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scene, x0, strength, restitution = setup(quick, volume_fraction)
-    if not quick:
-        scene = with_outer_step(scene, strength)
+    scene = with_outer_step(scene, strength)
     tracker = RegimeTracker(scene, snapshot_member(members(quick, volume_fraction)))
     checkpoint = CoolingCheckpoint(out / "attractive_cooling.ckpt")
     records, f0, _ = simulate_cooling(scene, strength, haff_times or (7.0 if quick else 30.0), restitution=restitution,
@@ -500,11 +503,7 @@ def plot_regimes(path, scene, snapshots, member):
 
 
 def main(argv=None):
-    def options(parser):
-        parser.add_argument("--densities", type=float, nargs="+", choices=(0.076, *OTHER_DENSITIES),
-                            help="run only these (default: all)")
-
-    main_for(__doc__, "attractive_cooling", run, argv, options)
+    main_for(__doc__, "attractive_cooling", run, argv, densities_option((0.076, *OTHER_DENSITIES)))
 
 
 if __name__ == "__main__":

@@ -108,7 +108,7 @@ def design(quick, method="direct", production_blocks=None):
     if production_blocks is not None:
         return replace(design(quick, method), production_blocks=production_blocks)
     if quick:
-        return Design(216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15]), 1, False, 0.02,
+        return Design(216, 2, 3, np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, -0.05, -0.1, -0.15]), 50, False, 0.02,
                       stationary, thermostat)
     # the pair-energy drift of a block-mean at N = 1000 and x ~ 8 is ~1.5 % of the kinetic energy
     # from noise alone (measured at N = 216: 3 %), hence a 5 % equilibrium criterion

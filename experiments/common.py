@@ -28,6 +28,14 @@ def main_for(doc, name, run, argv=None, options=None):
     print(json.dumps(run(out, quick, **more), indent=2, default=float))
 
 
+def densities_option(choices):
+    """An ``options`` for :func:`main_for`: ``--densities`` runs a subset of ``choices``."""
+    def options(parser):
+        parser.add_argument("--densities", type=float, nargs="+", choices=choices, help="run only these (default: all)")
+
+    return options
+
+
 def save_figure(fig, path):
     """Lay out, write as a 120 dpi PNG and close."""
     import matplotlib.pyplot as plt

@@ -38,7 +38,7 @@ import h5py
 import numpy as np
 
 from experiments.common import (
-    main_for, run_members, save_figure, stack_members, stage_wall, stamp_machine, write_results, write_summary
+    densities_option, main_for, run_members, save_figure, stack_members, stage_wall, stamp_machine, write_results, write_summary
 )
 from experiments.repulsive_cooling import setup, simulate_cooling, stage_duration
 from granjax import theory
@@ -49,7 +49,7 @@ THESIS_STRENGTHS = (2e7, 2e8, -2e7)  # c_b, c_b, c_e of Figs 3.11 and 3.12
 DENSITIES = (0.010, 0.152)
 
 
-def thesis_size_methods(levels=(2, 3), near_field="sphere"):
+def compared_methods(levels=(2, 3), near_field="sphere"):
     """The comparison's methods, each kicked every 25 steps (K dt = t_c/2, the same splitting for
     all, so their differences are their force errors)."""
     every = {"every": 25}
@@ -63,11 +63,12 @@ def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=D
                     levels=(2, 3)):
     """Figs 3.11 and 3.12 at the thesis's N, deepened stage by stage (see the module docstring):
     ``out/nu{nu}/{method}/c{k}.h5`` per run, ``out/walls.json`` their wall times, and after every
-    stage method_cooling.{h5,png,md,json} in ``out``."""
+    density of every stage method_cooling.{h5,png,md,json} in ``out`` (``densities_done`` names
+    the densities the stage has reached)."""
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     walls_path = out / "walls.json"
-    methods_ = thesis_size_methods(levels)
+    methods_ = compared_methods(levels)
     for stage in haff_times:
         curves, numbers = {}, {"machine": machine(), "quick": False, "mode": f"thesis size, {stage:g} Haff times",
                                "number": number,
@@ -79,17 +80,24 @@ def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=D
             p = scene.particles
             f0, duration = stage_duration(scene, stage)
             energy = np.abs(np.asarray(theory.contact_energy(strength, p.mass, p.radius)))
-            members = []
+            members, usable = [], []
             for name, long_range in methods_.items():
+                try:  # a method the scene refuses here (HLC H = 3 in the dense box) is named, not run
+                    scenes = [scene.replace(long_range={**long_range, "strength": float(s)},
+                                            integration={"equilibration": 3.0 / f0, "duration": duration})
+                              for s in strength]
+                except ValueError as refused:
+                    numbers.setdefault("refused", []).append({"volume_fraction": nu, "method": name,
+                                                              "reason": str(refused)})
+                    continue
+                usable.append(name)
                 folder = out / f"nu{nu}" / name.replace(" ", "_").replace("^", "").replace("=", "")
                 folder.mkdir(parents=True, exist_ok=True)
-                for k, s in enumerate(strength):
-                    run_scene = scene.replace(long_range={**long_range, "strength": float(s)},
-                                              integration={"equilibration": 3.0 / f0, "duration": duration})
+                for k, run_scene in enumerate(scenes):
                     members.append((f"nu{nu}/{name}/c{k}", folder / f"c{k}.h5", run_scene,
                                     f"{name}, c = {strengths[k]:g}"))
             walls = run_members(walls_path, members)
-            for name in methods_:
+            for name in usable:
                 paths = [m[1] for m in members if m[0].startswith(f"nu{nu}/{name}/")]
                 records = stack_members([read_records(path, number) for path in paths], until=duration)
                 curves[(nu, name)] = (records.time, p.mass * records["temperature"] / energy[:, None])
@@ -97,13 +105,15 @@ def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=D
                                         "seconds": stage_wall(walls, [m[0] for m in members
                                                                       if m[0].startswith(f"nu{nu}/{name}/")], duration)})
             numbers[f"x0 nu={nu}"] = [float(x) for x in x0]
-        numbers["wall_seconds"] = sum(r["seconds"] for r in numbers["runs"])
-        numbers["comparison"] = compare(curves, number, "N^2 shifted", strengths)
-        numbers["comparison_to_periodic"] = compare(curves, number, "P3M 1e-3", strengths)
-        write_h5(out / "method_cooling.h5", curves, numbers)
-        plot(out / "method_cooling.png", curves, strengths)
-        summarise(out / "method_cooling.md", numbers)
-        write_results(out / "method_cooling.json", numbers)
+            # after each density, so that a stage's first density is on record while the next runs
+            numbers["densities_done"] = sorted({d for d, _ in curves})
+            numbers["wall_seconds"] = sum(r["seconds"] for r in numbers["runs"])
+            numbers["comparison"] = compare(curves, number, "N^2 shifted", strengths)
+            numbers["comparison_to_periodic"] = compare(curves, number, "P3M 1e-3", strengths)
+            write_h5(out / "method_cooling.h5", curves, numbers)
+            plot(out / "method_cooling.png", curves, strengths)
+            summarise(out / "method_cooling.md", numbers)
+            write_results(out / "method_cooling.json", numbers)
     return numbers
 
 
@@ -128,7 +138,7 @@ def run(out, quick=False, densities=DENSITIES):
         scene = scene.replace(particles={"number": number})
         p = scene.particles
         energy = np.abs(np.asarray(theory.contact_energy(strength, p.mass, p.radius)))
-        for name, long_range in thesis_size_methods((levels,), near_field).items():
+        for name, long_range in compared_methods((levels,), near_field).items():
             began = time.perf_counter()
             records, _, tau = simulate_cooling(scene.replace(long_range=long_range), strength, haff_times)
             curves[(nu, name)] = (records.time, p.mass * records["temperature"] / energy[:, None])
@@ -192,7 +202,7 @@ def plot(path, curves, strengths=THESIS_STRENGTHS):
     for row, nu in enumerate(densities):
         for member, c in enumerate(strengths):
             ax = axes[row, member]
-            for name in names:
+            for name in (n for n in names if (nu, n) in curves):
                 t, ratio = curves[(nu, name)]
                 ax.loglog(t[1:], ratio[member, 1:], styles.get(name, "x"), ms=3, mfc="none", label=name)
             ax.axhline(1.0, color="grey", lw=0.5)
@@ -222,6 +232,8 @@ def summarise(path, numbers):
             + " |" for r in comparison)
 
     rows = table(numbers["comparison"])
+    refused = "".join(f"\nNot run at nu = {r['volume_fraction']}: {r['method']} ({r['reason']})."
+                      for r in numbers.get("refused", []))
     periodic = ""
     if "comparison_to_periodic" in numbers:
         periodic = ("\nThe same against the true periodic sum (P3M at tolerance 1e-3): N^2's row is the "
@@ -229,6 +241,8 @@ def summarise(path, numbers):
                     "| nu | c | method | T_g / T_g(P3M) at end | m T_g/|E| (P3M) at end | parts |\n"
                     "|---|---|---|---|---|---|\n" + table(numbers["comparison_to_periodic"]) + "\n")
     mode = numbers.get("mode", "quick" if numbers["quick"] else "full")
+    if "densities_done" in numbers:
+        mode += ", densities run so far: " + ", ".join(f"{nu:g}" for nu in numbers["densities_done"])
     kicks = f", long range kicked every {numbers['every']} steps" if "every" in numbers else ""
     text = f"""# Long-range methods in a cooling gas (thesis Figs 3.11, 3.12)
 
@@ -239,7 +253,7 @@ Mode: {mode}; N = {numbers['number']}, HLC H = {numbers['levels']} (near field
 | nu | method | steps | seconds |
 |---|---|---|---|
 {runs}
-
+{refused}
 T_g at the end over the N^2 run's, and where the method parts from it (beyond 3 standard errors
 of T_g, two records in a row):
 
@@ -265,10 +279,7 @@ def main(argv=None):
     parser.add_argument("--out", default="experiments/results/method_cooling_thesis")
     known, _ = parser.parse_known_args(argv)
     if not known.thesis_size:
-        def options(parser):
-            parser.add_argument("--densities", type=float, nargs="+", choices=DENSITIES, help="run only these (default: all)")
-
-        return main_for(__doc__, "method_cooling", run, argv, options)
+        return main_for(__doc__, "method_cooling", run, argv, densities_option(DENSITIES))
     numbers = run_thesis_size(known.out, number=known.number, haff_times=known.haff_times)
     print(json.dumps({k: v for k, v in numbers.items() if k != "runs"}, indent=2, default=float))
 

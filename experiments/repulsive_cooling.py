@@ -13,8 +13,10 @@ thesis's eq 4.25/4.26 fit and with the Debye-Hueckel screened barrier (no fitted
     python -m experiments.repulsive_cooling --thesis-size [--haff-times 10 30 100] [--numbers 1000 5832]
 
 Quick mode: N = 216, f0_E(0) t_c = 0.03 (a hotter start than the thesis's 0.012 so that three Haff
-times fit in ~1e5 steps). Full mode: N = 1000 at the thesis's m T_g(0) = 1e-10 J, minimum-image
-direct sum, one vmapped ensemble.
+times fit in ~1e5 steps). Full mode: N = 1000 at the thesis's m T_g(0) = 1e-10 J, one vmapped
+ensemble. Both kick the direct sum every K steps by granjax's rule for the strongest member
+(:func:`experiments.common.with_outer_step`; K = 25 in quick mode, where the hot start's speed
+shortens the step, 50 in full mode).
 
 Thesis-size mode (:func:`run_thesis_size`): N = 1000 and 5832 at m T_g(0) = 1e-10 J, each c_b its
 own checkpointed ``granjax.run`` (the elastic equilibration of the runner, then dissipation and
@@ -37,7 +39,8 @@ import numpy as np
 import granjax
 from experiments.barrier_sweep import recorded_fit
 from experiments.common import (
-    main_for, run_members, save_figure, stack_members, stage_wall, stamp_machine, write_results, write_summary
+    main_for, run_members, save_figure, stack_members, stage_wall, stamp_machine, with_outer_step, write_results,
+    write_summary
 )
 from granjax import theory
 from granjax.contact import SpringDashpot
@@ -229,11 +232,12 @@ def run(out, quick=False, *, number=None, strengths=THESIS_STRENGTHS, haff_times
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scene, x0, strength = setup(quick, strengths=strengths, number=number)
+    scene = with_outer_step(scene, strength)
     start = time.perf_counter()
     records, f0, tau = simulate_cooling(scene, strength, haff_times or (3.0 if quick else 10.0))
     wall = time.perf_counter() - start
     return report(out, scene, records, x0, strength, f0, wall, "quick" if quick else "full",
-                  "minimum-image direct sum")
+                  f"minimum-image direct sum kicked every {scene.long_range.every} steps")
 
 
 def report(out, scene, records, x0, strength, f0, wall, mode, method):

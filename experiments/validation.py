@@ -166,10 +166,10 @@ def haff_rows(results):
 
 
 def repulsive_rows(results):
-    """Figs 4.8, 4.9, 4.11 from the repulsive cooling runs: the Arrhenius slope at nu = 0.076."""
+    """Figs 4.8, 4.9, 4.11 from the thesis-size repulsive cooling runs (N = 1000 and 5832 over the
+    thesis's 100 Haff times): the Arrhenius slope at nu = 0.076."""
     rows = []
-    for folder, script in (("repulsive_cooling_n1000", "python -m experiments.repulsive_cooling"),
-                           ("repulsive_cooling_thesis/N1000", "python -m experiments.repulsive_cooling --thesis-size"),
+    for folder, script in (("repulsive_cooling_thesis/N1000", "python -m experiments.repulsive_cooling --thesis-size"),
                            ("repulsive_cooling_thesis/N5832", "python -m experiments.repulsive_cooling --thesis-size")):
         d = _load(results, f"{folder}/repulsive_cooling.json")
         if d is None:
@@ -429,6 +429,41 @@ def ring_gravity_rows(results):
     return rows
 
 
+def method_cooling_rows(results):
+    """Figs 3.11 and 3.12 at the thesis's N (experiments/method_cooling.py --thesis-size): T_g at
+    the end of each stage reached so far, HLC at H = 2 (the thesis's choice) over the N^2 run,
+    per density and strength; H = 3 and the true periodic sum in the note."""
+    d = _load(results, "method_cooling_thesis/method_cooling.json")
+    if d is None:
+        return []
+    number = d["number"]
+    # two runs whose force errors decorrelate them: each final T_g scatters by sqrt(2/(3N))
+    error = math.sqrt(2.0) * math.sqrt(2.0 / (3.0 * number))
+    by = {(r["volume_fraction"], r["c"], r["method"]): r for r in d["comparison"]}
+    periodic = {(r["volume_fraction"], r["c"], r["method"]): r for r in d["comparison_to_periodic"]}
+    wall = {(r["volume_fraction"], r["method"]): r["seconds"] for r in d["runs"]}
+    rows = []
+    for (nu, c, method), r in by.items():
+        if not method.endswith("H=2"):
+            continue
+        deeper = by.get((nu, c, method.replace("H=2", "H=3")))
+        minimum_image = periodic.get((nu, c, "N^2 shifted"))
+        hot = r["final_mT_over_E_reference"] > 1.0  # the thesis: HLC follows N^2 while m T_g >~ E
+        parts = "never" if r["parts_at_time"] is None else f"at t = {r['parts_at_time']:.3g} s"
+        rows.append(row("Fig 3.11" if c > 0 else "Fig 3.12",
+                        f"T_g({method}) / T_g(N^2) after {d['haff_times']:g} Haff times, nu = {nu}, c = {c:g}",
+                        1.0 if hot else None, r["final_ratio"], error, N=number, thesis_N=4913, duration_s=None,
+                        thesis_duration_s=None, script="python -m experiments.method_cooling --thesis-size",
+                        wall_s=wall.get((nu, method)),
+                        note=f"m T_g/abs(E) = {r['final_mT_over_E_reference']:.3g} at the end"
+                             + ("" if hot else " (< 1: the thesis has HLC part from N^2 here)")
+                             + f"; parts {parts}"
+                             + ("" if deeper is None else f"; H = 3: {deeper['final_ratio']:.4f}")
+                             + ("" if minimum_image is None else
+                                f"; N^2 over the true periodic sum (P3M): {minimum_image['final_ratio']:.4f}")))
+    return rows
+
+
 def ring_methods_rows(results):
     """Fig 5.5: flat HLC against the direct sum over orbits (experiments/ring_methods.py)."""
     d = _load(results, "ring_methods/ring_methods.json")
@@ -448,8 +483,8 @@ def ring_methods_rows(results):
     return rows
 
 
-BUILDERS = (cost_rows, haff_rows, repulsive_rows, theory_cooling_rows, size_rows, arrhenius_rows, barrier_rows,
-            attractive_rows, instability_rows, ring_step_rows, ring_methods_rows, ring_rows, ring_gravity_rows)
+BUILDERS = (cost_rows, method_cooling_rows, haff_rows, repulsive_rows, theory_cooling_rows, size_rows,
+            arrhenius_rows, barrier_rows, attractive_rows, instability_rows, ring_step_rows, ring_methods_rows, ring_rows, ring_gravity_rows)
 
 
 def collect(results):
