@@ -38,11 +38,13 @@ import h5py
 import numpy as np
 
 from experiments.common import (
-    densities_option, main_for, run_members, save_figure, stack_members, stage_wall, stamp_machine, write_results, write_summary
+    densities_option, main_for, run_members, save_figure, stack_members, stage_wall, stamp_machine, write_results,
+    write_summary,
 )
 from experiments.repulsive_cooling import setup, simulate_cooling, stage_duration
 from granjax import theory
 from granjax.io.h5md import read_records
+from granjax.registry import MethodRefused
 from granjax.runtime.host import configure_cpu, machine
 
 THESIS_STRENGTHS = (2e7, 2e8, -2e7)  # c_b, c_b, c_e of Figs 3.11 and 3.12
@@ -70,11 +72,10 @@ def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=D
     walls_path = out / "walls.json"
     methods_ = compared_methods(levels)
     for stage in haff_times:
-        curves, numbers = {}, {"machine": machine(), "quick": False, "mode": f"thesis size, {stage:g} Haff times",
-                               "number": number,
-                               "levels": " and ".join(map(str, levels)), "near_field": "sphere", "haff_times": stage, "every": 25,
-                               "strengths": list(strengths),
-                               "runs": []}
+        curves = {}
+        numbers = {"machine": machine(), "quick": False, "mode": f"thesis size, {stage:g} Haff times",
+                   "number": number, "levels": " and ".join(map(str, levels)), "near_field": "sphere",
+                   "haff_times": stage, "every": 25, "strengths": list(strengths), "runs": []}
         for nu in densities:
             scene, x0, strength = setup(False, volume_fraction=nu, strengths=strengths, number=number)
             p = scene.particles
@@ -86,7 +87,7 @@ def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=D
                     scenes = [scene.replace(long_range={**long_range, "strength": float(s)},
                                             integration={"equilibration": 3.0 / f0, "duration": duration})
                               for s in strength]
-                except ValueError as refused:
+                except MethodRefused as refused:
                     numbers.setdefault("refused", []).append({"volume_fraction": nu, "method": name,
                                                               "reason": str(refused)})
                     continue
@@ -98,12 +99,11 @@ def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=D
                                     f"{name}, c = {strengths[k]:g}"))
             walls = run_members(walls_path, members)
             for name in usable:
-                paths = [m[1] for m in members if m[0].startswith(f"nu{nu}/{name}/")]
-                records = stack_members([read_records(path, number) for path in paths], until=duration)
+                own = [m for m in members if m[0].startswith(f"nu{nu}/{name}/")]
+                records = stack_members([read_records(m[1], number) for m in own], until=duration)
                 curves[(nu, name)] = (records.time, p.mass * records["temperature"] / energy[:, None])
                 numbers["runs"].append({"volume_fraction": nu, "method": name, "steps": int(records.step[-1]),
-                                        "seconds": stage_wall(walls, [m[0] for m in members
-                                                                      if m[0].startswith(f"nu{nu}/{name}/")], duration)})
+                                        "seconds": stage_wall(walls, [m[0] for m in own], duration)})
             numbers[f"x0 nu={nu}"] = [float(x) for x in x0]
             # after each density, so that a stage's first density is on record while the next runs
             numbers["densities_done"] = sorted({d for d, _ in curves})

@@ -169,17 +169,16 @@ def repulsive_rows(results):
     """Figs 4.8, 4.9, 4.11 from the thesis-size repulsive cooling runs (N = 1000 and 5832 over the
     thesis's 100 Haff times): the Arrhenius slope at nu = 0.076."""
     rows = []
-    for folder, script in (("repulsive_cooling_thesis/N1000", "python -m experiments.repulsive_cooling --thesis-size"),
-                           ("repulsive_cooling_thesis/N5832", "python -m experiments.repulsive_cooling --thesis-size")):
-        d = _load(results, f"{folder}/repulsive_cooling.json")
+    script = "python -m experiments.repulsive_cooling --thesis-size"
+    for size in ("N1000", "N5832"):
+        d = _load(results, f"repulsive_cooling_thesis/{size}/repulsive_cooling.json")
         if d is None:
             continue
-        mode = d.get("mode", "quick" if d.get("quick") else "full")
-        duration = d.get("duration_s", d["steps"] * 2e-5)  # dt = t_c/50 = 2e-5 s in these scenes
+        mode, duration = d["mode"], d["duration_s"]
         rows.append(row("Fig 4.11", "Arrhenius slope alpha (x <= 10), nu = 0.076, r = 0.85",
                         theory.THESIS_TABLE_4_2[0.076]["alpha_1"], d["alpha"], d["alpha_error"], N=d["number"],
                         thesis_N=max(1000, d["number"]), duration_s=duration, thesis_duration_s=None, script=script,
-                        wall_s=d["wall_seconds"], note=f"{mode}; {d.get('method', 'minimum-image direct sum')}"))
+                        wall_s=d["wall_seconds"], note=f"{mode}; {d['method']}"))
         if "alpha_thesis_eq_4_25_same_windows" in d:
             rows.append(row("Fig 4.11 / eq 4.25", f"Arrhenius slope over x <= {d['x_max_fitted']:.3g} against the "
                             "thesis's eq 4.25-4.26 over the same windows", d["alpha_thesis_eq_4_25_same_windows"],
@@ -484,7 +483,8 @@ def ring_methods_rows(results):
 
 
 BUILDERS = (cost_rows, method_cooling_rows, haff_rows, repulsive_rows, theory_cooling_rows, size_rows,
-            arrhenius_rows, barrier_rows, attractive_rows, instability_rows, ring_step_rows, ring_methods_rows, ring_rows, ring_gravity_rows)
+            arrhenius_rows, barrier_rows, attractive_rows, instability_rows, ring_step_rows, ring_methods_rows,
+            ring_rows, ring_gravity_rows)
 
 
 def collect(results):

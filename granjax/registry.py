@@ -5,7 +5,8 @@ A scene's ``[long_range]`` table has five keys every method shares (``method``, 
 its other keys belong to the method named and are validated by that method's settings class:
 a frozen dataclass whose fields are the keys (with their defaults) and whose ``validate()``
 and ``check(scene)`` (both optional) raise ValueError naming the key, the value and what is
-allowed.
+allowed. ``check(scene)`` raises :class:`MethodRefused` (a ValueError) when valid settings do not
+fit the scene at hand, so that a sweep over scenes can skip that method and name it.
 
 Registering a method from outside granjax::
 
@@ -31,6 +32,12 @@ from granjax._validation import require_choice, require_in_range, require_table
 from granjax.constants import P3M_REACHABLE_TOLERANCE, PRECISIONS
 
 ENTRY_POINTS = "granjax.long_range"
+
+
+class MethodRefused(ValueError):
+    """Settings valid on their own that this scene cannot use: HLC cells narrower than a
+    particle in the box, PME without a periodic box. The message names the key, the value and
+    what this scene allows."""
 
 
 @dataclass(frozen=True)
@@ -77,7 +84,7 @@ class HLCSettings(NoSettings):
         width = min(scene.box[:2] if self.flat else scene.box) / 3**self.levels
         diameter = 2.0 * scene.particles.radius
         if width < diameter:
-            raise ValueError(f"long_range.levels = {self.levels} makes linked cells {width:.3g} m wide, smaller than a "
+            raise MethodRefused(f"long_range.levels = {self.levels} makes linked cells {width:.3g} m wide, smaller than a "
                              f"particle diameter {diameter:.3g} m; allowed: levels <= "
                              f"{int(math.log(width * 3**self.levels / diameter, 3))}")
 
@@ -115,7 +122,7 @@ class PMESettings(NoSettings):
 
     def check(self, scene):
         if scene.boundary.kind != "periodic":
-            raise ValueError(f"long_range.method = 'pme' needs boundary.kind = 'periodic', got {scene.boundary.kind!r}")
+            raise MethodRefused(f"long_range.method = 'pme' needs boundary.kind = 'periodic', got {scene.boundary.kind!r}")
 
 
 @dataclass(frozen=True)

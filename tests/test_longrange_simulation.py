@@ -17,6 +17,7 @@ from granjax.dynamics.simulation import simulate
 from granjax.forces.direct import DirectTerm
 from granjax.forces.hlc import HLC
 from granjax.forces.model import ForceModel, Parameters
+from granjax.registry import MethodRefused
 from granjax.scenes.scene import Scene
 from granjax.state import ParticleState
 
@@ -143,7 +144,8 @@ def test_hlc_capacity_grows_and_the_run_matches_a_roomy_one():
 
 
 def test_scene_long_range_validation():
-    with pytest.raises(ValueError, match=r"long_range.levels = 3 makes linked cells .* smaller than a particle diameter"):
+    # a refusal of valid settings by this scene is its own type, so that a sweep can skip the method
+    with pytest.raises(MethodRefused, match=r"long_range.levels = 3 makes linked cells .* smaller than a particle diameter"):
         Scene.from_dict({"long_range": {"method": "hlc", "levels": 3}})
     with pytest.raises(ValueError, match="give strength or thesis_c, not both"):
         Scene.from_dict({"long_range": {"method": "direct", "strength": 1.0, "thesis_c": 2e7}})
@@ -166,5 +168,5 @@ def test_pme_term_in_a_run_and_its_scene_check():
     records = granjax.run(scene)
     energy = records["kinetic_energy"][0] + records["elastic_energy"][0] + records["potential_energy"][0]
     assert np.max(np.abs(energy / energy[0] - 1)) < 1e-5  # PME forces are the gradient of its energy
-    with pytest.raises(ValueError, match="'pme' needs boundary.kind = 'periodic'"):
+    with pytest.raises(MethodRefused, match="'pme' needs boundary.kind = 'periodic'"):
         Scene.from_dict({"long_range": {"method": "pme"}, "boundary": {"kind": "walls"}})
