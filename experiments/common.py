@@ -50,7 +50,8 @@ def save_figure(fig, path):
 # checkpoint), and its wall time accumulated in a shared walls.json.
 
 
-def _walls(walls_path):
+def read_walls(walls_path):
+    """The wall-time record :func:`run_members` keeps in ``walls_path`` ({} before the first run)."""
     return json.loads(walls_path.read_text()) if walls_path.exists() else {}
 
 
@@ -67,7 +68,7 @@ def run_member(walls_path, key, path, scene, label):
     already or another driver holds it (several drivers may share a folder: each takes the
     members no other is running). Its wall time is added to ``walls_path`` however the run
     ends (a SIGTERM or Ctrl-C at a session's end included); the duration only when it got there."""
-    if _reached(_walls(walls_path), key, scene.integration.duration):
+    if _reached(read_walls(walls_path), key, scene.integration.duration):
         return
     resume = os.path.exists(checkpoint_path(path))
     print(f"{key}: {label} to t = {scene.integration.duration:.4g} s ({'resumed' if resume else 'new'})", flush=True)
@@ -91,7 +92,7 @@ def _add_wall(walls_path, key, seconds, reached):
     them (``machines``: one entry per host, with its seconds)."""
     from granjax.runtime.host import machine
 
-    walls = _walls(walls_path)  # read again: another driver may have written its members
+    walls = read_walls(walls_path)  # read again: another driver may have written its members
     entry = walls.get(key, {"wall_s": 0.0, "duration_s": 0.0})
     host = machine()
     hosts = entry.get("machines", [])
@@ -118,12 +119,18 @@ def run_members(walls_path, members, poll=30.0):
         while True:
             for member in members:
                 run_member(walls_path, *member)
-            walls = _walls(walls_path)
-            if all(_reached(walls, key, scene.integration.duration) for key, _, scene, _ in members):
+            walls = read_walls(walls_path)
+            if members_done(walls, members):
                 return walls
             time.sleep(poll)
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def members_done(walls, members):
+    """Whether every member (``(key, path, scene, label)``) has reached its scene's duration in
+    the wall-time record ``walls`` (a dict; an empty one where none is written yet)."""
+    return all(_reached(walls, key, scene.integration.duration) for key, _, scene, _ in members)
 
 
 def stage_wall(walls, keys, duration):

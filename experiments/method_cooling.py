@@ -11,7 +11,7 @@ method, and where each method parts from the N^2 run (T_g ratio beyond three sta
 the temperature of N particles, sqrt(2/(3N)) relative, for two consecutive records).
 
     python -m experiments.method_cooling [--quick] [--out experiments/out/method_cooling]
-    python -m experiments.method_cooling --thesis-size [--haff-times 1 3 8]
+    python -m experiments.method_cooling --thesis-size [--haff-times 1 3 8] [--densities 0.152]
 
 Every method is kicked every 25 steps. Quick mode: N = 216, HLC H = 1 with the 27-cell near
 field, 0.2 Haff times; this shows the pipeline, not the thesis's parting, which sets in once
@@ -25,8 +25,9 @@ steps (K dt = t_c/2, the same splitting for all, so their differences are their 
 the N^2 reference, HLC m and m+q at H = 2 and 3 (inner cut-off sphere), and the periodic P3M at
 tolerance 1e-3 as the true periodic sum the thesis did not have. Each (density, method,
 strength) is its own checkpointed ``granjax.run`` (``experiments.common.run_members``),
-deepened in stages (``--haff-times``); every stage's comparison is written as it completes, and a
-killed driver continues where it stopped. N^2 against P3M is the minimum-image error; HLC
+deepened in stages (``--haff-times``, shortest in simulated time first); the comparison is
+rewritten as each stage completes, per density at the deepest stage reached, and a killed driver
+continues where it stopped. N^2 against P3M is the minimum-image error; HLC
 against N^2 HLC's own error as the thesis measured it; HLC against P3M both together.
 """
 
@@ -38,8 +39,8 @@ import h5py
 import numpy as np
 
 from experiments.common import (
-    densities_option, main_for, run_members, save_figure, stack_members, stage_wall, stamp_machine, write_results,
-    write_summary,
+    densities_option, main_for, members_done, read_walls, run_members, save_figure, stack_members, stage_wall,
+    stamp_machine, write_results, write_summary,
 )
 from experiments.repulsive_cooling import setup, simulate_cooling, stage_duration
 from granjax import theory
@@ -61,59 +62,83 @@ def compared_methods(levels=(2, 3), near_field="sphere"):
             "P3M 1e-3": {"method": "p3m", "tolerance": 1e-3, **every}}
 
 
+def thesis_size_stage(out, volume_fraction, haff_times, *, number, strengths, levels):
+    """One stage of the thesis-size comparison at one density: its member runs (``(key, path,
+    scene, label)``, see ``experiments.common.run_members``) per method, the methods the scene
+    refuses, and what the report needs (duration [s], x(0), the reference energies E [J])."""
+    scene, x0, strength = setup(False, volume_fraction=volume_fraction, strengths=strengths, number=number)
+    p = scene.particles
+    f0, duration = stage_duration(scene, haff_times)
+    stage = {"volume_fraction": volume_fraction, "haff_times": haff_times, "duration": duration, "x0": x0,
+             "mass": p.mass, "energy": np.abs(np.asarray(theory.contact_energy(strength, p.mass, p.radius))),
+             "methods": {}, "refused": []}
+    for name, long_range in compared_methods(levels).items():
+        try:  # a method the scene refuses here (HLC H = 3 in the dense box) is named, not run
+            scenes = [scene.replace(long_range={**long_range, "strength": float(s)},
+                                    integration={"equilibration": 3.0 / f0, "duration": duration})
+                      for s in strength]
+        except MethodRefused as refused:
+            stage["refused"].append({"volume_fraction": volume_fraction, "method": name, "reason": str(refused)})
+            continue
+        folder = out / f"nu{volume_fraction}" / name.replace(" ", "_").replace("^", "").replace("=", "")
+        stage["methods"][name] = [(f"nu{volume_fraction}/{name}/c{k}", folder / f"c{k}.h5", run_scene,
+                                   f"{name}, c = {strengths[k]:g}") for k, run_scene in enumerate(scenes)]
+    return stage
+
+
 def run_thesis_size(out, *, number=4913, haff_times=(1.0, 3.0, 8.0), densities=DENSITIES, strengths=THESIS_STRENGTHS,
                     levels=(2, 3)):
     """Figs 3.11 and 3.12 at the thesis's N, deepened stage by stage (see the module docstring):
-    ``out/nu{nu}/{method}/c{k}.h5`` per run, ``out/walls.json`` their wall times, and after every
-    density of every stage method_cooling.{h5,png,md,json} in ``out`` (``densities_done`` names
-    the densities the stage has reached)."""
+    ``out/nu{nu}/{method}/c{k}.h5`` per run and ``out/walls.json`` their wall times. Stages run
+    shortest first in simulated time (at nu = 0.152 a Haff time is 0.71 s, at 0.010 15.9 s), so
+    the dense gas reaches m T_g < E_b first. After each stage method_cooling.{h5,png,md,json} in
+    ``out`` report, per density, the deepest stage all its runs have reached (``haff_times``
+    by density), from this sitting or an earlier one."""
     out = pathlib.Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     walls_path = out / "walls.json"
-    methods_ = compared_methods(levels)
-    for stage in haff_times:
-        curves = {}
-        numbers = {"machine": machine(), "quick": False, "mode": f"thesis size, {stage:g} Haff times",
-                   "number": number, "levels": " and ".join(map(str, levels)), "near_field": "sphere",
-                   "haff_times": stage, "every": 25, "strengths": list(strengths), "runs": []}
-        for nu in densities:
-            scene, x0, strength = setup(False, volume_fraction=nu, strengths=strengths, number=number)
-            p = scene.particles
-            f0, duration = stage_duration(scene, stage)
-            energy = np.abs(np.asarray(theory.contact_energy(strength, p.mass, p.radius)))
-            members, usable = [], []
-            for name, long_range in methods_.items():
-                try:  # a method the scene refuses here (HLC H = 3 in the dense box) is named, not run
-                    scenes = [scene.replace(long_range={**long_range, "strength": float(s)},
-                                            integration={"equilibration": 3.0 / f0, "duration": duration})
-                              for s in strength]
-                except MethodRefused as refused:
-                    numbers.setdefault("refused", []).append({"volume_fraction": nu, "method": name,
-                                                              "reason": str(refused)})
-                    continue
-                usable.append(name)
-                folder = out / f"nu{nu}" / name.replace(" ", "_").replace("^", "").replace("=", "")
-                folder.mkdir(parents=True, exist_ok=True)
-                for k, run_scene in enumerate(scenes):
-                    members.append((f"nu{nu}/{name}/c{k}", folder / f"c{k}.h5", run_scene,
-                                    f"{name}, c = {strengths[k]:g}"))
-            walls = run_members(walls_path, members)
-            for name in usable:
-                own = [m for m in members if m[0].startswith(f"nu{nu}/{name}/")]
-                records = stack_members([read_records(m[1], number) for m in own], until=duration)
-                curves[(nu, name)] = (records.time, p.mass * records["temperature"] / energy[:, None])
-                numbers["runs"].append({"volume_fraction": nu, "method": name, "steps": int(records.step[-1]),
-                                        "seconds": stage_wall(walls, [m[0] for m in own], duration)})
-            numbers[f"x0 nu={nu}"] = [float(x) for x in x0]
-            # after each density, so that a stage's first density is on record while the next runs
-            numbers["densities_done"] = sorted({d for d, _ in curves})
-            numbers["wall_seconds"] = sum(r["seconds"] for r in numbers["runs"])
-            numbers["comparison"] = compare(curves, number, "N^2 shifted", strengths)
-            numbers["comparison_to_periodic"] = compare(curves, number, "P3M 1e-3", strengths)
-            write_h5(out / "method_cooling.h5", curves, numbers)
-            plot(out / "method_cooling.png", curves, strengths)
-            summarise(out / "method_cooling.md", numbers)
-            write_results(out / "method_cooling.json", numbers)
+    stages = sorted((thesis_size_stage(out, nu, h, number=number, strengths=strengths, levels=levels)
+                     for nu in DENSITIES for h in haff_times), key=lambda stage: stage["duration"])
+    walls = read_walls(walls_path)
+    deepest = {}  # density -> its deepest stage every run has reached
+    for stage in stages:
+        if members_done(walls, [m for runs in stage["methods"].values() for m in runs]):
+            deepest[stage["volume_fraction"]] = stage
+    numbers = None
+    for stage in stages:
+        nu = stage["volume_fraction"]
+        if nu not in densities or (nu in deepest and deepest[nu]["duration"] >= stage["duration"]):
+            continue
+        for runs in stage["methods"].values():
+            runs[0][1].parent.mkdir(parents=True, exist_ok=True)
+        walls = run_members(walls_path, [m for runs in stage["methods"].values() for m in runs])
+        deepest[nu] = stage
+        numbers = report_thesis_size(out, deepest, walls, number=number, strengths=strengths, levels=levels)
+    return numbers or report_thesis_size(out, deepest, walls, number=number, strengths=strengths, levels=levels)
+
+
+def report_thesis_size(out, deepest, walls, *, number, strengths, levels):
+    """Write method_cooling.{h5,png,md,json} in ``out`` from each density's deepest stage
+    (``deepest``: density -> :func:`thesis_size_stage`); returns the summary's numbers."""
+    curves = {}
+    numbers = {"machine": machine(), "quick": False, "mode": "thesis size", "number": number,
+               "levels": " and ".join(map(str, levels)), "near_field": "sphere", "every": 25,
+               "haff_times": {str(nu): stage["haff_times"] for nu, stage in sorted(deepest.items())},
+               "strengths": list(strengths), "runs": [], "refused": []}
+    for nu, stage in sorted(deepest.items()):
+        for name, runs in stage["methods"].items():
+            records = stack_members([read_records(m[1], number) for m in runs], until=stage["duration"])
+            curves[(nu, name)] = (records.time, stage["mass"] * records["temperature"] / stage["energy"][:, None])
+            numbers["runs"].append({"volume_fraction": nu, "method": name, "steps": int(records.step[-1]),
+                                    "seconds": stage_wall(walls, [m[0] for m in runs], stage["duration"])})
+        numbers["refused"] += stage["refused"]
+        numbers[f"x0 nu={nu}"] = [float(x) for x in stage["x0"]]
+    numbers["wall_seconds"] = sum(r["seconds"] for r in numbers["runs"])
+    numbers["comparison"] = compare(curves, number, "N^2 shifted", strengths)
+    numbers["comparison_to_periodic"] = compare(curves, number, "P3M 1e-3", strengths)
+    write_h5(out / "method_cooling.h5", curves, numbers)
+    plot(out / "method_cooling.png", curves, strengths)
+    summarise(out / "method_cooling.md", numbers)
+    write_results(out / "method_cooling.json", numbers)
     return numbers
 
 
@@ -241,14 +266,15 @@ def summarise(path, numbers):
                     "| nu | c | method | T_g / T_g(P3M) at end | m T_g/|E| (P3M) at end | parts |\n"
                     "|---|---|---|---|---|---|\n" + table(numbers["comparison_to_periodic"]) + "\n")
     mode = numbers.get("mode", "quick" if numbers["quick"] else "full")
-    if "densities_done" in numbers:
-        mode += ", densities run so far: " + ", ".join(f"{nu:g}" for nu in numbers["densities_done"])
+    spans = numbers["haff_times"]
+    spans = (f"{spans} Haff times" if not isinstance(spans, dict) else
+             "Haff times reached: " + ", ".join(f"{h:g} at nu = {nu}" for nu, h in spans.items()))
     kicks = f", long range kicked every {numbers['every']} steps" if "every" in numbers else ""
     text = f"""# Long-range methods in a cooling gas (thesis Figs 3.11, 3.12)
 
 Mode: {mode}; N = {numbers['number']}, HLC H = {numbers['levels']} (near field
 "{numbers['near_field']}"), r = 0.85{kicks},
-{numbers['haff_times']} Haff times, {numbers['wall_seconds']:.0f} s wall on this machine.
+{spans}, {numbers['wall_seconds']:.0f} s wall on this machine.
 
 | nu | method | steps | seconds |
 |---|---|---|---|
@@ -277,10 +303,12 @@ def main(argv=None):
     parser.add_argument("--haff-times", type=float, nargs="+", default=[1.0, 3.0, 8.0])
     parser.add_argument("--number", type=int, default=4913)
     parser.add_argument("--out", default="experiments/results/method_cooling_thesis")
+    densities_option(DENSITIES)(parser)
     known, _ = parser.parse_known_args(argv)
     if not known.thesis_size:
         return main_for(__doc__, "method_cooling", run, argv, densities_option(DENSITIES))
-    numbers = run_thesis_size(known.out, number=known.number, haff_times=known.haff_times)
+    numbers = run_thesis_size(known.out, number=known.number, haff_times=known.haff_times,
+                              densities=tuple(known.densities or DENSITIES))
     print(json.dumps({k: v for k, v in numbers.items() if k != "runs"}, indent=2, default=float))
 
 

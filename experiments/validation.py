@@ -450,7 +450,7 @@ def method_cooling_rows(results):
         hot = r["final_mT_over_E_reference"] > 1.0  # the thesis: HLC follows N^2 while m T_g >~ E
         parts = "never" if r["parts_at_time"] is None else f"at t = {r['parts_at_time']:.3g} s"
         rows.append(row("Fig 3.11" if c > 0 else "Fig 3.12",
-                        f"T_g({method}) / T_g(N^2) after {d['haff_times']:g} Haff times, nu = {nu}, c = {c:g}",
+                        f"T_g({method}) / T_g(N^2) after {d['haff_times'][str(nu)]:g} Haff times, nu = {nu}, c = {c:g}",
                         1.0 if hot else None, r["final_ratio"], error, N=number, thesis_N=4913, duration_s=None,
                         thesis_duration_s=None, script="python -m experiments.method_cooling --thesis-size",
                         wall_s=wall.get((nu, method)),
