@@ -181,8 +181,19 @@ def run(out, quick=False, densities=DENSITIES):
     return numbers
 
 
+def transition(time_axis, curve, number):
+    """Time [s] of an attractive gas's transition from the homogeneous to the inhomogeneous regime:
+    the minimum of m T_g (``curve``), once T_g has risen after it by more than three standard
+    errors of the temperature of ``number`` particles (ch. 3 footnote 5: the transition shows as
+    a sudden rise of the kinetic energy); None while T_g still falls."""
+    lowest = int(np.argmin(curve))
+    risen = curve[lowest:].max() / curve[lowest] - 1.0 > 3.0 * np.sqrt(2.0 / (3.0 * number))
+    return float(time_axis[lowest]) if risen else None
+
+
 def compare(curves, number, reference="N^2 shifted", strengths=THESIS_STRENGTHS):
-    """Per density, member and method: final T_g over the ``reference`` run's, and where it parts from it."""
+    """Per density, member and method: final T_g over the ``reference`` run's, where it parts from
+    it, and for attraction (c < 0) both runs' transition times (:func:`transition`)."""
     rows = []
     densities = sorted({nu for nu, _ in curves})
     for nu in densities:
@@ -198,6 +209,9 @@ def compare(curves, number, reference="N^2 shifted", strengths=THESIS_STRENGTHS)
                              "final_mT_over_E_reference": float(base[member, -1]),
                              "parts_at_time": None if index is None else float(time_axis[index]),
                              "parts_at_mT_over_E": None if index is None else float(base[member, index])})
+                if c < 0:
+                    rows[-1]["transition_at_time"] = transition(time_axis[:length], other[member], number)
+                    rows[-1]["reference_transition_at_time"] = transition(time_axis[:length], base[member], number)
     return rows
 
 
@@ -223,7 +237,8 @@ def plot(path, curves, strengths=THESIS_STRENGTHS):
     names = list(dict.fromkeys(name for _, name in curves))
     fig, axes = plt.subplots(len(densities), len(strengths), figsize=(5 * len(strengths), 4 * len(densities)),
                              squeeze=False)
-    styles = {"N^2 shifted": "k-", "P3M 1e-3": "r--", "HLC m H=1": "s", "HLC m+q H=1": "o", "HLC m H=2": "s", "HLC m+q H=2": "o", "HLC m H=3": "v", "HLC m+q H=3": "^"}
+    styles = {"N^2 shifted": "k-", "P3M 1e-3": "r--", "HLC m H=1": "s", "HLC m+q H=1": "o", "HLC m H=2": "s",
+              "HLC m+q H=2": "o", "HLC m H=3": "v", "HLC m+q H=3": "^"}
     for row, nu in enumerate(densities):
         for member, c in enumerate(strengths):
             ax = axes[row, member]
@@ -257,6 +272,15 @@ def summarise(path, numbers):
             + " |" for r in comparison)
 
     rows = table(numbers["comparison"])
+    transitions = {}
+    for r in numbers["comparison"] + numbers.get("comparison_to_periodic", []):
+        if "transition_at_time" in r:
+            at = transitions.setdefault((r["volume_fraction"], r["c"]), {})
+            at[r["method"]], at[r["reference"]] = r["transition_at_time"], r["reference_transition_at_time"]
+    transitions = "".join(
+        f"\nTransition to the inhomogeneous regime (the minimum of T_g before its rise), nu = {nu}, c = {c:g}: "
+        + ", ".join(f"{name} " + ("not yet" if t is None else f"t = {t:.3g} s") for name, t in at.items()) + ".\n"
+        for (nu, c), at in transitions.items())
     refused = "".join(f"\nNot run at nu = {r['volume_fraction']}: {r['method']} ({r['reason']})."
                       for r in numbers.get("refused", []))
     periodic = ""
@@ -286,7 +310,7 @@ of T_g, two records in a row):
 | nu | c | method | T_g / T_g(N^2) at end | m T_g/|E| (N^2) at end | parts |
 |---|---|---|---|---|---|
 {rows}
-{periodic}
+{transitions}{periodic}
 Thesis: HLC follows N^2 while m T_g >~ E_b and then cools more slowly for repulsion (a weaker
 effective potential) and clusters earlier for attraction (a stronger one); m+q is slightly
 closer to N^2 than m. Ratios within ~sqrt(2/(3N)) = {np.sqrt(2 / (3 * numbers['number'])):.3f} are

@@ -429,9 +429,14 @@ def ring_gravity_rows(results):
 
 
 def method_cooling_rows(results):
-    """Figs 3.11 and 3.12 at the thesis's N (experiments/method_cooling.py --thesis-size): T_g at
-    the end of each stage reached so far, HLC at H = 2 (the thesis's choice) over the N^2 run,
-    per density and strength; H = 3 and the true periodic sum in the note."""
+    """Figs 3.11 and 3.12 at the thesis's N (experiments/method_cooling.py --thesis-size), each
+    density at the deepest stage its runs have reached: HLC at H = 2 (the thesis's choice) against
+    the N^2 run, per density and strength; H = 3 and the true periodic sum in the note. While the
+    gas is hot (m T_g > E_b) and homogeneous the thesis has HLC follow N^2: T_g over N^2's, thesis
+    1. Once m T_g < E_b (repulsion) the thesis has HLC cool more weakly: the same ratio, thesis
+    > 1, no number. After an attractive gas's transition to the inhomogeneous regime the T_g
+    ratio says when the transition came, not how large the force error is: the row is the
+    transition time over N^2's, the thesis's < 1 (HLC's earlier)."""
     d = _load(results, "method_cooling_thesis/method_cooling.json")
     if d is None:
         return []
@@ -441,26 +446,46 @@ def method_cooling_rows(results):
     by = {(r["volume_fraction"], r["c"], r["method"]): r for r in d["comparison"]}
     periodic = {(r["volume_fraction"], r["c"], r["method"]): r for r in d["comparison_to_periodic"]}
     wall = {(r["volume_fraction"], r["method"]): r["seconds"] for r in d["runs"]}
+    script = "python -m experiments.method_cooling --thesis-size"
     rows = []
     for (nu, c, method), r in by.items():
         if not method.endswith("H=2"):
             continue
+        span = f"after {d['haff_times'][str(nu)]:g} Haff times, nu = {nu}, c = {c:g}"
         deeper = by.get((nu, c, method.replace("H=2", "H=3")))
         minimum_image = periodic.get((nu, c, "N^2 shifted"))
+        figure = "Fig 3.11" if c > 0 else "Fig 3.12"
+        common = dict(N=number, thesis_N=4913, duration_s=None, thesis_duration_s=None, script=script,
+                      wall_s=wall.get((nu, method)))
+        if c < 0 and (r["transition_at_time"] is not None or r["reference_transition_at_time"] is not None):
+            rows.append(_transition_row(figure, method, span, r, by.get((nu, c, "P3M 1e-3")), common))
+            continue
         hot = r["final_mT_over_E_reference"] > 1.0  # the thesis: HLC follows N^2 while m T_g >~ E
         parts = "never" if r["parts_at_time"] is None else f"at t = {r['parts_at_time']:.3g} s"
-        rows.append(row("Fig 3.11" if c > 0 else "Fig 3.12",
-                        f"T_g({method}) / T_g(N^2) after {d['haff_times'][str(nu)]:g} Haff times, nu = {nu}, c = {c:g}",
-                        1.0 if hot else None, r["final_ratio"], error, N=number, thesis_N=4913, duration_s=None,
-                        thesis_duration_s=None, script="python -m experiments.method_cooling --thesis-size",
-                        wall_s=wall.get((nu, method)),
+        rows.append(row(figure, f"T_g({method}) / T_g(N^2) {span}", 1.0 if hot else None, r["final_ratio"], error,
                         note=f"m T_g/abs(E) = {r['final_mT_over_E_reference']:.3g} at the end"
-                             + ("" if hot else " (< 1: the thesis has HLC part from N^2 here)")
+                             + ("" if hot else " (< 1: the thesis has HLC cool more weakly, a ratio > 1; here "
+                                                 f"{(r['final_ratio'] - 1.0) / error:+.1f} sigma from 1)")
                              + f"; parts {parts}"
                              + ("" if deeper is None else f"; H = 3: {deeper['final_ratio']:.4f}")
                              + ("" if minimum_image is None else
-                                f"; N^2 over the true periodic sum (P3M): {minimum_image['final_ratio']:.4f}")))
+                                f"; N^2 over the true periodic sum (P3M): {minimum_image['final_ratio']:.4f}"),
+                        **common))
     return rows
+
+
+def _transition_row(figure, method, span, r, periodic, common):
+    """The attractive member once a run has left the homogeneous regime: its transition time
+    over the N^2 run's (an upper bound in the note while N^2's has not come)."""
+    ours, reference = r["transition_at_time"], r["reference_transition_at_time"]
+    both = ours is not None and reference is not None
+    p3m = None if periodic is None else periodic["transition_at_time"]
+    return row(figure, f"transition time of {method} / N^2's {span}", None, ours / reference if both else None,
+               note="the thesis: < 1 (HLC's stronger potential brings the transition earlier); "
+                    + ("HLC not yet" if ours is None else f"HLC at t = {ours:.3g} s")
+                    + (", N^2 not yet" if reference is None else f", N^2 at t = {reference:.3g} s")
+                    + ("" if p3m is None else f", the true periodic sum (P3M) at t = {p3m:.3g} s"),
+               **common)
 
 
 def ring_methods_rows(results):
