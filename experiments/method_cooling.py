@@ -12,6 +12,7 @@ the temperature of N particles, sqrt(2/(3N)) relative, for two consecutive recor
 
     python -m experiments.method_cooling [--quick] [--out experiments/out/method_cooling]
     python -m experiments.method_cooling --thesis-size [--haff-times 1 3 8] [--densities 0.152]
+    python -m experiments.method_cooling --thesis-size --transition-seeds 12 13 14
 
 Every method is kicked every 25 steps. Quick mode: N = 216, HLC H = 1 with the 27-cell near
 field, 0.2 Haff times; this shows the pipeline, not the thesis's parting, which sets in once
@@ -62,11 +63,15 @@ def compared_methods(levels=(2, 3), near_field="sphere"):
             "P3M 1e-3": {"method": "p3m", "tolerance": 1e-3, **every}}
 
 
-def thesis_size_stage(out, volume_fraction, haff_times, *, number, strengths, levels):
+def thesis_size_stage(out, volume_fraction, haff_times, *, number, strengths, levels, seed=None):
     """One stage of the thesis-size comparison at one density: its member runs (``(key, path,
     scene, label)``, see ``experiments.common.run_members``) per method, the methods the scene
-    refuses, and what the report needs (duration [s], x(0), the reference energies E [J])."""
+    refuses, and what the report needs (duration [s], x(0), the reference energies E [J]).
+    ``seed``: another initial state than the comparison's (runs under ``out/seed{seed}``)."""
     scene, x0, strength = setup(False, volume_fraction=volume_fraction, strengths=strengths, number=number)
+    prefix = ""
+    if seed is not None:
+        scene, prefix = scene.replace(particles={"seed": seed}), f"seed{seed}/"
     p = scene.particles
     f0, duration = stage_duration(scene, haff_times)
     stage = {"volume_fraction": volume_fraction, "haff_times": haff_times, "duration": duration, "x0": x0,
@@ -80,9 +85,9 @@ def thesis_size_stage(out, volume_fraction, haff_times, *, number, strengths, le
         except MethodRefused as refused:
             stage["refused"].append({"volume_fraction": volume_fraction, "method": name, "reason": str(refused)})
             continue
-        folder = out / f"nu{volume_fraction}" / name.replace(" ", "_").replace("^", "").replace("=", "")
-        stage["methods"][name] = [(f"nu{volume_fraction}/{name}/c{k}", folder / f"c{k}.h5", run_scene,
-                                   f"{name}, c = {strengths[k]:g}") for k, run_scene in enumerate(scenes)]
+        folder = out / f"{prefix}nu{volume_fraction}" / name.replace(" ", "_").replace("^", "").replace("=", "")
+        stage["methods"][name] = [(f"{prefix}nu{volume_fraction}/{name}/c{k}", folder / f"c{k}.h5", run_scene,
+                                   f"{prefix}{name}, c = {strengths[k]:g}") for k, run_scene in enumerate(scenes)]
     return stage
 
 
@@ -142,6 +147,82 @@ def report_thesis_size(out, deepest, walls, *, number, strengths, levels):
     return numbers
 
 
+def transition_replicas(out, *, seeds=(12, 13, 14), volume_fraction=0.152, haff_times=5.0, number=4913,
+                        attraction=-2e7):
+    """The spread of Fig 3.12's transition time: the attractive member (c_e = ``attraction``) from
+    further initial states (``seeds``; the comparison's own runs start from seed 11, whose
+    transitions join them where its stage reaches ``haff_times``), with N^2, HLC m and m+q at H = 2
+    and P3M, each to ``haff_times`` Haff times. Writes transitions.{json,md} in ``out``: per
+    method the transition times (:func:`transition`), their mean and standard error, and the mean
+    of each method's time over the N^2 run's from the same initial state; returns those numbers."""
+    out = pathlib.Path(out)
+    walls_path = out / "walls.json"
+    stages = {seed: thesis_size_stage(out, volume_fraction, haff_times, number=number, strengths=(attraction,),
+                                      levels=(2,), seed=seed) for seed in seeds}
+    for stage in stages.values():
+        for runs in stage["methods"].values():
+            runs[0][1].parent.mkdir(parents=True, exist_ok=True)
+        walls = run_members(walls_path, [m for runs in stage["methods"].values() for m in runs])
+    times = {}  # method -> {seed: transition time or None}
+    for seed, stage in stages.items():
+        for name, runs in stage["methods"].items():
+            records = stack_members([read_records(runs[0][1], number)], until=stage["duration"])
+            times.setdefault(name, {})[seed] = transition(records.time, records["temperature"][0], number)
+    main = thesis_size_stage(out, volume_fraction, haff_times, number=number, strengths=THESIS_STRENGTHS,
+                             levels=(2,))
+    member = THESIS_STRENGTHS.index(attraction)
+    if members_done(read_walls(walls_path), [m for runs in main["methods"].values() for m in runs]):
+        for name, runs in main["methods"].items():
+            records = stack_members([read_records(runs[member][1], number)], until=main["duration"])
+            times[name][11] = transition(records.time, records["temperature"][0], number)
+    numbers = {"machine": machine(), "volume_fraction": volume_fraction, "c": attraction, "number": number,
+               "haff_times": haff_times, "duration_s": stages[seeds[0]]["duration"], "methods": {},
+               "wall_seconds": sum(stage_wall(walls, [m[0] for runs in stage["methods"].values() for m in runs],
+                                              stage["duration"]) for stage in stages.values())}
+    reference = times["N^2 shifted"]
+    for name, by_seed in times.items():
+        came = [t for t in by_seed.values() if t is not None]
+        paired = [by_seed[k] / reference[k] for k in by_seed if by_seed[k] is not None and reference.get(k)]
+        numbers["methods"][name] = {
+            "transition_at_time": {str(k): t for k, t in sorted(by_seed.items())},
+            "mean": float(np.mean(came)) if came else None,
+            "standard_error": float(np.std(came, ddof=1) / np.sqrt(len(came))) if len(came) > 1 else None,
+            "over_N2_mean": float(np.mean(paired)) if paired else None,
+            "over_N2_standard_error": float(np.std(paired, ddof=1) / np.sqrt(len(paired))) if len(paired) > 1 else None,
+        }
+    write_results(out / "transitions.json", numbers)
+    summarise_transitions(out / "transitions.md", numbers)
+    return numbers
+
+
+def summarise_transitions(path, numbers):
+    def value(x, error=None, unit=""):
+        return "-" if x is None else f"{x:.3g}{unit}" + ("" if error is None else f" +- {error:.2g}{unit}")
+
+    rows = "\n".join(f"| {name} | " + ", ".join("not yet" if t is None else f"{t:.3g}"
+                                               for t in m["transition_at_time"].values())
+                     + f" | {value(m['mean'], m['standard_error'], ' s')} | "
+                       f"{value(m['over_N2_mean'], m['over_N2_standard_error'])} |"
+                     for name, m in numbers["methods"].items())
+    seeds = list(next(iter(numbers["methods"].values()))["transition_at_time"])
+    seeds = ", ".join(seeds) + (" (11: the comparison's own runs)" if "11" in seeds else "")
+    write_summary(path, f"""# When the attractive gas leaves the homogeneous regime, per method (Fig 3.12)
+
+nu = {numbers['volume_fraction']}, c_e = {numbers['c']:g}, N = {numbers['number']}, r = 0.85, every method
+kicked every 25 steps; {numbers['haff_times']:g} Haff times ({numbers['duration_s']:.3g} s) from the initial
+states of seeds {seeds}; {numbers['wall_seconds']:.0f} s wall.
+The transition is where T_g had its lowest value before it first rose above it by more than
+three standard errors (the thesis's "sudden increase of the kinetic energy").
+
+| method | transition time [s] per seed | mean | over N^2's from the same start |
+|---|---|---|---|
+{rows}
+
+Thesis: HLC's transition comes earlier than N^2's (a stronger effective attraction), m+q slightly
+later than m. Errors are standard errors over the initial states.
+""")
+
+
 def parting(reference, other, number):
     """First record index where other/reference - 1 exceeds 3 sqrt(2/(3N)) twice in a row, or None."""
     bound = 3.0 * np.sqrt(2.0 / (3.0 * number))
@@ -182,13 +263,14 @@ def run(out, quick=False, densities=DENSITIES):
 
 
 def transition(time_axis, curve, number):
-    """Time [s] of an attractive gas's transition from the homogeneous to the inhomogeneous regime:
-    the minimum of m T_g (``curve``), once T_g has risen after it by more than three standard
-    errors of the temperature of ``number`` particles (ch. 3 footnote 5: the transition shows as
-    a sudden rise of the kinetic energy); None while T_g still falls."""
-    lowest = int(np.argmin(curve))
-    risen = curve[lowest:].max() / curve[lowest] - 1.0 > 3.0 * np.sqrt(2.0 / (3.0 * number))
-    return float(time_axis[lowest]) if risen else None
+    """Time [s] of an attractive gas's transition from the homogeneous to the inhomogeneous regime
+    (ch. 3 footnote 5: a sudden rise of the kinetic energy): where T_g (``curve``, any units) had
+    its lowest value before it first rose above that value by more than three standard errors of
+    the temperature of ``number`` particles; None while it has not. The first rise, since a
+    clustered gas cools on and may fall below that minimum later."""
+    lowest = np.minimum.accumulate(curve)
+    risen = np.flatnonzero(curve / lowest - 1.0 > 3.0 * np.sqrt(2.0 / (3.0 * number)))
+    return None if risen.size == 0 else float(time_axis[int(np.argmin(curve[:risen[0] + 1]))])
 
 
 def compare(curves, number, reference="N^2 shifted", strengths=THESIS_STRENGTHS):
@@ -278,7 +360,7 @@ def summarise(path, numbers):
             at = transitions.setdefault((r["volume_fraction"], r["c"]), {})
             at[r["method"]], at[r["reference"]] = r["transition_at_time"], r["reference_transition_at_time"]
     transitions = "".join(
-        f"\nTransition to the inhomogeneous regime (the minimum of T_g before its rise), nu = {nu}, c = {c:g}: "
+        f"\nTransition to the inhomogeneous regime (the lowest T_g before its first rise), nu = {nu}, c = {c:g}: "
         + ", ".join(f"{name} " + ("not yet" if t is None else f"t = {t:.3g} s") for name, t in at.items()) + ".\n"
         for (nu, c), at in transitions.items())
     refused = "".join(f"\nNot run at nu = {r['volume_fraction']}: {r['method']} ({r['reason']})."
@@ -328,9 +410,13 @@ def main(argv=None):
     parser.add_argument("--number", type=int, default=4913)
     parser.add_argument("--out", default="experiments/results/method_cooling_thesis")
     densities_option(DENSITIES)(parser)
+    parser.add_argument("--transition-seeds", type=int, nargs="+")
     known, _ = parser.parse_known_args(argv)
     if not known.thesis_size:
         return main_for(__doc__, "method_cooling", run, argv, densities_option(DENSITIES))
+    if known.transition_seeds:
+        numbers = transition_replicas(known.out, seeds=tuple(known.transition_seeds), number=known.number)
+        return print(json.dumps(numbers["methods"], indent=2))
     numbers = run_thesis_size(known.out, number=known.number, haff_times=known.haff_times,
                               densities=tuple(known.densities or DENSITIES))
     print(json.dumps({k: v for k, v in numbers.items() if k != "runs"}, indent=2, default=float))

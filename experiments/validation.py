@@ -471,6 +471,30 @@ def method_cooling_rows(results):
                              + ("" if minimum_image is None else
                                 f"; N^2 over the true periodic sum (P3M): {minimum_image['final_ratio']:.4f}"),
                         **common))
+    return rows + _transition_replica_rows(results)
+
+
+def _transition_replica_rows(results):
+    """Fig 3.12's transition time over several initial states (method_cooling --transition-seeds):
+    each HLC run's over the N^2 run's from the same start, mean and standard error."""
+    d = _load(results, "method_cooling_thesis/transitions.json")
+    if d is None:
+        return []
+    methods = d["methods"]
+    p3m = methods["P3M 1e-3"]
+    rows = []
+    for name in (n for n in methods if n.startswith("HLC")):
+        m = methods[name]
+        starts = sum(t is not None for t in m["transition_at_time"].values())
+        rows.append(row("Fig 3.12", f"transition time of {name} / N^2's from the same initial state, nu = "
+                        f"{d['volume_fraction']}, c = {d['c']:g}, mean over {starts} initial states", None,
+                        m["over_N2_mean"], m["over_N2_standard_error"], N=d["number"], thesis_N=4913,
+                        duration_s=d["duration_s"], thesis_duration_s=None,
+                        script="python -m experiments.method_cooling --thesis-size --transition-seeds 12 13 14",
+                        wall_s=d["wall_seconds"],
+                        note="the thesis: < 1 (HLC's transition earlier); the true periodic sum (P3M): "
+                             + ("-" if p3m["over_N2_mean"] is None else
+                                f"{p3m['over_N2_mean']:.3f} +- {p3m['over_N2_standard_error'] or float('nan'):.3f}")))
     return rows
 
 

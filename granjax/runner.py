@@ -217,7 +217,8 @@ def resume_from(scene, output):
     if choice.needs_choice(scene):  # keep what the first sitting chose, on its first positions
         scene = scene.replace(long_range=read_scene(output).long_range.to_values())
     try:
-        states, neighbors, meta = restore_run(checkpoint, contact_search(scene), identity(scene))
+        states, neighbors, meta = restore_run(checkpoint, contact_search(scene),
+                                              lambda recorded: same_identity(recorded, scene))
     except CheckpointError as damaged:
         raise CheckpointError(f"{damaged}: {last_records(output)}; rerun without --resume (with --overwrite), or "
                               "restore the checkpoint from a copy") from None
@@ -385,6 +386,20 @@ def identity(scene):
     data = scene.to_dict()
     data["integration"] = {k: v for k, v in data["integration"].items() if k != "duration"}
     return json.dumps(data, sort_keys=True)
+
+
+def same_identity(recorded, scene):
+    """Whether a checkpoint's recorded :func:`identity` is ``scene``'s. It is read back as a scene
+    first, so that one an earlier granjax wrote, without the keys added since, matches where those
+    keys take their defaults (``long_range.chosen``, for one)."""
+    if recorded == identity(scene):
+        return True
+    from granjax.scenes.scene import Scene
+
+    try:
+        return identity(Scene.from_dict(json.loads(recorded), name=scene.name)) == identity(scene)
+    except (ValueError, TypeError):  # not a scene this granjax can read: not this run's
+        return False
 
 
 def summary(scene, records, snapshots=None):

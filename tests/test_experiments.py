@@ -428,6 +428,24 @@ def test_method_cooling_quick_at_the_densest_gas(tmp_path):
         assert (tmp_path / name).exists()
 
 
+def test_transition_is_the_first_rise_beyond_the_temperature_noise():
+    """Fig 3.12's transition time: a homogeneous cooling gas whose T_g wanders by less than three
+    standard errors of the temperature of N particles (3 sqrt(2/(3N)) = 0.035 at N = 4913) has
+    none; a rise beyond that dates it at the lowest T_g before the rise, and a clustered gas that
+    cools below that minimum later keeps its first date."""
+    from experiments.method_cooling import transition
+
+    number, time_axis = 4913, np.linspace(0.0, 5.0, 501)
+    haff = 1.0 / (1.0 + time_axis) ** 2
+    # within the noise: a wobble whose rise from trough to crest is 3 %
+    noise = 1.0 + 0.015 * np.sin(40.0 * time_axis) * (time_axis > 3.0)
+    assert transition(time_axis, haff * noise, number) is None
+    infall = haff * (1.0 + 8.0 * np.clip(time_axis - 2.0, 0.0, None))  # the kinetic energy rises from t = 2
+    cooled_on = infall * np.where(time_axis > 4.0, 1e-2, 1.0)  # later far below the first minimum
+    for curve in (infall, cooled_on):
+        assert transition(time_axis, curve, number) == 2.0
+
+
 def test_barrier_sweep_quick_at_the_thesis_density(tmp_path):
     """Figs 4.12-4.13's pipeline (quick: N = 216, nu = 0.076 alone, x to 4.5, two replicas). The
     fitted beta and gamma of eq 4.24 and delta of eq 4.25 agree with Table 4.2 (the thesis's

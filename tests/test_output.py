@@ -98,6 +98,21 @@ def test_resume_is_bit_identical(tmp_path, scene, monkeypatch):
         np.testing.assert_array_equal(a["particles/all/position/step"][:], b["particles/all/position/step"][:])
 
 
+def test_checkpoint_of_an_earlier_granjax_resumes_where_its_scene_is_the_same():
+    """A checkpoint records its scene as JSON; one written before a scene key existed lacks it.
+    It is the same run where the key takes its default (long_range.chosen came after checkpoints
+    of month-long runs), and a different one where any recorded value differs."""
+    from granjax.runner import identity, same_identity
+
+    scene = SMALL.replace(long_range={"method": "direct", "thesis_c": 2e7, "every": 25})
+    earlier = json.loads(identity(scene))
+    del earlier["long_range"]["chosen"]
+    assert same_identity(json.dumps(earlier), scene)
+    assert same_identity(identity(scene), scene.replace(integration={"duration": 1.0}))  # a resume may extend
+    assert not same_identity(json.dumps(earlier), scene.replace(contact={"restitution": 0.8}))
+    assert not same_identity(json.dumps({"particles": {"number": -1}}), scene)
+
+
 def test_killed_run_leaves_a_readable_file_and_resumes(tmp_path):
     scene = tmp_path / "long.toml"
     scene.write_text(SCENE_TOML.replace("duration = 0.06", "duration = 20.0"))

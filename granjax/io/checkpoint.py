@@ -91,17 +91,18 @@ def save_run(path, states, neighbors, done, identity, integrator, extra=None):
     save_checkpoint(path, states=states, neighbors=neighbors, meta=meta)
 
 
-def restore_run(path, search, identity):
-    """(states, contact lists, meta) of a :func:`save_run` checkpoint whose ``identity`` matches:
-    the lists rebuilt by ``search`` (a :class:`~granjax.contact.neighbors.ContactSearch`) with the
-    capacities the checkpointed run had; ``meta["records_done"]`` and the long-range term's
-    state, from which its ``resumed`` builds it back (:func:`granjax.runner.resume_from`)."""
+def restore_run(path, search, same_run):
+    """(states, contact lists, meta) of a :func:`save_run` checkpoint whose identity
+    ``same_run(recorded)`` accepts (the string :func:`save_run` recorded): the lists rebuilt by
+    ``search`` (a :class:`~granjax.contact.neighbors.ContactSearch`) with the capacities the
+    checkpointed run had; ``meta["records_done"]`` and the long-range term's state, from which its
+    ``resumed`` builds it back (:func:`granjax.runner.resume_from`)."""
     import jax.numpy as jnp
 
     from granjax.state import ParticleState
 
     fields, arrays, meta = load_checkpoint(path)
-    if meta["scene"] != identity:
+    if not same_run(str(meta["scene"])):
         raise ValueError(f"resume: checkpoint {path!r} belongs to a different scene; start a new run instead")
     states = ParticleState(**{k: jnp.asarray(v) for k, v in fields.items()})
     if "touching" not in arrays:
