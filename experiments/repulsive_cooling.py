@@ -125,7 +125,8 @@ def simulate_cooling(scene, strength, haff_times, *, restitution=None, on_block=
                            "restitution": None if restitution is None else np.asarray(restitution).tolist(),
                            "haff_times": haff_times, "records_per_block": per_block})
     if checkpoint is not None and checkpoint.path.exists():
-        states, neighbors, meta = restore_run(checkpoint.path, integrator.search, identity)
+        states, neighbors, meta = restore_run(checkpoint.path, integrator.search,
+                                              lambda recorded: recorded == identity)
         integrator = granjax.runner.build(elastic.replace(ensemble={"members": strength.size}), states.position,
                                           checkpoint_state=meta)
         states, neighbors, params = spread_members((states, neighbors, params), strength.size)
